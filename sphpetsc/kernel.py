@@ -24,12 +24,18 @@ def w(r: np.ndarray, h: np.ndarray | float, dim: int = 2) -> np.ndarray:
     return _norm(h, dim) * np.where(s < 1.0, inner, outer)
 
 
+def grad_factor(r: np.ndarray, h: np.ndarray | float, dim: int = 2) -> np.ndarray:
+    """(dW/dr) / r [1/m^(dim+2)], so that grad_a W_ab = grad_factor * r_ab (E9);
+    finite at r = 0 (where r_ab = 0 makes the gradient zero), zero for r >= 2h."""
+    s = np.asarray(r, dtype=float) / h
+    inner = -3.0 + 2.25 * s
+    outer = -0.75 * np.square(np.clip(2.0 - s, 0.0, None)) / np.maximum(s, 1.0)
+    return _norm(h, dim) / np.square(h) * np.where(s < 1.0, inner, outer)
+
+
 def dwdr(r: np.ndarray, h: np.ndarray | float, dim: int = 2) -> np.ndarray:
     """Radial derivative dW/dr (E9 uses it as grad_a W_ab = dW/dr * r_ab / |r_ab|).
 
     Non-positive everywhere; zero at r = 0 and for r >= 2h.
     """
-    s = np.asarray(r, dtype=float) / h
-    inner = -3.0 * s + 2.25 * s**2
-    outer = -0.75 * np.clip(2.0 - s, 0.0, None) ** 2
-    return _norm(h, dim) / h * np.where(s < 1.0, inner, outer)
+    return np.asarray(r, dtype=float) * grad_factor(r, h, dim)

@@ -14,7 +14,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from .errors import SimulationError
-from .neighbours import PairList
+from .neighbours import PairList, row_major_order
 from .profiling import event
 
 PREFIX = "ppe_"
@@ -54,7 +54,9 @@ class PressureSolver:
     def set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int) -> None:
         """CSR pattern of the owned rows straight from the pair list.
 
-        ``petsc_index`` (n_total,) is each local particle's global row.
+        ``petsc_index`` (n_total,) is each local particle's global row. The
+        matrix is created on value arrays this object keeps (PETSc uses them
+        without a copy): :meth:`solve` writes the new values in place.
         """
         n, i, j = pairs.n_owned, pairs.i, pairs.j
         jo = pairs.j_owned
@@ -62,16 +64,28 @@ class PressureSolver:
         # every entry off the diagonal is zero or -w (Dirichlet rows and columns: zero).
         rows = np.concatenate([np.arange(n), i, j[jo]])
         cols = petsc_index[np.concatenate([np.arange(n), j, i[jo]])]
-        order = np.lexsort((cols, rows))
+        indptr, cols, order = row_major_order(rows, cols, (n, n_global))
+        rows = np.repeat(np.arange(n), np.diff(indptr))
+        rstart = self.comm.exscan(n) or 0
+        local = (cols >= rstart) & (cols < rstart + n)  # the diagonal block's columns
         self.n, self.i, self.j, self.jo = n, i, j, jo
-        self.cols = cols[order].astype(PETSc.IntType)
-        self.order = order
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(PETSc.IntType)
+        # Value k of the diagonal (off-diagonal) block is entry source[k] of the
+        # concatenated sources (diagonal, entries (i, j), entries (j, i)).
+        self.source = [order[local], order[~local]]
+        blocks = []
+        for part, col in ((local, cols[local] - rstart), (~local, cols[~local])):
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))])
+            blocks.append((indptr.astype(PETSc.IntType), col.astype(PETSc.IntType),
+                           np.zeros(len(col))))
+        self.values = [b[2] for b in blocks]
         if self.mat is not None:  # local sizes may change: start the KSP afresh
             self.ksp.reset()
             self.mat.destroy()
-        self.mat = PETSc.Mat().createAIJ(((n, n_global), (n, n_global)),
-                                         csr=(self.indptr, self.cols), comm=self.comm)
+        sizes = ((n, n_global), (n, n_global))
+        # Serial: one SeqAIJ block; parallel: the diagonal and off-diagonal blocks
+        # (global columns) of an MPIAIJ, both on our arrays.
+        csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
+        self.mat = PETSc.Mat().createAIJWithArrays(sizes, csr, comm=self.comm)
         self.mat.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
         self.x, self.b = self.mat.createVecs()
         self.ksp.setOperators(self.mat)
@@ -116,10 +130,10 @@ class PressureSolver:
         off_i = np.where(dirichlet[i] | dirichlet[j], 0.0, -w)  # entry (i, j)
         off_j = off_i[jo]  # entry (j, i)
         fixed = dirichlet[:n]
-        vals = np.concatenate([diag, off_i, off_j])[self.order]
-        self.mat.zeroEntries()
-        self.mat.setValuesCSR(self.indptr, self.cols, vals)
-        self.mat.assemble()
+        vals = np.concatenate([diag, off_i, off_j])
+        for out, source in zip(self.values, self.source):
+            np.take(vals, source, out=out)  # in place: PETSc holds these arrays
+        self.mat.assemble()  # marks the values changed (no communication: nothing stashed)
         self.b.array[:] = np.where(fixed, 0.0, rhs)
         self.x.array[:] = np.where(fixed, 0.0, guess)
 

@@ -97,3 +97,28 @@ def test_point_iteration_reaches_same_answer(comm, ppe_options):
     assert np.abs(a - b).max() < 1e-6 * P0
     print(f"PPE iterations: default {default_its}, point iteration {slow.iterations}")
     assert slow.iterations > 10 * default_its
+
+
+def test_new_values_reach_the_matrix_in_place(comm):
+    # The matrix is built once per pair list on arrays that each solve rewrites;
+    # doubling the weights must halve the pressure (a stale matrix would not),
+    # and the assembled operator must equal the E12 sum row by row.
+    mgr, p, w, fixed, rhs, _, _ = _disk_problem(comm, 30)
+    solver = PressureSolver(comm)
+    solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+    n = p.n_owned
+    first = solver.solve(w, fixed, rhs, np.zeros(n))
+    x = solver.x.duplicate()
+    x.array[:] = np.where(fixed[:n], 0.0, first)
+    y = solver.mat.createVecLeft()
+    solver.mat.mult(x, y)
+    full = np.zeros(p.n_total)
+    full[:n] = x.array
+    mgr.update_arrays([full], n)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    # Interior rows: (A P)_a = -m_a L(P)_a with the E12 operator.
+    want = -p.m[:n] * op.weighted_laplacian(g, w, full, p.m)
+    assert np.allclose(y.array[~fixed[:n]], want[~fixed[:n]], rtol=1e-12, atol=1e-12 * np.abs(want).max())
+    second = solver.solve(2.0 * w, fixed, rhs, np.zeros(n))
+    scale = comm.allreduce(float(np.abs(first).max(initial=0.0)), op=MPI.MAX)
+    assert np.abs(second - 0.5 * first).max() < 1e-6 * scale
