@@ -31,13 +31,24 @@ class PairGeometry:
     components (rx, ry), |r_ab| and grad_a W_ab (E9) as (gx, gy)."""
 
     def __init__(self, pairs: PairList, x: np.ndarray, h: np.ndarray, dim: int = 2) -> None:
-        self.pairs = pairs
+        self.pairs, self.dim = pairs, dim
         self.i, self.j, self.n = pairs.i, pairs.j, pairs.n_owned
-        self.rx, self.ry = self.differences(x)
-        self.r = np.sqrt(self.rx * self.rx + self.ry * self.ry)
-        self.hij = 0.5 * (take(h, self.i) + take(h, self.j))
-        f = kernel.grad_factor(self.r, self.hij, dim)
-        self.gx, self.gy = self.rx * f, self.ry * f  # E9: grad_a W_ab
+        self.hij = 0.5 * self.sum_ends(h)
+        self._place(*self.differences(x))
+
+    def _place(self, rx: np.ndarray, ry: np.ndarray) -> None:
+        self.rx, self.ry = rx, ry
+        self.r = np.sqrt(rx * rx + ry * ry)
+        f = kernel.grad_factor(self.r, self.hij, self.dim)
+        self.gx, self.gy = rx * f, ry * f  # E9: grad_a W_ab
+
+    def moved(self, du: list[np.ndarray], dt: float) -> PairGeometry:
+        """The geometry after every particle moved by dt u [m] (u [m/s]), the
+        smoothing lengths unchanged; ``du`` = :meth:`differences` of u."""
+        g = object.__new__(PairGeometry)
+        g.pairs, g.dim, g.i, g.j, g.n, g.hij = self.pairs, self.dim, self.i, self.j, self.n, self.hij
+        g._place(self.rx + dt * du[0], self.ry + dt * du[1])
+        return g
 
     @property
     def gradw(self) -> np.ndarray:
@@ -87,10 +98,12 @@ def velocity_gradient(g: PairGeometry, u: np.ndarray, vol: np.ndarray) -> np.nda
     return np.stack(cols, axis=1).reshape(g.n, 2, 2)
 
 
-def continuity(g: PairGeometry, u: np.ndarray, rho: np.ndarray, vol: np.ndarray) -> np.ndarray:
-    """E14: (drho/dt)_a = rho_a sum_b V_b (u_a - u_b) . grad_a W_ab [kg/m^3/s]."""
+def continuity(g: PairGeometry, u: np.ndarray, rho: np.ndarray, vol: np.ndarray,
+               du: list[np.ndarray] | None = None) -> np.ndarray:
+    """E14: (drho/dt)_a = rho_a sum_b V_b (u_a - u_b) . grad_a W_ab [kg/m^3/s];
+    ``du`` the pair differences of u (``g.differences(u)``) when already at hand."""
     vi, vj = g.ends(vol)
-    return rho[: g.n] * g.weighted_sum(g.dot_grad(*g.differences(u)), vi, vj)
+    return rho[: g.n] * g.weighted_sum(g.dot_grad(*(du or g.differences(u))), vi, vj)
 
 
 def position_divergence(g: PairGeometry, vol: np.ndarray) -> np.ndarray:

@@ -36,8 +36,12 @@ def default_options() -> list[tuple[str, str]]:
 class PressureSolver:
     """Assembles and solves the PPE on the current pair list. Collective.
 
-    :meth:`set_structure` after every pair-list rebuild (new CSR pattern),
-    :meth:`solve` every step (new values, same pattern).
+    :meth:`set_structure` after every pair-list rebuild (the entry order of
+    the candidate pattern), :meth:`solve` every step: the matrix holds only
+    the entries that are non-zero in that step. Pairs in the Verlet skin
+    (beyond the kernel support) and Dirichlet rows and columns carry zeros;
+    about a third of the candidate entries at the benchmark's skin, and
+    storing them made the AMG set-up and every CG iteration a third slower.
     """
 
     def __init__(self, comm) -> None:
@@ -52,11 +56,10 @@ class PressureSolver:
         self.solves_since_setup = 0
 
     def set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int) -> None:
-        """CSR pattern of the owned rows straight from the pair list.
+        """Candidate CSR pattern of the owned rows straight from the pair list
+        (every entry the pairs can make), sorted by row and column.
 
-        ``petsc_index`` (n_total,) is each local particle's global row. The
-        matrix is created on value arrays this object keeps (PETSc uses them
-        without a copy): :meth:`solve` writes the new values in place.
+        ``petsc_index`` (n_total,) is each local particle's global row.
         """
         n, i, j = pairs.n_owned, pairs.i, pairs.j
         jo = pairs.j_owned
@@ -64,31 +67,19 @@ class PressureSolver:
         # every entry off the diagonal is zero or -w (Dirichlet rows and columns: zero).
         rows = np.concatenate([np.arange(n), i, j[jo]])
         cols = petsc_index[np.concatenate([np.arange(n), j, i[jo]])]
-        indptr, cols, order = row_major_order(rows, cols, (n, n_global))
-        rows = np.repeat(np.arange(n), np.diff(indptr))
+        indptr, cols, self.order = row_major_order(rows, cols, (n, n_global))
+        self.rows = np.repeat(np.arange(n), np.diff(indptr))
         rstart = self.comm.exscan(n) or 0
-        local = (cols >= rstart) & (cols < rstart + n)  # the diagonal block's columns
-        self.n, self.i, self.j, self.jo = n, i, j, jo
-        # Value k of the diagonal (off-diagonal) block is entry source[k] of the
-        # concatenated sources (diagonal, entries (i, j), entries (j, i)).
-        self.source = [order[local], order[~local]]
-        blocks = []
-        for part, col in ((local, cols[local] - rstart), (~local, cols[~local])):
-            indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))])
-            blocks.append((indptr.astype(PETSc.IntType), col.astype(PETSc.IntType),
-                           np.zeros(len(col))))
-        self.values = [b[2] for b in blocks]
+        # Columns of the diagonal block (local numbering) and of the off-diagonal one (global).
+        self.local = (cols >= rstart) & (cols < rstart + n)
+        self.cols = np.where(self.local, cols - rstart, cols).astype(PETSc.IntType)
+        self.n, self.n_global, self.pairs, self.jo = n, n_global, pairs, np.flatnonzero(jo)
         if self.mat is not None:  # local sizes may change: start the KSP afresh
             self.ksp.reset()
             self.mat.destroy()
-        sizes = ((n, n_global), (n, n_global))
-        # Serial: one SeqAIJ block; parallel: the diagonal and off-diagonal blocks
-        # (global columns) of an MPIAIJ, both on our arrays.
-        csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
-        self.mat = PETSc.Mat().createAIJWithArrays(sizes, csr, comm=self.comm)
-        self.mat.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
-        self.x, self.b = self.mat.createVecs()
-        self.ksp.setOperators(self.mat)
+            self.mat = None
+        self.x = PETSc.Vec().createMPI((n, n_global), comm=self.comm)
+        self.b = self.x.duplicate()
         self.ksp.setFromOptions()  # always last: every -ppe_* flag applies
         # -ppe_pc_reuse N: rebuild the preconditioner (AMG hierarchy) every N solves
         # only (the matrix changes little from step to step); 1 = every solve.
@@ -124,16 +115,30 @@ class PressureSolver:
 
     def _assemble(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
                   guess: np.ndarray) -> None:
-        n, i, j, jo = self.n, self.i, self.j, self.jo
-        diag = np.bincount(i, w, n) + np.bincount(j[jo], w[jo], n)
+        n, pairs = self.n, self.pairs
+        diag = pairs.sum_at_i(w) + pairs.sum_at_j(w)
         diag = np.where(diag > 0, diag, 1.0)
-        off_i = np.where(dirichlet[i] | dirichlet[j], 0.0, -w)  # entry (i, j)
-        off_j = off_i[jo]  # entry (j, i)
+        cut = np.take(dirichlet, pairs.i) | np.take(dirichlet, pairs.j)
+        off_i = np.where(cut, 0.0, -w)  # entry (i, j)
+        off_j = np.take(off_i, self.jo)  # entry (j, i)
+        vals = np.take(np.concatenate([diag, off_i, off_j]), self.order)
+        keep = vals != 0.0  # the diagonal is never zero
+        blocks = []
+        for part in (keep & self.local, keep & ~self.local):
+            counts = np.bincount(self.rows[part], minlength=n)
+            indptr = np.concatenate([[0], np.cumsum(counts)]).astype(PETSc.IntType)
+            blocks.append((indptr, self.cols[part], vals[part]))
+        # Serial: one SeqAIJ; parallel: the diagonal and off-diagonal (global
+        # columns) blocks of an MPIAIJ. PETSc keeps these arrays without a copy.
+        csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
+        mat = PETSc.Mat().createAIJWithArrays(((n, self.n_global), (n, self.n_global)), csr,
+                                              comm=self.comm)
+        # A preconditioner kept for reuse (-ppe_pc_reuse) stays valid for the new matrix.
+        self.ksp.setOperators(mat)
+        if self.mat is not None:
+            self.mat.destroy()
+        self.mat = mat
         fixed = dirichlet[:n]
-        vals = np.concatenate([diag, off_i, off_j])
-        for out, source in zip(self.values, self.source):
-            np.take(vals, source, out=out)  # in place: PETSc holds these arrays
-        self.mat.assemble()  # marks the values changed (no communication: nothing stashed)
         self.b.array[:] = np.where(fixed, 0.0, rhs)
         self.x.array[:] = np.where(fixed, 0.0, guess)
 

@@ -91,7 +91,7 @@ class ProjectionScheme:
         x, u, rho, m, h = p.x, p.u, p.rho, p.m, p.h
         mat = p.mat[:n]
         mu, y0 = self.mu[mat], self.y0[mat]
-        u_old = u[:n].copy()
+        u_old = u.copy()
         vol = m / rho
 
         # Step 1 (E16): body force, ghosts included (g is uniform).
@@ -108,20 +108,20 @@ class ProjectionScheme:
             p.S[:n] = s_new
             p.eps_p[:n] += deps
         mgr.update_ghosts(p, ["S"])
-        # E17-E19: stress acceleration, u~~, x~.
+        # E17-E19: stress acceleration, u~~; x~ = x + dt u~~ enters only through
+        # the pair geometry at x~.
         with event("SPH stress divergence"):
             u2 = u1.copy()
             u2[:n] += dt * op.stress_divergence(g0, p.S, rho, m)
-            x1 = x.copy()
-            x1[:n] += dt * u2[:n]
-        mgr.update_arrays([u2, x1], n)
+        mgr.update_arrays([u2], n)
 
         # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection.
         with event("SPH pair geometry"):
-            g1 = op.PairGeometry(mgr.pairs, x1, h, prm.dim)
+            du2 = g0.differences(u2)
+            g1 = g0.moved(du2, dt)  # pair geometry at x~ (same h)
         with event("SPH continuity"):
             rho1 = rho.copy()
-            rho1[:n] += dt * op.continuity(g1, u2, rho, vol)
+            rho1[:n] += dt * op.continuity(g1, u2, rho, vol, du2)
             free = np.zeros(len(rho), dtype=float)
             free[:n] = free_surface(g1, vol, rho1, p.rho0, prm.free_surface_threshold, prm.dim)
         mgr.update_arrays([rho1, free], n)
@@ -140,8 +140,9 @@ class ProjectionScheme:
             rho[:n] = rho1[:n] * (1.0 + dt * dt * op.weighted_laplacian(g1, w, p.P, m))
             rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]
         u[:n] = u2[:n] + u_hat  # E22
-        x[:n] += 0.5 * dt * (u[:n] + u_old)  # E23
-        h[:n] = p.h0[:n] * (rho0 / rho[:n]) ** (1.0 / prm.dim)  # E13
-        mgr.update_ghosts(p, ["x", "u", "rho", "h"])
+        mgr.update_ghosts(p, ["u", "rho"])
+        # E23 and E13 on owned particles and ghosts alike (bitwise-equal copies).
+        x += 0.5 * dt * (u + u_old)  # E23
+        h[:] = p.h0 * (p.rho0 / rho) ** (1.0 / prm.dim)  # E13
         n_free = self.comm.allreduce(int(np.count_nonzero(dirichlet[:n])))
         return StepInfo(self.ppe.iterations, n_free, float(np.max(np.abs(rate), initial=0.0)))

@@ -108,6 +108,12 @@ def test_collision_conserves_momentum_and_mass_and_yield(comm, mpi_tmp_path):
     # ... and no particle is outside the yield surface after the return (E5).
     y0 = sim.y0[p.mat[:n]]
     assert np.all(stress.j2_norm2(p.S[:n]) <= (2.0 / 3.0) * y0 * y0 * (1 + 1e-12))
+    # Ghosts computed locally (x, h after E23/E13) equal their owners' values bitwise.
+    fields = ["x", "u", "rho", "h", "S", "P"]
+    before = {k: p.arrays[k][n:].copy() for k in fields}
+    sim.manager.update_ghosts(p, fields)
+    for k in fields:
+        assert np.array_equal(p.arrays[k][n:], before[k]), k
 
 
 def test_radial_return_is_on_the_surface():

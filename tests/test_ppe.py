@@ -99,8 +99,8 @@ def test_point_iteration_reaches_same_answer(comm, ppe_options):
     assert slow.iterations > 10 * default_its
 
 
-def test_new_values_reach_the_matrix_in_place(comm):
-    # The matrix is built once per pair list on arrays that each solve rewrites;
+def test_each_solve_assembles_its_own_values(comm):
+    # The pattern is set once per pair list, the matrix built by every solve;
     # doubling the weights must halve the pressure (a stale matrix would not),
     # and the assembled operator must equal the E12 sum row by row.
     mgr, p, w, fixed, rhs, _, _ = _disk_problem(comm, 30)
