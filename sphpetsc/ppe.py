@@ -67,12 +67,15 @@ class PressureSolver:
         # every entry off the diagonal is zero or -w (Dirichlet rows and columns: zero).
         rows = np.concatenate([np.arange(n), i, j[jo]])
         cols = petsc_index[np.concatenate([np.arange(n), j, i[jo]])]
-        indptr, cols, self.order = row_major_order(rows, cols, (n, n_global))
-        self.rows = np.repeat(np.arange(n), np.diff(indptr))
+        indptr, cols, order = row_major_order(rows, cols, (n, n_global))
+        rows = np.repeat(np.arange(n), np.diff(indptr))
         rstart = self.comm.exscan(n) or 0
-        # Columns of the diagonal block (local numbering) and of the off-diagonal one (global).
-        self.local = (cols >= rstart) & (cols < rstart + n)
-        self.cols = np.where(self.local, cols - rstart, cols).astype(PETSc.IntType)
+        # Per block (the diagonal one, local columns; the off-diagonal one, global
+        # columns): the candidate entries' rows, columns and sources in the
+        # concatenated (diagonal, entries (i, j), entries (j, i)).
+        local = (cols >= rstart) & (cols < rstart + n)
+        self.blocks = [(rows[part], (cols[part] - shift).astype(PETSc.IntType), order[part])
+                       for part, shift in ((local, rstart), (~local, 0))]
         self.n, self.n_global, self.pairs, self.jo = n, n_global, pairs, np.flatnonzero(jo)
         if self.mat is not None:  # local sizes may change: start the KSP afresh
             self.ksp.reset()
@@ -121,13 +124,14 @@ class PressureSolver:
         cut = np.take(dirichlet, pairs.i) | np.take(dirichlet, pairs.j)
         off_i = np.where(cut, 0.0, -w)  # entry (i, j)
         off_j = np.take(off_i, self.jo)  # entry (j, i)
-        vals = np.take(np.concatenate([diag, off_i, off_j]), self.order)
-        keep = vals != 0.0  # the diagonal is never zero
+        sources = np.concatenate([diag, off_i, off_j])
         blocks = []
-        for part in (keep & self.local, keep & ~self.local):
-            counts = np.bincount(self.rows[part], minlength=n)
+        for rows, cols, source in self.blocks:
+            vals = np.take(sources, source)
+            keep = vals != 0.0  # every row keeps its (non-zero) diagonal
+            counts = np.bincount(rows[keep], minlength=n)
             indptr = np.concatenate([[0], np.cumsum(counts)]).astype(PETSc.IntType)
-            blocks.append((indptr, self.cols[part], vals[part]))
+            blocks.append((indptr, cols[keep], vals[keep]))
         # Serial: one SeqAIJ; parallel: the diagonal and off-diagonal (global
         # columns) blocks of an MPIAIJ. PETSc keeps these arrays without a copy.
         csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
