@@ -26,6 +26,7 @@ BUILTIN = [
     "-ksp_type cg -pc_type hypre -pc_hypre_type boomeramg",
     "-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_coarsen_type HMIS -pc_hypre_boomeramg_interp_type ext+i",
     "-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_strong_threshold 0.5",
+    "-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_relax_type_all Jacobi",
     "-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_agg_nl 1 -pc_hypre_boomeramg_coarsen_type HMIS",
     "-ksp_type gmres -ksp_pc_side right -pc_type hypre",
     "-ksp_type cg -pc_type gamg",

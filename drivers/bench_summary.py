@@ -1,0 +1,85 @@
+#!/usr/bin/env python3
+"""Medians of the benchmark JSON files of drivers/run_benchmarks.sh and the
+issue-4 targets they decide, as Markdown.
+
+    python drivers/bench_summary.py runs/bench
+"""
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+from pathlib import Path
+
+
+def load(out: Path, stem: str) -> list[dict]:
+    return [json.loads(f.read_text()) for f in sorted(out.glob(f"{stem}_*.json"))]
+
+
+def median(rows: list[dict], key: str) -> float:
+    return statistics.median(r[key] for r in rows)
+
+
+def phase_table(runs: dict[str, list[dict]]) -> list[str]:
+    labels = [k for k, rows in runs.items() if rows]
+    lines = ["| phase (ms/step) | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+    names = runs[labels[0]][0]["phases"]
+    for name in names:
+        cells = [f"{statistics.median(r['phases'][name] for r in runs[k]) * 1e3:.1f}" for k in labels]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    for key, label in (("ppe_s_per_step", "**PPE setup + solve**"),
+                       ("other_s_per_step", "**everything else**"), ("wall_s_per_step", "wall per step")):
+        lines.append(f"| {label} | " + " | ".join(f"{median(runs[k], key) * 1e3:.1f}" for k in labels) + " |")
+    lines.append("| particle-steps per second | "
+                 + " | ".join(f"{median(runs[k], 'particle_steps_per_s'):.3g}" for k in labels) + " |")
+    lines.append("| peak RSS per rank (MB) | " + " | ".join(
+        ", ".join(f"{x:.0f}" for x in runs[k][0]["peak_rss_mb_per_rank"]) for k in labels) + " |")
+    lines.append("| particles, ranks | " + " | ".join(
+        f"{runs[k][0]['n_particles']}, {runs[k][0]['ranks']}" for k in labels) + " |")
+    lines.append("| walls of the runs (ms/step) | " + " | ".join(
+        ", ".join(f"{r['wall_s_per_step'] * 1e3:.1f}" for r in runs[k]) for k in labels) + " |")
+    return lines
+
+
+def main(argv: list[str]) -> int:
+    out = Path(argv[0] if argv else "runs/bench")
+    runs = {"paper, 1 rank": load(out, "paper_1rank"), "paper, 2 ranks": load(out, "paper_2rank"),
+            "double, 2 ranks": load(out, "double_2rank")}
+    if not runs["paper, 1 rank"]:
+        print(f"no benchmark results in {out}", file=sys.stderr)
+        return 2
+    print("\n".join(phase_table(runs)))
+    one, two = median(runs["paper, 1 rank"], "wall_s_per_step"), median(runs["paper, 2 ranks"], "wall_s_per_step")
+    p2 = runs["paper, 2 ranks"]
+    print()
+    print(f"b. other {median(p2, 'other_s_per_step') * 1e3:.1f} vs PPE {median(p2, 'ppe_s_per_step') * 1e3:.1f} "
+          f"ms/step on 2 ranks: {'met' if median(p2, 'other_s_per_step') <= median(p2, 'ppe_s_per_step') else 'not met'}")
+    print(f"c1. strong scaling {one / two:.2f}x (target 1.8x)")
+    if runs["double, 2 ranks"]:
+        d = median(runs["double, 2 ranks"], "wall_s_per_step")
+        print(f"c2. 2 ranks on 2N {d * 1e3:.1f} vs 1 rank on N {one * 1e3:.1f} ms/step: {100 * (d / one - 1):+.0f} % "
+              f"(target within 15 %)")
+    dt = runs["paper, 2 ranks"][0]["dt_s"]
+    steps = round(8e-6 / dt)
+    print(f"e. 8 us at dt {dt:g} s: {steps} steps x {two * 1e3:.1f} ms = {steps * two / 60:.1f} min on 2 ranks "
+          f"(target 15 min; the step cost varies through a run: see the full run)")
+    mem = {k: json.loads((out / f"{k}.json").read_text()) for k in ("mem_N", "mem_4N", "mem_16N")
+           if (out / f"{k}.json").exists()}
+    if len(mem) == 3:
+        n = [mem[k]["n_particles"] for k in ("mem_N", "mem_4N", "mem_16N")]
+        rss = [mem[k]["peak_rss_mb_per_rank"][0] for k in ("mem_N", "mem_4N", "mem_16N")]
+        inc = [(rss[k + 1] - rss[k]) * 1024 / (n[k + 1] - n[k]) for k in range(2)]
+        print(f"d. peak RSS {rss[0]:.0f} / {rss[1]:.0f} / {rss[2]:.0f} MB at N = {n[0]} / {n[1]} / {n[2]}: "
+              f"{inc[0]:.1f} and {inc[1]:.1f} kB per added particle")
+    study = out / "solver_study_2rank.json"
+    if study.exists():
+        s = json.loads(study.read_text())
+        print(f"a. default vs point iteration: {s['speedup_default_vs_point']:.0f}x")
+        for r in s["results"]:
+            print(f"   {r['options']:<100} its {r['iterations']:6d} setup {r['setup_s']:.4f} solve "
+                  f"{r['solve_s']:.4f} res {r['true_relative_residual']:.1e} x{r['speedup_vs_point']:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
