@@ -164,3 +164,34 @@ def test_symmetric_forms_conserve_momentum(comm):
         comm.Allreduce(local, total, op=MPI.SUM)
         scale = comm.allreduce(float(np.abs(p.m[:n, None] * ops[name]).sum()), op=MPI.SUM)
         assert np.abs(total).max() < 1e-13 * scale, name
+
+
+def test_pair_sums_match_unbuffered_add(comm):
+    # The segment sums of the pair list against np.add.at, for 1-D and 2-D
+    # per-pair values; the ghost end j of a pair adds nothing.
+    mgr, p = distribute(comm, lattice_block(18, DX, jitter=0.3, seed=5), 0.5 * DX)
+    pairs, n = mgr.pairs, p.n_owned
+    rng = np.random.default_rng(comm.rank)
+    for shape in ((len(pairs),), (len(pairs), 3)):
+        v = rng.normal(size=shape)
+        want_i = np.zeros((n, *shape[1:]))
+        np.add.at(want_i, pairs.i, v)
+        want_j = np.zeros((p.n_total, *shape[1:]))
+        np.add.at(want_j, pairs.j, v)
+        assert np.allclose(pairs.sum_at_i(v), want_i, rtol=1e-13, atol=1e-13)
+        assert np.allclose(pairs.sum_at_j(v), want_j[:n], rtol=1e-13, atol=1e-13)
+
+
+def test_moved_geometry_equals_geometry_at_moved_positions(comm):
+    mgr, p = distribute(comm, lattice_block(16, DX, jitter=0.2, seed=9), 0.5 * DX)
+    rng = np.random.default_rng(4)
+    u = rng.normal(0.0, 500.0, p.x.shape)  # m/s
+    mgr.update_arrays([u], p.n_owned)  # ghosts carry their owners' velocities
+    dt = 2e-8  # moves ~1e-5 m = 0.1 dx
+    g0 = op.PairGeometry(mgr.pairs, p.x, p.h)
+    moved = g0.moved(g0.differences(u), dt)
+    direct = op.PairGeometry(mgr.pairs, p.x + dt * u, p.h)
+    for name in ("rx", "ry", "r", "gx", "gy"):
+        a, b = getattr(moved, name), getattr(direct, name)
+        assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max()), name
+    assert np.abs(moved.rx - g0.rx).max() > 1e-7  # the pairs did move
