@@ -11,6 +11,7 @@ TOML layout::
     [case]            name                                   (default: file stem)
     [numerics]        dim dx h_over_dx dt t_end adaptive_dt cfl dt_max
                       free_surface_threshold skin_over_dx szz_in_yield gravity
+                      pressure_gradient
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
     [[bodies]]        name shape material velocity + centre radius (disk)
                                                    | lower upper (rectangle)
@@ -41,6 +42,7 @@ from .materials import (
     quote,
     resolve_materials,
 )
+from .operators import PRESSURE_GRADIENTS
 
 __all__ = [
     "Numerics", "Body", "Domain", "Measure", "Output", "Case",
@@ -55,7 +57,8 @@ SHAPES: tuple[str, ...] = ("disk", "rectangle")
 
 CASE_KEYS = ("name",)
 NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "t_end", "adaptive_dt", "cfl", "dt_max",
-                 "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity")
+                 "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
+                 "pressure_gradient")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper")}
 BODY_KEYS = BODY_COMMON_KEYS + BODY_SHAPE_KEYS["disk"] + BODY_SHAPE_KEYS["rectangle"]
@@ -94,6 +97,7 @@ class Numerics:
     skin_over_dx: float = 0.5
     szz_in_yield: bool = False
     gravity: Vec2 = (0.0, 0.0)
+    pressure_gradient: str = "consistent"  # E21's pair coefficient: "consistent" | "symmetric"
 
     @property
     def h0(self) -> float:
@@ -366,10 +370,15 @@ def _parse_numerics(raw: Any) -> Numerics:
         raise fail(f"{p}.skin_over_dx", f"must be in (0, 2] (got {skin!r}); 0.5 is the usual value")
     szz = _bool(t, "szz_in_yield", p, "true to include the out-of-plane stress in the yield test", False)
     gravity = _vec2(t, "gravity", p, "give [gx, gy] in m/s^2", (0.0, 0.0))
+    forms = PRESSURE_GRADIENTS
+    grad = _str(t, "pressure_gradient", p, f"one of {', '.join(map(repr, forms))}", forms[0])
+    if grad not in forms:
+        raise fail(f"{p}.pressure_gradient", f"must be one of {', '.join(map(repr, forms))} (got {grad!r}); "
+                                             f"'consistent' (the default) matches the PPE's weights")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
-                    gravity=gravity)
+                    gravity=gravity, pressure_gradient=grad)
 
 
 def _parse_bodies(raw: Any, materials: Mapping[str, Material], dx: float) -> tuple[Body, ...]:

@@ -125,8 +125,13 @@ def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray
     else:
         tx = qs[0] * g.gx + qs[2] * g.gy
         ty = qs[2] * g.gx + qs[1] * g.gy
+    return _antisymmetric_sum(g, tx, ty, m)
+
+
+def _antisymmetric_sum(g: PairGeometry, tx: np.ndarray, ty: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """sum_b m_b t_ab for a pair vector t_ab odd in the pair (grad_b W_ba =
+    -grad_a W_ab), as (n_owned, 2): equal and opposite pair terms m_a m_b t_ab."""
     mi, mj = g.ends(m)
-    # grad_b W_ba = -grad_a W_ab: the term is antisymmetric.
     return np.stack([g.weighted_sum(t, mi, mj, -1.0) for t in (tx, ty)], axis=1)
 
 
@@ -148,10 +153,28 @@ def stress_divergence(g: PairGeometry, s: np.ndarray, rho: np.ndarray, m: np.nda
     return symmetric_sum(g, s, rho, m)
 
 
+PRESSURE_GRADIENTS = ("consistent", "symmetric")
+
+
 def pressure_velocity(g: PairGeometry, p: np.ndarray, rho: np.ndarray, m: np.ndarray,
-                      dt: float) -> np.ndarray:
-    """E21: u^_a = -dt sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad_a W_ab [m/s]."""
-    return -dt * symmetric_sum(g, p, rho, m)
+                      dt: float, form: str = "consistent") -> np.ndarray:
+    """The projection's velocity correction u^_a [m/s] (E21) from the pressure P [Pa].
+
+    ``form="symmetric"``: E21 as written, -dt sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad_a W_ab.
+    ``form="consistent"``: -dt sum_b m_b 4 (P_a + P_b) / (rho_a + rho_b)^2 grad_a W_ab,
+    the pair density average of the PPE's E12 weights. The two agree when
+    rho_a = rho_b; across a density jump E21's pair coefficient is
+    (1/rho_a^2 + 1/rho_b^2) (rho_a + rho_b)^2 / 8 times the one the PPE solved
+    with (2.07 at steel/aluminium), which over-corrects colliding particles
+    and creates kinetic energy (docs/METHOD.md). Both conserve momentum.
+    """
+    if form == "symmetric":
+        return -dt * symmetric_sum(g, p, rho, m)
+    if form != "consistent":
+        raise ValueError(f"pressure gradient form must be one of {PRESSURE_GRADIENTS} (got {form!r})")
+    rs = g.sum_ends(rho)
+    t = (-4.0 * dt) * g.sum_ends(p) / (rs * rs)
+    return _antisymmetric_sum(g, t * g.gx, t * g.gy, m)
 
 
 def laplacian_weights(g: PairGeometry, m: np.ndarray, rho: np.ndarray) -> np.ndarray:

@@ -11,6 +11,9 @@ Choices the method leaves open (see docs/METHOD.md):
   rho0 to the solver tolerance, so the next PPE sees only new compression;
   free-surface (P = 0) particles are set to rho0;
 - S_zz in the yield function: optional (``szz_in_yield``), off as in E5;
+- the pair coefficient of E21: the PPE's density average 4 / (rho_a + rho_b)^2
+  (``pressure_gradient = "consistent"``, the default) or E21's
+  1/rho_a^2 + 1/rho_b^2 (``"symmetric"``); equal for equal densities;
 - h_ab = (h_a + h_b) / 2, h_a = h0_a (rho0_a / rho_a)^(1/dim) (E13).
 """
 from __future__ import annotations
@@ -35,6 +38,7 @@ class StepParams:
     free_surface_threshold: float  # of position divergence (full support: dim)
     szz_in_yield: bool
     dim: int
+    pressure_gradient: str = "consistent"  # the form of E21 (operators.pressure_velocity)
 
 
 @dataclass
@@ -133,7 +137,7 @@ class ProjectionScheme:
         p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n])
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):
-            u_hat = op.pressure_velocity(g1, p.P, rho1, m, dt)  # E21
+            u_hat = op.pressure_velocity(g1, p.P, rho1, m, dt, prm.pressure_gradient)  # E21
             # Density after the step: rho~ plus the change the projection made,
             # d rho = rho~ dt^2 div((1/rho~) grad P) with the E12 operator of the PPE;
             # on the free surface (P = 0) the incompressible constraint rho = rho0.
