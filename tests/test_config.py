@@ -117,6 +117,7 @@ def test_defaults():
     n = case.numerics
     assert (n.dim, n.h_over_dx, n.adaptive_dt, n.cfl, n.dt_max) == (2, 1.5, False, 0.2, 0.0)
     assert (n.free_surface_threshold, n.skin_over_dx, n.szz_in_yield, n.gravity) == (1.9, 0.5, False, (0.0, 0.0))
+    assert n.pressure_gradient == "consistent"
     assert case.name == "case" and case.source == "<dict>"
     o = case.output
     assert (o.directory, o.times, o.every, o.progress_every, o.vtu, o.checkpoint_every) == \
@@ -360,6 +361,10 @@ def test_other_numerics_ranges():
     assert bad(with_("numerics.free_surface_threshold", 2.0)).startswith("numerics.free_surface_threshold")
     assert bad(with_("numerics.skin_over_dx", 2.5)).startswith("numerics.skin_over_dx")
     assert bad(with_("numerics.gravity", [0, 0, -9.8])).startswith("numerics.gravity")
+    msg = bad(with_("numerics.pressure_gradient", "sym"))
+    assert msg.startswith("numerics.pressure_gradient: must be one of 'consistent', 'symmetric'") and "'sym'" in msg
+    assert bad(with_("numerics.pressure_gradient", 1)).startswith("numerics.pressure_gradient")
+    assert case_from_dict(with_("numerics.pressure_gradient", "symmetric")).numerics.pressure_gradient == "symmetric"
 
 
 def test_snapshot_times():

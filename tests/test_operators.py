@@ -133,6 +133,7 @@ def _all_operators(mgr, p):
         "stress_divergence": op.stress_divergence(g, s, rho, p.m),
         "laplacian": op.laplacian(g, a, p.m, rho),
         "pressure_velocity": op.pressure_velocity(g, a, rho, p.m, 1e-9),
+        "pressure_velocity_symmetric": op.pressure_velocity(g, a, rho, p.m, 1e-9, "symmetric"),
         "position_divergence": op.position_divergence(g, vol),
     }
 
@@ -158,7 +159,7 @@ def test_symmetric_forms_conserve_momentum(comm):
     mgr, p = distribute(comm, lat, 0.5 * DX)
     ops = _all_operators(mgr, p)
     n = p.n_owned
-    for name in ("stress_divergence", "pressure_velocity"):
+    for name in ("stress_divergence", "pressure_velocity", "pressure_velocity_symmetric"):
         local = (p.m[:n, None] * ops[name]).sum(axis=0)
         total = np.empty(2)
         comm.Allreduce(local, total, op=MPI.SUM)
@@ -195,3 +196,50 @@ def test_moved_geometry_equals_geometry_at_moved_positions(comm):
         a, b = getattr(moved, name), getattr(direct, name)
         assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max()), name
     assert np.abs(moved.rx - g0.rx).max() > 1e-7  # the pairs did move
+
+
+def test_pressure_velocity_forms(comm):
+    # Equal densities: the consistent form is E21 (to round-off); it differs
+    # only on particles with a neighbour of another density.
+    mgr, p = distribute(comm, lattice_block(20, DX, jitter=0.2, seed=2), 0.5 * DX)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    pressure = 1e9 * (1.0 + np.sin(4e3 * p.x[:, 0]))
+    rho = np.full(p.n_total, RHO0)
+    a = op.pressure_velocity(g, pressure, rho, p.m, 1e-9)
+    b = op.pressure_velocity(g, pressure, rho, p.m, 1e-9, "symmetric")
+    assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+    rho = np.where(p.x[:, 0] > 0, 7900.0, RHO0)
+    m = rho * DX * DX
+    ri, rj = g.ends(rho)
+    cross = ri != rj
+    near = np.zeros(p.n_total, bool)
+    near[g.i[cross]] = near[g.j[cross]] = True
+    a = op.pressure_velocity(g, pressure, rho, m, 1e-9)
+    b = op.pressure_velocity(g, pressure, rho, m, 1e-9, "symmetric")
+    inner = ~near[: p.n_owned]
+    assert np.allclose(a[inner], b[inner], rtol=1e-12, atol=1e-12 * np.abs(b).max())
+    assert np.abs(a[~inner] - b[~inner]).max() > 0.1 * np.abs(b[~inner]).max()
+    with pytest.raises(ValueError, match="pressure gradient form"):
+        op.pressure_velocity(g, pressure, rho, m, 1e-9, "E21")
+
+
+def test_pressure_velocity_pair_coefficients():
+    # One aluminium-steel pair at uniform P: E21's impulse is
+    # (1/rho_a^2 + 1/rho_b^2) (rho_a + rho_b)^2 / 8 times the consistent one,
+    # whose coefficient 8 / (rho_a + rho_b)^2 is the E12 weight's.
+    lat = {k: v[:2] for k, v in lattice_block(2, DX).items()}
+    lat["x"] = np.array([[0.0, 0.0], [0.8 * DX, 0.0]])
+    mgr, p = distribute(MPI.COMM_SELF, lat, 0.5 * DX)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    rho = np.array([RHO0, 7900.0])
+    m = rho * DX * DX
+    uniform = np.full(2, 1e9)
+    a = op.pressure_velocity(g, uniform, rho, m, 1e-9)
+    b = op.pressure_velocity(g, uniform, rho, m, 1e-9, "symmetric")
+    ratio = (1 / rho[0] ** 2 + 1 / rho[1] ** 2) * (rho[0] + rho[1]) ** 2 / 8
+    assert abs(ratio - 2.07) < 0.01
+    assert np.allclose(b, ratio * a, rtol=1e-12, atol=0)
+    # the consistent impulse m_a m_b 8 P / (rho_a + rho_b)^2 grad W, the E12 pair weight's coefficient
+    want = -1e-9 * m[1] * 8e9 / (rho.sum() ** 2) * np.array([g.gx[0], g.gy[0]])
+    assert np.allclose(a[0], want, rtol=1e-12, atol=0)
+    assert np.allclose(m[0] * a[0], -m[1] * a[1], rtol=1e-12, atol=0)  # momentum
