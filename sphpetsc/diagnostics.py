@@ -35,6 +35,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import CaseError
+from .stress import j2_norm2
 
 CM = 100.0  # m -> cm
 
@@ -378,20 +379,32 @@ def pressure_probe_gid(
     return best
 
 
-def totals(comm, m: np.ndarray, u: np.ndarray, rho: np.ndarray | None = None) -> dict:
+def totals(comm, m: np.ndarray, u: np.ndarray, rho: np.ndarray | None = None,
+           stress: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None) -> dict:
     """Mass (kg/m), momentum (2,) (kg/s per m) and kinetic energy (J/m) of owned particles.
 
     Collective over comm (one allreduce; ``comm=None`` = serial). With
-    ``rho`` also the volume (area per unit depth, m^2) sum(m / rho).
+    ``rho`` also the volume (area per unit depth, m^2) sum(m / rho); with
+    ``rho`` and ``stress = (S, eps_p, mu, Y0)`` (Voigt S [Pa], equivalent
+    plastic strain, shear modulus and yield stress per particle [Pa]) also the
+    elastic energy sum V S:S / (4 mu) (deviatoric, S_zz = -(S_xx + S_yy); the
+    flow is incompressible) and the plastic work sum V Y0 eps_p (perfect
+    plasticity) in J/m. Kinetic + elastic + plastic work can only fall
+    (the projection of an impact dissipates); a rise is a numerical error.
     """
     m = np.asarray(m, float).reshape(-1)
     u = np.asarray(u, float).reshape(-1, 2)
-    local = np.zeros(5)
+    local = np.zeros(7)
     local[0] = m.sum()
     local[1:3] = (m[:, None] * u).sum(axis=0)
     local[3] = 0.5 * np.sum(m * np.einsum("ij,ij->i", u, u))
     if rho is not None:
-        local[4] = np.sum(m / np.asarray(rho, float).reshape(-1))
+        vol = m / np.asarray(rho, float).reshape(-1)
+        local[4] = np.sum(vol)
+        if stress is not None:
+            s, eps_p, mu, y0 = stress
+            local[5] = np.sum(vol * j2_norm2(s, include_szz=True) / (4.0 * mu))
+            local[6] = np.sum(vol * y0 * eps_p)
     if comm is not None:
         from mpi4py import MPI
 
@@ -402,4 +415,6 @@ def totals(comm, m: np.ndarray, u: np.ndarray, rho: np.ndarray | None = None) ->
     out = {"mass": float(glob[0]), "momentum": glob[1:3].copy(), "kinetic_energy": float(glob[3])}
     if rho is not None:
         out["volume"] = float(glob[4])
+        if stress is not None:
+            out.update(elastic_energy=float(glob[5]), plastic_work=float(glob[6]))
     return out

@@ -38,6 +38,12 @@ def initial_particles(comm: MPI.Comm, case: Case) -> Particles:
     return Particles.from_lattice({k: v[lo:hi] for k, v in lat.items()})
 
 
+# Columns of probe.csv, one row per step: the projectile-centre pressure, the
+# energies (J per m of depth) and the largest particle speed.
+PROBE_COLUMNS = ["step", "time_s", "p_center_Pa", "kinetic_J_per_m", "elastic_J_per_m",
+                 "plastic_work_J_per_m", "max_speed_m_s"]
+
+
 def study_simulation(comm: MPI.Comm, case_path: str, overrides: list[str], prefix: str) -> "Simulation":
     """A Simulation of a case file in a fresh temporary directory, with the PPE
     option defaults applied (code < case [petsc] < command line): for drivers
@@ -86,6 +92,13 @@ class Simulation:
         self.t, self.step_count, self.last_rate = state["t"], state["step"], state["last_rate"]
         self.probe_gid = state["probe_gid"] if state["probe_gid"] is not None else self._probe_gid()
         self.ppe_iterations: list[int] = []
+        # Kinetic + elastic energy + plastic work at t = 0 [J/m]: can only fall (E/E0 <= 1).
+        self.energy0 = state.get("energy0") or self.total_energy()
+
+    def total_energy(self) -> float:
+        """Kinetic + elastic energy + plastic work [J/m]. Collective."""
+        e = self.energies()
+        return e["kinetic_energy"] + e["elastic_energy"] + e["plastic_work"]
 
     def _probe_gid(self) -> int:
         case, p = self.case, self.particles
@@ -114,7 +127,7 @@ class Simulation:
         self.particles = self.manager.rebuild(self.particles)
         self.scheme.structure_changed()
         state = {"t": self.t, "step": self.step_count, "last_rate": self.last_rate,
-                 "probe_gid": self.probe_gid}
+                 "probe_gid": self.probe_gid, "energy0": self.energy0}
         return checkpoint.write_checkpoint(self.comm, self.outdir, self.particles, self.manager.boxes,
                                            state, self.meta)
 
@@ -122,6 +135,23 @@ class Simulation:
         p, n = self.particles, self.particles.n_owned
         hit = p.gid[:n] == self.probe_gid
         return self.comm.allreduce(float(p.P[:n][hit].sum()), op=MPI.SUM)
+
+    def energies(self) -> dict:
+        """Kinetic, elastic energy and plastic work [J/m] and the largest particle
+        speed [m/s], global. Collective."""
+        p, n = self.particles, self.particles.n_owned
+        mat = p.mat[:n]
+        out = diagnostics.totals(self.comm, p.m[:n], p.u[:n], p.rho[:n],
+                                 (p.S[:n], p.eps_p[:n], self.mu[mat], self.y0[mat]))
+        speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", p.u[:n], p.u[:n]), initial=0.0)))
+        out["max_speed"] = self.comm.allreduce(speed, op=MPI.MAX)
+        return out
+
+    def probe_row(self) -> list[float]:
+        """One row of probe.csv after the current step (see PROBE_COLUMNS). Collective."""
+        e = self.energies()
+        return [self.step_count, self.t, self.probe_pressure(), e["kinetic_energy"],
+                e["elastic_energy"], e["plastic_work"], e["max_speed"]]
 
     # -- checks ---------------------------------------------------------------
     def check_health(self) -> None:
@@ -189,11 +219,11 @@ class Simulation:
             self.writer.resume(self.t)
             if root:
                 io.truncate_csv(probe_path, "step", self.step_count)
-        probe = io.ProbeWriter(comm, probe_path, ["step", "time_s", "p_center_Pa"],
+        probe = io.ProbeWriter(comm, probe_path, PROBE_COLUMNS,
                                append=self.restarted, comment=io.to_json(self.meta))
         if not self.restarted:
             self.snapshot()
-            probe.write(0, 0.0, self.probe_pressure())
+            probe.write(*self.probe_row())
         targets = [t for t in self.output_times() if t > self.t]
         every = case.output.checkpoint_every
         start = last_print = wallclock.perf_counter()
@@ -206,7 +236,8 @@ class Simulation:
                 hit = remaining <= dt * (1.0 + 1e-6)
                 dt = remaining if hit else dt
                 info = self.advance(dt, target if hit else None)
-                probe.write(self.step_count, self.t, self.probe_pressure())
+                row = self.probe_row()
+                probe.write(*row)
                 if every and self.step_count % every == 0:
                     with event("SPH output"):
                         self.write_checkpoint()
@@ -215,8 +246,10 @@ class Simulation:
                     last_print = now
                     frac = (self.t - t_start) / (num.t_end - t_start)
                     eta = (now - start) * (1 - frac) / max(frac, 1e-300)
+                    energy = sum(row[3:6]) / max(self.energy0, 1e-300)
                     print(f"step {self.step_count:7d}  t {self.t:.4e} s  dt {dt:.3e} s  "
                           f"PPE its {info.ppe_iterations:3d}  free surface {info.n_free_surface:6d}  "
+                          f"E/E0 {energy:.4f}  v_max {row[6]:7.0f} m/s  "
                           f"wall {now - start:7.1f} s  ETA {eta:7.1f} s", flush=True)
             self.snapshot()
         probe.close()
@@ -225,8 +258,7 @@ class Simulation:
 
     def finish(self, wall: float, n_global: int) -> dict:
         """metrics.json from the last snapshot (rank 0 computes, all ranks return it)."""
-        p, n = self.particles, self.particles.n_owned
-        totals = diagnostics.totals(self.comm, p.m[:n], p.u[:n], p.rho[:n])  # collective
+        totals = self.energies()  # collective
         metrics = None
         if self.comm.rank == 0:
             metrics = diagnostics.measure_run(self.outdir)
@@ -234,6 +266,11 @@ class Simulation:
             probe = io.read_csv(self.outdir / "probe.csv")
             metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9
                                            if probe["time_s"][-1] >= 1e-6 else None)
+            if "kinetic_J_per_m" in probe:  # (probe files of older versions lack the energies)
+                energy = probe["kinetic_J_per_m"] + probe["elastic_J_per_m"] + probe["plastic_work_J_per_m"]
+                metrics.update(energy_end_over_start=float(energy[-1] / self.energy0),
+                               energy_max_over_start=float(energy.max() / self.energy0),
+                               max_speed_m_s=float(probe["max_speed_m_s"].max()))
             metrics.update(t_end_s=self.t, steps=self.step_count, n_particles=n_global,
                            ranks=self.comm.size, wall_s=wall,
                            ppe_iterations_mean=float(np.mean(self.ppe_iterations or [0])),

@@ -85,8 +85,13 @@ def test_short_run_writes_outputs(tmp_path):
     assert "step" in proc.stdout and "ETA" in proc.stdout
     metrics = json.loads((out / "metrics.json").read_text())
     for key in ("d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa", "t_end_s", "steps",
-                "n_particles", "ranks", "wall_s", "case"):
+                "n_particles", "ranks", "wall_s", "case", "energy_end_over_start", "max_speed_m_s"):
         assert key in metrics
+    # The energy of an impact can only fall; the fastest particle is the projectile (3.1 km/s) at most
+    # a few times over (jets), never the tens of km/s of a numerical kick.
+    assert metrics["energy_end_over_start"] <= metrics["energy_max_over_start"] <= 1.0 + 1e-9
+    assert 3000.0 <= metrics["max_speed_m_s"] < 4 * 3100.0
+    assert "E/E0" in proc.stdout and "v_max" in proc.stdout
     assert metrics["ranks"] == 2 and metrics["steps"] == 20
     assert len(list(out.glob("snap_*.h5"))) == 3 and len(list(out.glob("snap_*.vtu"))) == 3
     assert (out / "particles.xdmf").exists() and (out / "probe.csv").exists()

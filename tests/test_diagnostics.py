@@ -187,6 +187,19 @@ def test_totals_parallel_equals_serial(comm):
     assert "volume" not in dg.totals(comm, m[sl], u[sl])
 
 
+def test_elastic_energy_and_plastic_work():
+    # Pure shear S = (s, -s, 0) has S:S = 2 s^2 (S_zz = 0): energy V s^2 / (2 mu);
+    # S = (s, s, 0) has S_zz = -2 s, S:S = 6 s^2. Plastic work V Y0 eps_p.
+    s, mu, y0, rho, m = 1e8, 26e9, 3e8, 2700.0, 2.7e-5
+    vol = m / rho
+    S = np.array([[s, -s, 0.0], [s, s, 0.0]])
+    eps = np.array([0.0, 0.25])
+    out = dg.totals(None, [m, m], np.zeros((2, 2)), [rho, rho], (S, eps, np.full(2, mu), np.full(2, y0)))
+    assert out["elastic_energy"] == pytest.approx(vol * (2 * s**2 + 6 * s**2) / (4 * mu), rel=1e-14)
+    assert out["plastic_work"] == pytest.approx(vol * y0 * 0.25, rel=1e-14)
+    assert out["kinetic_energy"] == 0.0
+
+
 def test_plot_run(comm, mpi_tmp_path):
     pytest.importorskip("matplotlib")
     from sphpetsc import plot

@@ -96,7 +96,14 @@ def test_collision_conserves_momentum_and_mass_and_yield(comm, mpi_tmp_path):
     mom0 = global_sum(comm, (p.m[:n, None] * p.u[:n]).sum(0))
     mass0 = global_sum(comm, p.m[:n].sum())
     count0 = sim.manager.n_global
-    advance(sim, 60)
+    # Kinetic + elastic energy + plastic work falls in every step (measured: by
+    # >= 1.5e-5 E0 per step); with E21's own pair coefficient across the
+    # steel/aluminium contact it rose by up to 4.5e-6 E0 in a step.
+    energy = [sim.total_energy()]
+    for _ in range(60):
+        advance(sim, 1)
+        energy.append(sim.total_energy())
+    assert np.all(np.diff(energy) <= 1e-9 * energy[0]), np.diff(energy).max() / energy[0]
     p, n = sim.particles, sim.particles.n_owned
     mom = global_sum(comm, (p.m[:n, None] * p.u[:n]).sum(0))
     scale = global_sum(comm, (p.m[:n] * np.abs(p.u[:n]).sum(1)).sum())

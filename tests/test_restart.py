@@ -66,7 +66,9 @@ def test_restart_same_ranks_is_bitwise(comm, mpi_tmp_path):
     assert len(list_snapshots(part)) == len(list_snapshots(full)) == 3
     probe = read_csv(part / "probe.csv")
     assert np.array_equal(probe["step"], np.arange(STEPS + 1))
-    assert np.array_equal(probe["p_center_Pa"], read_csv(full / "probe.csv")["p_center_Pa"])
+    whole = read_csv(full / "probe.csv")
+    for column in ("p_center_Pa", "kinetic_J_per_m", "elastic_J_per_m", "plastic_work_J_per_m", "max_speed_m_s"):
+        assert np.array_equal(probe[column], whole[column]), column
 
 
 @pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="needs 2 ranks to change the rank count")
