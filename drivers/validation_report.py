@@ -6,8 +6,11 @@
 Per run: the benchmark lengths at the last snapshot (`sphpetsc measure`),
 the projectile-centre pressure at 1 us, the density drift (|rho/rho0 - 1|
 median and 99th percentile over all particles at the last snapshot), total
-momentum drift, and clumping: the smallest particle distance over dx and the
-share of particles whose nearest neighbour is closer than dx/2.
+momentum drift, clumping (the smallest particle distance over dx and the
+share of particles whose nearest neighbour is closer than dx/2), and the
+kinetic energy over the snapshots (largest and last, over the first: an
+impact can only lose it) with the particles faster than 5x the impact speed
+at the end (numerical kicks) and the largest speed.
 """
 from __future__ import annotations
 
@@ -36,6 +39,9 @@ def report(run: Path) -> dict:
     mom = (mass[:, None] * last["u"]).sum(0)
     d, _ = cKDTree(last["x"]).query(last["x"], k=2)
     nearest = d[:, 1] / dx
+    ke = [kinetic_energy(io.read_snapshot(f)[1], meta, dx) for f in snaps]
+    impact = max(float(np.hypot(*b["velocity"])) for b in meta["case"]["bodies"])
+    speed = np.hypot(last["u"][:, 0], last["u"][:, 1])
     probe = io.read_csv(run / "probe.csv")
     p1 = float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9 if probe["time_s"][-1] >= 1e-6 else None
     return {
@@ -48,7 +54,15 @@ def report(run: Path) -> dict:
         "momentum_drift_rel": (float(np.abs(mom - mom0).max() / np.abs(mom0).max()) if mom0 is not None else None),
         "min_distance_over_dx": float(nearest.min()), "share_nearest_below_half_dx": float(np.mean(nearest < 0.5)),
         "ignored_debris": m.get("n_target_debris"), "ignored_stray": m.get("n_projectile_stray"),
+        "ke_max_over_start": max(ke) / ke[0], "ke_end_over_start": ke[-1] / ke[0],
+        "n_faster_than_5x_impact": int(np.count_nonzero(speed > 5 * impact)), "max_speed_km_s": speed.max() / 1e3,
     }
+
+
+def kinetic_energy(fields: dict, meta: dict, dx: float) -> float:
+    """Kinetic energy [J/m] of a snapshot (particle mass rho0 dx^2, as in geometry.lattice)."""
+    rho0 = np.array([mat["rho0"] for mat in meta["case"]["materials"].values()])[fields["mat"]]
+    return float(0.5 * np.sum(rho0 * dx * dx * np.einsum("ij,ij->i", fields["u"], fields["u"])))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     cols = ["run", "n_particles", "ranks", "dt_s", "steps", "wall_s", "d_cra_cm", "L_exten_cm", "L_proj_cm",
             "p_center_1us_GPa", "density_dev_median", "density_dev_p99", "momentum_drift_rel",
-            "min_distance_over_dx", "share_nearest_below_half_dx"]
+            "min_distance_over_dx", "share_nearest_below_half_dx", "ke_max_over_start", "ke_end_over_start",
+            "n_faster_than_5x_impact", "max_speed_km_s"]
     print("| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for r in rows:
