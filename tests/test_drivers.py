@@ -1,0 +1,63 @@
+"""The study drivers run end to end on a small case under mpirun -n 2 and
+print what docs/BENCHMARKS.md and docs/METHOD.md quote from them."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from sph_setup import REPO, mpi_env
+
+COARSE = REPO / "cases" / "howell_ball_al_al_coarse.toml"
+SMALL = ["--set", "numerics.dx=5e-4", "--set", "output.times=[]"]
+pytestmark = pytest.mark.skip_in_parallel  # each test launches its own mpirun
+
+
+def driver(name: str, *args: str, nproc: int = 2) -> subprocess.CompletedProcess:
+    cmd = [shutil.which("mpirun"), "-n", str(nproc), "--oversubscribe", sys.executable,
+           str(REPO / "drivers" / name), *args]
+    proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=180,
+                          stdin=subprocess.DEVNULL, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return proc
+
+
+def test_bench_step_json(tmp_path):
+    out = json.loads(driver("bench_step.py", str(COARSE), "--advance", "3", "--steps", "4", "--json", *SMALL).stdout)
+    for key in ("phases", "ppe_s_per_step", "other_s_per_step", "particle_steps_per_s",
+                "peak_rss_mb_per_rank", "n_particles", "ranks"):
+        assert key in out
+    assert out["ranks"] == 2 and len(out["peak_rss_mb_per_rank"]) == 2
+    assert out["ppe_s_per_step"] == pytest.approx(out["phases"]["PPE setup"] + out["phases"]["PPE solve"])
+    assert out["other_s_per_step"] == pytest.approx(sum(out["phases"].values()) - out["ppe_s_per_step"])
+    assert all(v >= 0 for v in out["phases"].values()) and out["phases"]["PPE solve"] > 0
+    (tmp_path / "paper_1rank_1.json").write_text(json.dumps(out))
+    (tmp_path / "paper_2rank_1.json").write_text(json.dumps(out))
+    summary = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path)],
+                             capture_output=True, text=True, timeout=60)
+    assert summary.returncode == 0 and "c1. strong scaling 1.00x" in summary.stdout
+
+
+def test_solver_study_json(tmp_path):
+    sets = tmp_path / "sets.txt"
+    sets.write_text("-ksp_type cg -pc_type hypre  # the default\n-ksp_type cg -pc_type jacobi\n")
+    out = json.loads(driver("solver_study.py", str(COARSE), "--time", "5e-9", "--dt", "1e-9", "--json",
+                            "--options-file", str(sets), "--save", str(tmp_path), *SMALL).stdout)
+    names = [r["options"] for r in out["results"]]
+    assert names == ["-ksp_type cg -pc_type hypre", "-ksp_type cg -pc_type jacobi",
+                     "-ksp_type richardson -pc_type jacobi"]
+    for r in out["results"]:  # the same residual from the same guess
+        assert r["true_relative_residual"] <= 1.01e-8 and r["iterations"] > 0
+    assert out["speedup_default_vs_point"] == pytest.approx(out["results"][0]["speedup_vs_point"])
+    assert (tmp_path / "ppe_A.bin").stat().st_size > 0 and (tmp_path / "ppe_b.bin").stat().st_size > 0
+
+
+def test_kick_study_replays_both_forms():
+    # A low limit (just above the impact speed) makes the first jetting step the "kick".
+    proc = driver("kick_study.py", str(COARSE), "--dt", "1e-9", "--limit", "3200", "--until", "2e-7", *SMALL)
+    assert "replaying it" in proc.stdout
+    assert "consistent: kinetic energy change" in proc.stdout
+    assert "symmetric: kinetic energy change" in proc.stdout
