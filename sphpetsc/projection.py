@@ -7,7 +7,7 @@ Choices the method leaves open (see docs/METHOD.md):
   at x~) is below ``free_surface_threshold`` and that are not compressed get
   Dirichlet rows P = 0 (see :func:`free_surface`);
 - density after the step: rho~ corrected by the projection with the PPE's own
-  operator, rho^{n+1} = rho~ (1 + dt^2 L_E12(P)); interior particles return to
+  operator, rho^{n+1} = rho~ / (1 - dt^2 L_E12(P)); interior particles return to
   rho0 to the solver tolerance, so the next PPE sees only new compression;
   free-surface (P = 0) particles are set to rho0;
 - S_zz in the yield function: optional (``szz_in_yield``), off as in E5;
@@ -138,10 +138,13 @@ class ProjectionScheme:
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):
             u_hat = op.pressure_velocity(g1, p.P, rho1, m, dt, prm.pressure_gradient)  # E21
-            # Density after the step: rho~ plus the change the projection made,
-            # d rho = rho~ dt^2 div((1/rho~) grad P) with the E12 operator of the PPE;
+            # Density after the step: rho~ with the divergence the projection made,
+            # dt div(u^) = -dt^2 div((1/rho~) grad P) with the PPE's E12 operator, as
+            # rho = rho~ / (1 + dt div u^): rho0 exactly where the PPE row holds (to the
+            # solver tolerance) and positive for any compression (rho~ (1 - dt div u^)
+            # left rho0 (1 - delta^2) and went negative beyond delta = 1);
             # on the free surface (P = 0) the incompressible constraint rho = rho0.
-            rho[:n] = rho1[:n] * (1.0 + dt * dt * op.weighted_laplacian(g1, w, p.P, m))
+            rho[:n] = rho1[:n] / (1.0 - dt * dt * op.weighted_laplacian(g1, w, p.P, m))
             rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]
         u[:n] = u2[:n] + u_hat  # E22
         mgr.update_ghosts(p, ["u", "rho"])

@@ -155,10 +155,11 @@ class Simulation:
 
     # -- checks ---------------------------------------------------------------
     def check_health(self) -> None:
-        """Stop every rank in the same step on NaN/Inf or a particle outside the domain."""
+        """Stop every rank in the same step on NaN/Inf, a non-positive density or a
+        particle outside the domain."""
         p, n = self.particles, self.particles.n_owned
         bad = ~(np.isfinite(p.x[:n]).all(1) & np.isfinite(p.u[:n]).all(1) & np.isfinite(p.P[:n])
-                & np.isfinite(p.S[:n]).all(1) & np.isfinite(p.rho[:n]))
+                & np.isfinite(p.S[:n]).all(1) & np.isfinite(p.rho[:n]) & (p.rho[:n] > 0))
         dom = self.case.domain
         out = ~bad & ((p.x[:n] < dom.lower).any(1) | (p.x[:n] >= dom.upper).any(1))
         big = np.iinfo(np.int64).max
@@ -167,7 +168,8 @@ class Simulation:
         self.comm.Allreduce(local, worst, op=MPI.MIN)
         where = f"at step {self.step_count}, t = {self.t:.6e} s"
         if worst[0] != big:
-            raise SimulationError(f"NaN or Inf in the particle fields {where} (particle gid {worst[0]})")
+            raise SimulationError(f"NaN or Inf in the particle fields, or a non-positive density, {where} "
+                                  f"(particle gid {worst[0]})")
         if worst[1] != big:
             raise SimulationError(f"particle gid {worst[1]} left the domain "
                                   f"[{list(dom.lower)}, {list(dom.upper)}] {where}")

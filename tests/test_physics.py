@@ -157,6 +157,20 @@ def test_coarse_impact_runs_to_1us(comm, mpi_tmp_path):
     assert all(np.isfinite(p.x[:n]).all() for _ in [0])
 
 
+def test_density_is_rho0_after_every_step(comm, mpi_tmp_path):
+    # Where the PPE row holds, rho~ / (1 - dt^2 L(P)) = rho0 to the solver
+    # tolerance; on the free surface rho = rho0 exactly (measured: 1.6e-12 at
+    # most over the first 300 steps of the impact; the earlier product form
+    # rho~ (1 + dt^2 L(P)) left rho0 (1 - delta^2), 3.6e-3 after a 6 % compression).
+    sim = make_sim(comm, mpi_tmp_path, _impact_case(mpi_tmp_path, 1e-6), dt=5e-10, t_end=1e-6, dx=5e-4)
+    worst = 0.0
+    for _ in range(300):
+        advance(sim, 1)
+        p, n = sim.particles, sim.particles.n_owned
+        worst = max(worst, float(np.abs(p.rho[:n] / p.rho0[:n] - 1.0).max(initial=0.0)))
+    assert comm.allreduce(worst, op=MPI.MAX) < 1e-9
+
+
 def _gathered(comm, sim):
     from sphpetsc.io import gather_fields
 
@@ -199,7 +213,7 @@ def test_case_file_smoke(comm, mpi_tmp_path, path):
     assert comm.allreduce(sim.particles.n_owned, op=MPI.SUM) == sim.manager.n_global
 
 
-@pytest.mark.parametrize("kind", ["nan", "escape"])
+@pytest.mark.parametrize("kind", ["nan", "density", "escape"])
 def test_health_check_stops_every_rank_naming_the_particle(comm, mpi_tmp_path, kind):
     from sphpetsc.errors import SimulationError
 
@@ -210,9 +224,11 @@ def test_health_check_stops_every_rank_naming_the_particle(comm, mpi_tmp_path, k
     mine = np.flatnonzero(p.gid[:n] == victim)  # only the owner breaks it
     if kind == "nan":
         p.u[mine, 0] = np.nan
+    elif kind == "density":
+        p.rho[mine] = -1.0
     else:
         p.x[mine, 1] = 10.0  # metres: outside the default domain
     with pytest.raises(SimulationError, match=f"gid {victim}") as info:
         sim.check_health()
-    assert ("NaN" in str(info.value)) == (kind == "nan")
+    assert ("NaN" in str(info.value)) == (kind in ("nan", "density"))
     assert "step 2" in str(info.value)
