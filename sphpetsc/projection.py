@@ -14,7 +14,10 @@ Choices the method leaves open (see docs/METHOD.md):
 - the pair coefficient of E21: the PPE's density average 4 / (rho_a + rho_b)^2
   (``pressure_gradient = "consistent"``, the default) or E21's
   1/rho_a^2 + 1/rho_b^2 (``"symmetric"``); equal for equal densities;
-- h_ab = (h_a + h_b) / 2, h_a = h0_a (rho0_a / rho_a)^(1/dim) (E13).
+- h_ab = (h_a + h_b) / 2, h_a = h0_a (rho0_a / rho_a)^(1/dim) (E13);
+- projection relaxation: the PPE removes the share ``relaxation`` (default 0.5)
+  of the density error per step (E20's right-hand side times it); 1 is E20 as
+  written, which let a local overshoot grow step by step into a kick.
 """
 from __future__ import annotations
 
@@ -39,6 +42,7 @@ class StepParams:
     szz_in_yield: bool
     dim: int
     pressure_gradient: str = "consistent"  # the form of E21 (operators.pressure_velocity)
+    relaxation: float = 0.5  # share of the density error E20 removes per step (config default)
 
 
 @dataclass
@@ -133,7 +137,7 @@ class ProjectionScheme:
         with event("PPE assemble"):
             w = op.laplacian_weights(g1, m, rho1)  # E12 with rho~ in the weights
         rho0 = p.rho0[:n]
-        rhs = m[:n] * (rho1[:n] - rho0) / (rho0 * dt * dt)  # E20, row a times -m_a
+        rhs = prm.relaxation * m[:n] * (rho1[:n] - rho0) / (rho0 * dt * dt)  # E20, row a times -m_a
         p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n])
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):

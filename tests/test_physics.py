@@ -162,13 +162,34 @@ def test_density_is_rho0_after_every_step(comm, mpi_tmp_path):
     # tolerance; on the free surface rho = rho0 exactly (measured: 1.6e-12 at
     # most over the first 300 steps of the impact; the earlier product form
     # rho~ (1 + dt^2 L(P)) left rho0 (1 - delta^2), 3.6e-3 after a 6 % compression).
-    sim = make_sim(comm, mpi_tmp_path, _impact_case(mpi_tmp_path, 1e-6), dt=5e-10, t_end=1e-6, dx=5e-4)
+    sim = make_sim(comm, mpi_tmp_path, _impact_case(mpi_tmp_path, 1e-6), dt=5e-10, t_end=1e-6, dx=5e-4,
+                   projection_relaxation=1.0)
     worst = 0.0
     for _ in range(300):
         advance(sim, 1)
         p, n = sim.particles, sim.particles.n_owned
         worst = max(worst, float(np.abs(p.rho[:n] / p.rho0[:n] - 1.0).max(initial=0.0)))
     assert comm.allreduce(worst, op=MPI.MAX) < 1e-9
+
+
+def test_relaxed_projection_removes_the_density_error_geometrically(comm, mpi_tmp_path):
+    # With relaxation a the PPE removes the share a of the density error of a
+    # step, the rest is carried to the next one: the density of a projected
+    # particle is rho0 + (1 - a) (rho~ - rho0), and no error builds up.
+    bodies = _impact_case(mpi_tmp_path, 1e-6)
+    for relax in (0.5, 1.0):
+        sim = make_sim(comm, mpi_tmp_path / str(relax), bodies, dt=5e-10, dx=5e-4, projection_relaxation=relax)
+        worst = 0.0
+        for _ in range(100):
+            p, n = sim.particles, sim.particles.n_owned
+            advance(sim, 1)
+            worst = max(worst, float(np.abs(p.rho[:n] / p.rho0[:n] - 1.0).max(initial=0.0)))
+        worst = comm.allreduce(worst, op=MPI.MAX)
+        if relax == 1.0:
+            assert worst < 1e-9
+        else:
+            assert 1e-5 < worst < 2e-2  # measured: see the printout
+        print(f"relaxation {relax}: largest |rho/rho0 - 1| over 100 steps {worst:.2e}")
 
 
 def _gathered(comm, sim):
