@@ -21,15 +21,6 @@ import sys
 import numpy as np
 
 
-def owned_copy(p) -> dict[str, np.ndarray]:
-    return {k: v[: p.n_owned].copy() for k, v in p.arrays.items()}
-
-
-def kinetic(comm, p) -> float:
-    n = p.n_owned
-    return comm.allreduce(float(0.5 * np.sum(p.m[:n] * np.einsum("ij,ij->i", p.u[:n], p.u[:n]))))
-
-
 def count_fast(comm, p, limit: float) -> int:
     return comm.allreduce(int(np.count_nonzero(np.hypot(p.u[: p.n_owned, 0], p.u[: p.n_owned, 1]) > limit)))
 
@@ -50,7 +41,6 @@ def main(argv: list[str] | None = None) -> int:
     from mpi4py import MPI
 
     from sphpetsc.operators import PRESSURE_GRADIENTS
-    from sphpetsc.particles import Particles
     from sphpetsc.simulation import study_simulation
 
     comm = MPI.COMM_WORLD
@@ -58,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     sim = study_simulation(comm, args.case, sets, "kick_")
     root = comm.rank == 0
     while sim.t < args.until:
-        before, fast = owned_copy(sim.particles), count_fast(comm, sim.particles, args.limit)
+        before, fast = sim.particles.owned_copy(), count_fast(comm, sim.particles, args.limit)
         sim.advance(args.dt)
         if count_fast(comm, sim.particles, args.limit) > fast:
             break
@@ -68,24 +58,22 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     t_kick = sim.t - args.dt
     if args.state:
-        parts = comm.gather(before)
+        parts = comm.gather(before.arrays)
         if root:
-            state = {k: np.concatenate([d[k] for d in parts]) for k in before}
+            state = {k: np.concatenate([d[k] for d in parts]) for k in before.arrays}
             with open(args.state, "wb") as f:
                 pickle.dump({"arrays": state, "t": t_kick, "dt": args.dt, "case": args.case, "sets": sets}, f)
     if root:
         print(f"step from t = {t_kick:.4e} s made a particle faster than {args.limit:g} m/s; replaying it")
     for form in PRESSURE_GRADIENTS:
         replay = study_simulation(comm, args.case, [*sets, f"numerics.pressure_gradient={form}"], "kick_")
-        n = len(before["x"])
-        replay.particles = replay.manager.rebuild(Particles({k: v.copy() for k, v in before.items()}, n))
-        replay.scheme.structure_changed()
-        ke0 = kinetic(comm, replay.particles)
+        replay.relayout(before.owned_copy())
+        ke0 = replay.energies()["kinetic_energy"]
         replay.scheme.step(replay.particles, args.dt)
         p = replay.particles
         speed = np.hypot(p.u[: p.n_owned, 0], p.u[: p.n_owned, 1])
         top = np.sort(np.concatenate(comm.allgather(np.sort(speed)[-3:])))[-3:]
-        dke = kinetic(comm, p) - ke0
+        dke = replay.energies()["kinetic_energy"] - ke0
         if root:
             print(f"{form:>10}: kinetic energy change {dke:+.3e} J/m of {ke0:.4e}; fastest {np.round(top[::-1])} m/s")
     return 0

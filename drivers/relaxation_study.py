@@ -33,7 +33,6 @@ def main(argv: list[str] | None = None) -> int:
     init_petsc(petsc_args)
     from mpi4py import MPI
 
-    from sphpetsc.particles import Particles
     from sphpetsc.simulation import study_simulation
 
     comm = MPI.COMM_WORLD
@@ -42,18 +41,17 @@ def main(argv: list[str] | None = None) -> int:
     e0 = sim.energy0
     for _ in range(args.advance):
         sim.advance(args.dt)
-    p = sim.particles
-    state = {k: v[: p.n_owned].copy() for k, v in p.arrays.items()}
+    state = sim.particles.owned_copy()
     for relax in args.relaxations:
         run = study_simulation(comm, args.case, [*sets, f"numerics.projection_relaxation={relax!r}"], "relax_")
-        run.particles = run.manager.rebuild(Particles({k: v.copy() for k, v in state.items()}, len(state["x"])))
-        run.scheme.structure_changed()
+        run.relayout(state.owned_copy())
         run.t, run.step_count = sim.t, sim.step_count
         energy, fastest = [run.total_energy() / e0], 0.0
         for _ in range(args.steps):
             run.advance(args.dt)
-            energy.append(run.total_energy() / e0)
-            fastest = max(fastest, run.energies()["max_speed"])
+            e = run.energies()
+            energy.append(e["total_energy"] / e0)
+            fastest = max(fastest, e["max_speed"])
         if comm.rank == 0:
             e = np.array(energy)
             print(f"relaxation {relax:g}: E/E0 {e[0]:.4f} -> {e[-1]:.4f} (max {e.max():.4f}), largest rise in a step "

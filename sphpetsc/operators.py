@@ -9,6 +9,8 @@ it multiplies two 1-D arrays. Results are valid for owned particles only.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from . import kernel
@@ -45,8 +47,7 @@ class PairGeometry:
     def moved(self, du: list[np.ndarray], dt: float) -> PairGeometry:
         """The geometry after every particle moved by dt u [m] (u [m/s]), the
         smoothing lengths unchanged; ``du`` = :meth:`differences` of u."""
-        g = object.__new__(PairGeometry)
-        g.pairs, g.dim, g.i, g.j, g.n, g.hij = self.pairs, self.dim, self.i, self.j, self.n, self.hij
+        g = copy.copy(self)  # shares the pairs and h_ab
         g._place(self.rx + dt * du[0], self.ry + dt * du[1])
         return g
 

@@ -67,3 +67,7 @@ class Particles:
     def owned(self, name: str) -> np.ndarray:
         """View of the owned part of a field."""
         return self.arrays[name][: self.n_owned]
+
+    def owned_copy(self) -> "Particles":
+        """A copy of the owned particles (no ghosts), e.g. a state to restart from."""
+        return Particles({k: v[: self.n_owned].copy() for k, v in self.arrays.items()}, self.n_owned)

@@ -98,8 +98,7 @@ class Simulation:
 
     def total_energy(self) -> float:
         """Kinetic + elastic energy + plastic work [J/m]. Collective."""
-        e = self.energies()
-        return e["kinetic_energy"] + e["elastic_energy"] + e["plastic_work"]
+        return self.energies()["total_energy"]
 
     def _probe_gid(self) -> int:
         case, p = self.case, self.particles
@@ -125,8 +124,7 @@ class Simulation:
 
     def write_checkpoint(self) -> Path:
         """Rebuild the layout (so a restart rebuilds the same one), then checkpoint."""
-        self.particles = self.manager.rebuild(self.particles)
-        self.scheme.structure_changed()
+        self.relayout(self.particles)
         state = {"t": self.t, "step": self.step_count, "last_rate": self.last_rate,
                  "probe_gid": self.probe_gid, "energy0": self.energy0}
         return checkpoint.write_checkpoint(self.comm, self.outdir, self.particles, self.manager.boxes,
@@ -138,14 +136,15 @@ class Simulation:
         return self.comm.allreduce(float(p.P[:n][hit].sum()), op=MPI.SUM)
 
     def energies(self) -> dict:
-        """Kinetic, elastic energy and plastic work [J/m] and the largest particle
-        speed [m/s], global. Collective."""
+        """Kinetic, elastic energy, plastic work and their total [J/m] and the
+        largest particle speed [m/s], global. Collective."""
         p, n = self.particles, self.particles.n_owned
         mat = p.mat[:n]
         out = diagnostics.totals(self.comm, p.m[:n], p.u[:n], p.rho[:n],
                                  (p.S[:n], p.eps_p[:n], self.mu[mat], self.y0[mat]))
         speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", p.u[:n], p.u[:n]), initial=0.0)))
         out["max_speed"] = self.comm.allreduce(speed, op=MPI.MAX)
+        out["total_energy"] = out["kinetic_energy"] + out["elastic_energy"] + out["plastic_work"]
         return out
 
     def probe_row(self) -> list[float]:
@@ -187,12 +186,17 @@ class Simulation:
         return adaptive_dt(self.comm, p.h[:n], p.u[:n], c_shear, self.y0[mat], self.last_rate,
                            num.cfl, num.dt_max or num.dt * 1e3)
 
+    def relayout(self, particles: Particles) -> None:
+        """Make ``particles`` (owned first; ghosts are rebuilt) the run's state:
+        decomposition, ghosts, pair list and PPE pattern. Collective."""
+        self.particles = self.manager.rebuild(particles)
+        self.scheme.structure_changed()
+
     def advance(self, dt: float, t_new: float | None = None) -> StepInfo:
         """One step of ``dt`` [s] (rebuilding the layout first if needed), then the
         health check; ``t_new`` sets the new time exactly (an output time). Collective."""
         if self.manager.needs_rebuild(self.particles):
-            self.particles = self.manager.rebuild(self.particles)
-            self.scheme.structure_changed()
+            self.relayout(self.particles)
         info = self.scheme.step(self.particles, dt)
         self.t = self.t + dt if t_new is None else t_new
         self.step_count += 1
