@@ -71,3 +71,12 @@ def test_relaxation_study_continues_one_state():
     # Both continue from the same state: the same starting energy.
     starts = {l.split("E/E0 ")[1].split(" ")[0] for l in lines}
     assert len(starts) == 1
+
+
+def test_bench_operators_prints_every_operator():
+    proc = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_operators.py"), "--side", "20",
+                           "--repeat", "1"], env=mpi_env(), capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    for name in ("pair geometry", "velocity gradient", "stress divergence", "continuity", "pressure velocity",
+                 "PPE assembly"):
+        assert name in proc.stdout

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Time of each pair operator on a jittered square lattice (one process).
+
+    python drivers/bench_operators.py [--side 134] [--repeat 10]
+
+134 x 134 particles at dx = 0.1 mm (the paper case's size, ~316k pairs with
+the default skin). Prints milliseconds per call of the pair geometry, every
+operator of a step and the PPE assembly.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--side", type=int, default=134)
+    ap.add_argument("--repeat", type=int, default=10)
+    args = ap.parse_args(argv)
+    from sphpetsc.petsc_setup import init_petsc
+
+    init_petsc([])
+    from mpi4py import MPI
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from sph_setup import distribute, lattice_block
+
+    from sphpetsc import operators as op
+    from sphpetsc.ppe import PressureSolver
+
+    dx = 1e-4
+    mgr, p = distribute(MPI.COMM_SELF, lattice_block(args.side, dx, jitter=0.05), 0.5 * dx)
+    rng = np.random.default_rng(0)
+    p.u[:] = rng.normal(0.0, 10.0, p.u.shape)
+    p.rho[:] = p.rho0 * (1.0 + 1e-3 * rng.random(len(p.rho)))
+    p.S[:] = rng.normal(0.0, 1e8, p.S.shape)
+    vol = p.m / p.rho
+    print(f"{p.n_owned} particles, {len(mgr.pairs)} pairs")
+
+    def timed(name, f):
+        f()
+        t = time.perf_counter()
+        for _ in range(args.repeat):
+            out = f()
+        print(f"{name:24s} {1e3 * (time.perf_counter() - t) / args.repeat:8.2f} ms")
+        return out
+
+    g = timed("pair geometry", lambda: op.PairGeometry(mgr.pairs, p.x, p.h))
+    timed("velocity gradient", lambda: op.velocity_gradient(g, p.u, vol))
+    timed("stress divergence", lambda: op.stress_divergence(g, p.S, p.rho, p.m))
+    timed("continuity", lambda: op.continuity(g, p.u, p.rho, vol))
+    timed("position divergence", lambda: op.position_divergence(g, vol))
+    w = timed("laplacian weights", lambda: op.laplacian_weights(g, p.m, p.rho))
+    timed("pressure velocity", lambda: op.pressure_velocity(g, p.P, p.rho, p.m, 1e-9))
+    timed("weighted laplacian", lambda: op.weighted_laplacian(g, w, p.P, p.m))
+    ppe = PressureSolver(MPI.COMM_SELF)
+    timed("PPE pattern", lambda: ppe.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global))
+    fixed = np.zeros(p.n_total, bool)
+    fixed[::50] = True
+    rhs = rng.random(p.n_owned)
+    timed("PPE assembly", lambda: ppe._assemble(w, fixed, rhs, np.zeros(p.n_owned)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
