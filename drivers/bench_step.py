@@ -37,9 +37,13 @@ def event_times(PETSc, comm) -> dict[str, float]:
 
     from sphpetsc.profiling import event
 
+    import numpy as np
+
     names = sorted({e for events in PHASES.values() for e in events})
-    local = [event(name).getPerfInfo()["time"] for name in names]
-    return dict(zip(names, comm.allreduce(local, op=MPI.MAX) if comm.size > 1 else local))
+    local = np.array([event(name).getPerfInfo()["time"] for name in names])
+    worst = np.empty_like(local)
+    comm.Allreduce(local, worst, op=MPI.MAX)  # per event (allreduce of a list would compare whole lists)
+    return dict(zip(names, worst.tolist()))
 
 
 def main(argv: list[str] | None = None) -> int:
