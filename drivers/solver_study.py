@@ -3,6 +3,7 @@
 
     mpirun -n 2 python drivers/solver_study.py cases/howell_ball_al_al.toml --time 1e-6 [--dt 1e-9]
         [--options-file sets.txt] [--json] [--save DIR]
+    mpirun -n 2 python drivers/solver_study.py --load DIR [--options-file sets.txt] [--json]
 
 Advances the case to ``--time`` (default 1 us), keeps that step's pressure
 Poisson system (matrix and right-hand side; written as PETSc binary to
@@ -10,7 +11,9 @@ Poisson system (matrix and right-hand side; written as PETSc binary to
 (one per line of ``--options-file``, or the built-in list), all from a zero
 initial guess to the same relative residual ||b - A x|| / ||b|| <= --rtol in
 the unpreconditioned norm. Prints iterations, set-up and solve time, the true
-final residual and the speed-up over the paper's point iteration.
+final residual and the speed-up over the paper's point iteration. ``--load DIR``
+solves a system kept by ``--save DIR`` instead of advancing a case (seconds
+instead of minutes, for trying option sets).
 """
 from __future__ import annotations
 
@@ -55,6 +58,30 @@ def frozen_system(args, petsc_args):
         sim.advance(dt)
     solver = sim.scheme.ppe
     return PETSc, comm, solver.mat, solver.b, sim.manager.n_global
+
+
+def saved_system(directory: Path, petsc_args):
+    """(PETSc, comm, A, b, n_rows) of a system written by --save."""
+    from sphpetsc.petsc_setup import init_petsc
+
+    PETSc = init_petsc(petsc_args)
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    objs = []
+    for name, kind in (("ppe_A.bin", PETSc.Mat), ("ppe_b.bin", PETSc.Vec)):
+        path = directory / name
+        if not path.is_file():
+            raise SystemExit(f"solver_study: --load {directory}: no {name} (write it with --save)")
+        viewer = PETSc.Viewer().createBinary(str(path), "r", comm=comm)
+        obj = kind().create(comm=comm)
+        if kind is PETSc.Mat:
+            obj.setType(PETSc.Mat.Type.AIJ)
+        obj.load(viewer)
+        viewer.destroy()
+        objs.append(obj)
+    A, b = objs
+    return PETSc, comm, A, b, A.getSize()[0]
 
 
 def clear_prefix(PETSc, prefix: str) -> None:
@@ -117,6 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rtol", type=float, default=1e-8)
     ap.add_argument("--max-it", type=int, default=1000000)
     ap.add_argument("--save", type=Path, help="directory for ppe_A.bin and ppe_b.bin")
+    ap.add_argument("--load", type=Path, help="solve the system a --save wrote there (no case run)")
     ap.add_argument("--json", action="store_true")
     args, petsc_args = ap.parse_known_args(argv)
     sets = BUILTIN
@@ -125,7 +153,10 @@ def main(argv: list[str] | None = None) -> int:
         sets = [l for l in lines if l]
         if POINT not in sets:
             sets.append(POINT)
-    PETSc, comm, A, b, n = frozen_system(args, petsc_args)
+    if args.load:
+        PETSc, comm, A, b, n = saved_system(args.load, petsc_args)
+    else:
+        PETSc, comm, A, b, n = frozen_system(args, petsc_args)
     if args.save:
         if comm.rank == 0:
             args.save.mkdir(parents=True, exist_ok=True)
@@ -145,13 +176,14 @@ def main(argv: list[str] | None = None) -> int:
     point = next(r for r in results if r["options"] == POINT)
     for r in results:
         r["speedup_vs_point"] = point["total_s"] / r["total_s"] if r["total_s"] > 0 else float("nan")
-    out = {"case": args.case, "time_s": args.time, "n_rows": n, "ranks": comm.size, "rtol": args.rtol,
+    source = f"the system saved in {args.load}" if args.load else f"{args.case} at t = {args.time:g} s"
+    out = {"case": str(args.load) if args.load else args.case, "time_s": None if args.load else args.time, "n_rows": n, "ranks": comm.size, "rtol": args.rtol,
            "results": results, "speedup_default_vs_point": results[0]["speedup_vs_point"]}
     if comm.rank == 0:
         if args.json:
             print(json.dumps(out, indent=2))
         else:
-            print(f"PPE of {args.case} at t = {args.time:g} s: {n} rows, {comm.size} rank(s), "
+            print(f"PPE of {source}: {n} rows, {comm.size} rank(s), "
                   f"relative residual {args.rtol:g}, zero initial guess")
             print(f"{'options':<92} {'its':>7} {'setup s':>8} {'solve s':>8} {'true res':>9} {'speed-up':>8}")
             for r in results:

@@ -53,6 +53,13 @@ def test_solver_study_json(tmp_path):
         assert r["true_relative_residual"] <= 1.01e-8 and r["iterations"] > 0
     assert out["speedup_default_vs_point"] == pytest.approx(out["results"][0]["speedup_vs_point"])
     assert (tmp_path / "ppe_A.bin").stat().st_size > 0 and (tmp_path / "ppe_b.bin").stat().st_size > 0
+    # The saved system, loaded on one rank, is the same system: same iterations per set.
+    again = json.loads(driver("solver_study.py", "--load", str(tmp_path), "--json", "--options-file", str(sets),
+                              nproc=1).stdout)
+    assert again["n_rows"] == out["n_rows"] and again["ranks"] == 1
+    for a, b in zip(again["results"], out["results"]):
+        assert a["options"] == b["options"] and a["true_relative_residual"] <= 1.01e-8
+    assert again["results"][1]["iterations"] == out["results"][1]["iterations"]  # CG + Jacobi: rank-independent
 
 
 def test_kick_study_replays_both_forms():
