@@ -6,7 +6,8 @@
 The case is first advanced ``--advance`` steps past first contact (so the PPE
 is a real impact system, default 100), then ``--steps`` steps are timed.
 Phases are the PETSc.Log events of sphpetsc/profiling.py (``-log_view`` shows
-the same events). Times are the maximum over ranks, in seconds per step.
+the same events). Times are the maximum over ranks, in seconds per step; the
+JSON also has each rank's own phases, owned particles and pairs (``per_rank``).
 """
 from __future__ import annotations
 
@@ -31,19 +32,30 @@ PHASES = {
 }
 
 
-def event_times(PETSc, comm) -> dict[str, float]:
-    """Wall time [s] so far of every event of PHASES, max over ranks."""
-    from mpi4py import MPI
-
+def event_times() -> dict[str, float]:
+    """This rank's wall time [s] so far of every event of PHASES."""
     from sphpetsc.profiling import event
+
+    names = sorted({e for events in PHASES.values() for e in events})
+    return {name: event(name).getPerfInfo()["time"] for name in names}
+
+
+def per_step(before: dict[str, float], after: dict[str, float], steps: int) -> dict[str, float]:
+    """Seconds per step of every phase between two :func:`event_times`."""
+    return {name: sum(after[e] - before[e] for e in events) / steps for name, events in PHASES.items()}
+
+
+def rank_max(comm, phases: dict[str, float]) -> dict[str, float]:
+    """The per-phase maximum over ranks (an elementwise Allreduce: an
+    allreduce of a Python list would compare whole lists)."""
+    from mpi4py import MPI
 
     import numpy as np
 
-    names = sorted({e for events in PHASES.values() for e in events})
-    local = np.array([event(name).getPerfInfo()["time"] for name in names])
+    local = np.array(list(phases.values()))
     worst = np.empty_like(local)
-    comm.Allreduce(local, worst, op=MPI.MAX)  # per event (allreduce of a list would compare whole lists)
-    return dict(zip(names, worst.tolist()))
+    comm.Allreduce(local, worst, op=MPI.MAX)
+    return dict(zip(phases, worst.tolist()))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,16 +86,17 @@ def main(argv: list[str] | None = None) -> int:
             sim.advance(dt)
 
     run(args.advance)
-    before = event_times(PETSc, comm)
+    before = event_times()
     comm.Barrier()
     start = time.perf_counter()
     run(args.steps)
     sim.snapshot()  # one output, so the output phase is measured (per step: / steps)
     comm.Barrier()
     wall = time.perf_counter() - start
-    after = event_times(PETSc, comm)
-    phases = {name: sum(after[e] - before[e] for e in events) / args.steps
-              for name, events in PHASES.items()}
+    local = per_step(before, event_times(), args.steps)
+    phases = rank_max(comm, local)
+    # Load balance: each rank's own phases, owned particles and pairs.
+    per_rank = comm.gather({"phases": local, "n_owned": sim.particles.n_owned, "pairs": len(sim.manager.pairs)})
     ppe_s = phases["PPE setup"] + phases["PPE solve"]
     rss = comm.gather(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
     n = sim.manager.n_global
@@ -91,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
               "other_s_per_step": sum(phases.values()) - ppe_s,
               "wall_s_per_step": wall / args.steps, "particle_steps_per_s": n * args.steps / wall,
               "peak_rss_mb_per_rank": rss, "n_particles": n, "ranks": comm.size,
-              "steps": args.steps, "dt_s": dt, "ppe_options": {
+              "steps": args.steps, "dt_s": dt, "per_rank": per_rank, "ppe_options": {
                   k: v for k, v in PETSc.Options().getAll().items() if k.startswith("ppe_")}}
     if comm.rank == 0:
         if args.json:

@@ -34,6 +34,10 @@ def test_bench_step_json(tmp_path):
     assert out["ppe_s_per_step"] == pytest.approx(out["phases"]["PPE setup"] + out["phases"]["PPE solve"])
     assert out["other_s_per_step"] == pytest.approx(sum(out["phases"].values()) - out["ppe_s_per_step"])
     assert all(v >= 0 for v in out["phases"].values()) and out["phases"]["PPE solve"] > 0
+    ranks = out["per_rank"]
+    assert len(ranks) == 2 and sum(r["n_owned"] for r in ranks) == out["n_particles"]
+    for name, worst in out["phases"].items():  # the table is the per-phase maximum
+        assert worst == pytest.approx(max(r["phases"][name] for r in ranks))
     (tmp_path / "paper_1rank_1.json").write_text(json.dumps(out))
     (tmp_path / "paper_2rank_1.json").write_text(json.dumps(out))
     summary = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path)],
