@@ -76,7 +76,7 @@ def test_case_files_load(stem):
     assert case.numerics.t_end == 8e-6 and case.numerics.h_over_dx == 1.5
     assert dict(case.petsc) == {"ppe_ksp_type": "cg", "ppe_pc_type": "hypre", "ppe_ksp_rtol": "1e-08"}
     if "coarse" in stem:
-        assert case.numerics.dx == 2.5e-4 and case.numerics.dt == 5e-10
+        assert case.numerics.dx == 2.5e-4 and case.numerics.dt == 2.5e-10
         assert case.output.every == 0.5e-6 and case.output.times == ()
     else:
         assert case.numerics.dx == 1e-4 and case.numerics.dt == 1e-10
