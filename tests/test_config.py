@@ -189,7 +189,7 @@ def test_overrides_apply():
     assert dict(case.petsc)["ppe_ksp_rtol"] == "1e-10" and dict(case.petsc)["ppe_ksp_monitor"] == ""
     assert case.name == "other" and case.output.directory == "runs/other"
     # the file itself is unchanged
-    assert load_case(path).numerics.dt == 5e-10
+    assert load_case(path).numerics.dt == 2.5e-10
 
 
 def test_overrides_do_not_mutate_input():
