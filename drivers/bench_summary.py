@@ -55,6 +55,11 @@ def main(argv: list[str]) -> int:
     print(f"b. other {median(p2, 'other_s_per_step') * 1e3:.1f} vs PPE {median(p2, 'ppe_s_per_step') * 1e3:.1f} "
           f"ms/step on 2 ranks: {'met' if median(p2, 'other_s_per_step') <= median(p2, 'ppe_s_per_step') else 'not met'}")
     print(f"c1. strong scaling {one / two:.2f}x (target 1.8x)")
+    both = load(out, "concurrent_1rank")
+    if both:
+        shared = median(both, "wall_s_per_step")
+        print(f"   two 1-rank runs at once: {shared * 1e3:.1f} ms/step each against {one * 1e3:.1f} alone "
+              f"({100 * (shared / one - 1):+.0f} %): perfect scaling on this machine would be {2 * one / shared:.2f}x")
     if runs["double, 2 ranks"]:
         d = median(runs["double, 2 ranks"], "wall_s_per_step")
         print(f"c2. 2 ranks on 2N {d * 1e3:.1f} vs 1 rank on N {one * 1e3:.1f} ms/step: {100 * (d / one - 1):+.0f} % "

@@ -40,9 +40,11 @@ def test_bench_step_json(tmp_path):
         assert worst == pytest.approx(max(r["phases"][name] for r in ranks))
     (tmp_path / "paper_1rank_1.json").write_text(json.dumps(out))
     (tmp_path / "paper_2rank_1.json").write_text(json.dumps(out))
+    (tmp_path / "concurrent_1rank_1a.json").write_text(json.dumps(out))
     summary = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path)],
                              capture_output=True, text=True, timeout=60)
     assert summary.returncode == 0 and "c1. strong scaling 1.00x" in summary.stdout
+    assert "perfect scaling on this machine would be 2.00x" in summary.stdout
 
 
 def test_solver_study_json(tmp_path):
