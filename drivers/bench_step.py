@@ -81,15 +81,19 @@ def main(argv: list[str] | None = None) -> int:
     sim = study_simulation(comm, args.case, sets, "bench_")
     case, dt = sim.case, sim.case.numerics.dt
 
-    def run(steps: int) -> None:
+    def run(steps: int) -> int:
+        """Advance ``steps`` steps; their PPE iterations in all."""
+        its = 0
         for _ in range(steps):
             sim.advance(dt)
+            its += sim.scheme.ppe.iterations
+        return its
 
     run(args.advance)
     before = event_times()
     comm.Barrier()
     start = time.perf_counter()
-    run(args.steps)
+    iterations = run(args.steps)
     sim.snapshot()  # one output, so the output phase is measured (per step: / steps)
     comm.Barrier()
     wall = time.perf_counter() - start
@@ -104,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
               "other_s_per_step": sum(phases.values()) - ppe_s,
               "wall_s_per_step": wall / args.steps, "particle_steps_per_s": n * args.steps / wall,
               "peak_rss_mb_per_rank": rss, "n_particles": n, "ranks": comm.size,
-              "steps": args.steps, "dt_s": dt, "per_rank": per_rank, "ppe_options": {
+              "steps": args.steps, "dt_s": dt, "ppe_iterations_per_step": iterations / args.steps, "per_rank": per_rank, "ppe_options": {
                   k: v for k, v in PETSc.Options().getAll().items() if k.startswith("ppe_")}}
     if comm.rank == 0:
         if args.json:
@@ -118,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name:<20} {sec:10.5f} {100 * sec / total:6.1f}%")
             print(f"{'sum of phases':<20} {total:10.5f}")
             print(f"{'wall per step':<20} {wall / args.steps:10.5f}")
-            print(f"PPE (setup + solve) {ppe_s:.5f} s/step, everything else {result['other_s_per_step']:.5f} s/step")
+            print(f"PPE (setup + solve) {ppe_s:.5f} s/step ({result['ppe_iterations_per_step']:.1f} iterations), "
+                  f"everything else {result['other_s_per_step']:.5f} s/step")
             print(f"particle-steps per second {result['particle_steps_per_s']:.3g}; "
                   f"peak RSS per rank (MB) {', '.join(f'{r:.0f}' for r in rss)}")
     return 0

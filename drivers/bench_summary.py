@@ -30,6 +30,9 @@ def phase_table(runs: dict[str, list[dict]]) -> list[str]:
     for key, label in (("ppe_s_per_step", "**PPE setup + solve**"),
                        ("other_s_per_step", "**everything else**"), ("wall_s_per_step", "wall per step")):
         lines.append(f"| {label} | " + " | ".join(f"{median(runs[k], key) * 1e3:.1f}" for k in labels) + " |")
+    if all("ppe_iterations_per_step" in r for k in labels for r in runs[k]):
+        lines.append("| PPE iterations per step | " + " | ".join(
+            f"{median(runs[k], 'ppe_iterations_per_step'):.1f}" for k in labels) + " |")
     lines.append("| particle-steps per second | "
                  + " | ".join(f"{median(runs[k], 'particle_steps_per_s'):.3g}" for k in labels) + " |")
     lines.append("| peak RSS per rank (MB) | " + " | ".join(
@@ -76,13 +79,16 @@ def main(argv: list[str]) -> int:
         inc = [(rss[k + 1] - rss[k]) * 1024 / (n[k + 1] - n[k]) for k in range(2)]
         print(f"d. peak RSS {rss[0]:.0f} / {rss[1]:.0f} / {rss[2]:.0f} MB at N = {n[0]} / {n[1]} / {n[2]}: "
               f"{inc[0]:.1f} and {inc[1]:.1f} kB per added particle")
-    study = out / "solver_study_2rank.json"
-    if study.exists():
-        s = json.loads(study.read_text())
-        print(f"a. default vs point iteration: {s['speedup_default_vs_point']:.0f}x")
-        for r in s["results"]:
-            print(f"   {r['options']:<100} its {r['iterations']:6d} setup {r['setup_s']:.4f} solve "
-                  f"{r['solve_s']:.4f} res {r['true_relative_residual']:.1e} x{r['speedup_vs_point']:.1f}")
+    studies = load(out, "solver_study_2rank")
+    if studies:
+        each = ", ".join(f"{s['speedup_default_vs_point']:.0f}" for s in studies)
+        print(f"a. default vs point iteration: {median(studies, 'speedup_default_vs_point'):.0f}x "
+              f"(median of {len(studies)} studies: {each})")
+        for k, r in enumerate(studies[0]["results"]):
+            rows = [s["results"][k] for s in studies]
+            print(f"   {r['options']:<100} its {r['iterations']:6d} setup {median(rows, 'setup_s'):.4f} solve "
+                  f"{median(rows, 'solve_s'):.4f} res {r['true_relative_residual']:.1e} "
+                  f"x{median(rows, 'speedup_vs_point'):.1f}")
     return 0
 
 

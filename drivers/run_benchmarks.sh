@@ -30,5 +30,8 @@ $PY "${MEM[@]}" --set numerics.dx=2e-4 > "$OUT/mem_N.json"
 $PY "${MEM[@]}" > "$OUT/mem_4N.json"
 $PY "${MEM[@]}" --set numerics.dx=5e-5 > "$OUT/mem_16N.json"
 if [ -f "$OUT/ppe1us/ppe_A.bin" ]; then SYSTEM=(--load "$OUT/ppe1us"); else SYSTEM=($CASE --time 1e-6 --dt "$DT" --save "$OUT/ppe1us"); fi
-mpirun -n 2 $PY drivers/solver_study.py "${SYSTEM[@]}" --json > "$OUT/solver_study_2rank.json"
+mpirun -n 2 $PY drivers/solver_study.py "${SYSTEM[@]}" --json > "$OUT/solver_study_2rank_1.json"
+for k in 2 3; do
+  mpirun -n 2 $PY drivers/solver_study.py --load "$OUT/ppe1us" --json > "$OUT/solver_study_2rank_$k.json"
+done
 $PY drivers/bench_summary.py "$OUT"

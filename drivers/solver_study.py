@@ -10,7 +10,8 @@ Poisson system (matrix and right-hand side; written as PETSc binary to
 ``DIR/ppe_A.bin``, ``DIR/ppe_b.bin``), then solves it with each option set
 (one per line of ``--options-file``, or the built-in list), all from a zero
 initial guess to the same relative residual ||b - A x|| / ||b|| <= --rtol in
-the unpreconditioned norm. Prints iterations, set-up and solve time, the true
+the unpreconditioned norm, each timed on its second solve (the first warms up
+the libraries). Prints iterations, set-up and solve time, the true
 final residual and the speed-up over the paper's point iteration. ``--load DIR``
 solves a system kept by ``--save DIR`` instead of advancing a case (seconds
 instead of minutes, for trying option sets).
@@ -25,17 +26,17 @@ import time
 from pathlib import Path
 
 POINT = "-ksp_type richardson -pc_type jacobi"
-BUILTIN = [
-    "-ksp_type cg -pc_type hypre -pc_hypre_type boomeramg",
+OTHERS = [
+    "-ksp_type cg -pc_type hypre -pc_hypre_type boomeramg",  # hypre's own smoother (hybrid Gauss-Seidel)
     "-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_coarsen_type HMIS -pc_hypre_boomeramg_interp_type ext+i",
     "-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_strong_threshold 0.5",
-    "-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_relax_type_all Jacobi",
     "-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_agg_nl 1 -pc_hypre_boomeramg_coarsen_type HMIS",
     "-ksp_type gmres -ksp_pc_side right -pc_type hypre",
     "-ksp_type cg -pc_type gamg",
     "-ksp_type cg -pc_type jacobi",
     "-ksp_type cg -pc_type sor -pc_sor_local_symmetric",
     "-ksp_type gmres -ksp_pc_side right -pc_type sor",
+    "-ksp_type cg -pc_type bjacobi -sub_pc_type icc",
     "-ksp_type preonly -pc_type lu -pc_factor_mat_solver_type mumps",
     POINT,
 ]
@@ -58,6 +59,16 @@ def frozen_system(args, petsc_args):
         sim.advance(dt)
     solver = sim.scheme.ppe
     return PETSc, comm, solver.mat, solver.b, sim.manager.n_global
+
+
+def builtin_sets() -> list[str]:
+    """The run's default PPE solver (sphpetsc.ppe.default_options, without
+    its tolerance and set-up reuse) first, then the other built-in sets."""
+    from sphpetsc.ppe import PREFIX, default_options
+
+    skip = {PREFIX + "ksp_rtol", PREFIX + "pc_reuse"}
+    default = " ".join(f"-{k.removeprefix(PREFIX)} {v}" for k, v in default_options() if k not in skip)
+    return [default] + [s for s in OTHERS if s != default]
 
 
 def saved_system(directory: Path, petsc_args):
@@ -92,7 +103,9 @@ def clear_prefix(PETSc, prefix: str) -> None:
 
 
 def solve_with(PETSc, comm, A, b, option_set: str, rtol: float, max_it: int) -> dict:
-    """One option set on (A, b): a fresh KSP with prefix 'study_'."""
+    """One option set on (A, b), timed on the second of two fresh KSPs (prefix
+    'study_'): the first pays each library's one-time start-up (hypre's, in
+    particular, fell on whichever set came first), not the set's cost."""
     prefix = "study_"
     clear_prefix(PETSc, prefix)
     opts = PETSc.Options()
@@ -103,33 +116,34 @@ def solve_with(PETSc, comm, A, b, option_set: str, rtol: float, max_it: int) -> 
         value = tokens[k + 1] if k + 1 < len(tokens) and not tokens[k + 1].startswith("-") else ""
         opts.setValue(prefix + name, value)
         k += 2 if value else 1
-    ksp = PETSc.KSP().create(comm=comm)
-    ksp.setOptionsPrefix(prefix)
-    ksp.setOperators(A)
-    ksp.setTolerances(rtol=rtol, atol=0.0, max_it=max_it)
-    ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
-    ksp.setFromOptions()
-    if ksp.getType() == "preonly":
-        ksp.setNormType(PETSc.KSP.NormType.NONE)
-    x = b.duplicate()
-    x.set(0.0)
-    comm.Barrier()
-    t0 = time.perf_counter()
-    ksp.setUp()
-    ksp.getPC().setUp()
-    comm.Barrier()
-    t1 = time.perf_counter()
-    ksp.solve(b, x)
-    comm.Barrier()
-    t2 = time.perf_counter()
-    r = b.duplicate()
-    A.mult(x, r)
-    r.aypx(-1.0, b)
-    result = {"options": option_set, "ksp": ksp.getType(), "pc": ksp.getPC().getType(),
-              "iterations": ksp.getIterationNumber(), "reason": int(ksp.getConvergedReason()),
-              "setup_s": t1 - t0, "solve_s": t2 - t1, "total_s": t2 - t0,
-              "true_relative_residual": r.norm() / b.norm()}
-    ksp.destroy()
+    for _ in range(2):
+        ksp = PETSc.KSP().create(comm=comm)
+        ksp.setOptionsPrefix(prefix)
+        ksp.setOperators(A)
+        ksp.setTolerances(rtol=rtol, atol=0.0, max_it=max_it)
+        ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
+        ksp.setFromOptions()
+        if ksp.getType() == "preonly":
+            ksp.setNormType(PETSc.KSP.NormType.NONE)
+        x = b.duplicate()
+        x.set(0.0)  # the same zero initial guess for every set
+        comm.Barrier()
+        t0 = time.perf_counter()
+        ksp.setUp()
+        ksp.getPC().setUp()
+        comm.Barrier()
+        t1 = time.perf_counter()
+        ksp.solve(b, x)
+        comm.Barrier()
+        t2 = time.perf_counter()
+        r = b.duplicate()
+        A.mult(x, r)
+        r.aypx(-1.0, b)
+        result = {"options": option_set, "ksp": ksp.getType(), "pc": ksp.getPC().getType(),
+                  "iterations": ksp.getIterationNumber(), "reason": int(ksp.getConvergedReason()),
+                  "setup_s": t1 - t0, "solve_s": t2 - t1, "total_s": t2 - t0,
+                  "true_relative_residual": r.norm() / b.norm()}
+        ksp.destroy()
     clear_prefix(PETSc, prefix)
     return result
 
@@ -147,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--load", type=Path, help="solve the system a --save wrote there (no case run)")
     ap.add_argument("--json", action="store_true")
     args, petsc_args = ap.parse_known_args(argv)
-    sets = BUILTIN
+    sets = None
     if args.options_file:
         lines = [l.split("#")[0].strip() for l in args.options_file.read_text().splitlines()]
         sets = [l for l in lines if l]
@@ -157,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         PETSc, comm, A, b, n = saved_system(args.load, petsc_args)
     else:
         PETSc, comm, A, b, n = frozen_system(args, petsc_args)
+    sets = sets or builtin_sets()
     if args.save:
         if comm.rank == 0:
             args.save.mkdir(parents=True, exist_ok=True)

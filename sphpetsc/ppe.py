@@ -22,14 +22,23 @@ PREFIX = "ppe_"
 
 def default_options() -> list[tuple[str, str]]:
     """Code defaults for the PPE solver (the case's [petsc] table and the
-    command line override them): CG + hypre BoomerAMG (gamg without hypre),
-    the AMG hierarchy rebuilt every 5 solves (``-ppe_pc_reuse``)."""
+    command line override them; call after those are in the database): CG +
+    hypre BoomerAMG (gamg without hypre), the AMG hierarchy rebuilt every 5
+    solves (``-ppe_pc_reuse``) and, when the PC is BoomerAMG, a Jacobi
+    smoother on every level (``-ppe_pc_hypre_boomeramg_relax_type_all
+    Jacobi``: a third less PPE time per step than hypre's default hybrid
+    Gauss-Seidel at the benchmark, docs/BENCHMARKS.md)."""
     opts = [(PREFIX + "ksp_type", "cg"), (PREFIX + "ksp_rtol", "1e-8"), (PREFIX + "pc_reuse", "5")]
-    if PETSc.Sys.hasExternalPackage("hypre"):
-        opts += [(PREFIX + "pc_type", "hypre"), (PREFIX + "pc_hypre_type", "boomeramg")]
-    else:
+    default_pc = "hypre" if PETSc.Sys.hasExternalPackage("hypre") else "gamg"
+    if default_pc != "hypre":
         PETSc.Sys.Print("sphpetsc: PETSc has no hypre; the PPE uses -ppe_pc_type gamg")
-        opts += [(PREFIX + "pc_type", "gamg")]
+    opts.append((PREFIX + "pc_type", default_pc))
+    # BoomerAMG's options only when BoomerAMG is the PC (others would be reported unused).
+    db = PETSc.Options()
+    if db.getString(PREFIX + "pc_type", default_pc) == "hypre":
+        opts.append((PREFIX + "pc_hypre_type", "boomeramg"))
+        if db.getString(PREFIX + "pc_hypre_type", "boomeramg") == "boomeramg":
+            opts.append((PREFIX + "pc_hypre_boomeramg_relax_type_all", "Jacobi"))
     return opts
 
 

@@ -34,6 +34,7 @@ def test_bench_step_json(tmp_path):
     assert out["ppe_s_per_step"] == pytest.approx(out["phases"]["PPE setup"] + out["phases"]["PPE solve"])
     assert out["other_s_per_step"] == pytest.approx(sum(out["phases"].values()) - out["ppe_s_per_step"])
     assert all(v >= 0 for v in out["phases"].values()) and out["phases"]["PPE solve"] > 0
+    assert out["ppe_iterations_per_step"] >= 1
     ranks = out["per_rank"]
     assert len(ranks) == 2 and sum(r["n_owned"] for r in ranks) == out["n_particles"]
     for name, worst in out["phases"].items():  # the table is the per-phase maximum
@@ -45,6 +46,7 @@ def test_bench_step_json(tmp_path):
                              capture_output=True, text=True, timeout=60)
     assert summary.returncode == 0 and "c1. strong scaling 1.00x" in summary.stdout
     assert "perfect scaling on this machine would be 2.00x" in summary.stdout
+    assert "| PPE iterations per step |" in summary.stdout
 
 
 def test_solver_study_json(tmp_path):

@@ -26,6 +26,18 @@ def ppe_options():
         opts.delValue("-" + name)
 
 
+@pytest.mark.skipif(not PETSc.Sys.hasExternalPackage("hypre"), reason="PETSc without hypre")
+def test_default_smoother_only_with_boomeramg(ppe_options):
+    # The fixture put the code defaults (BoomerAMG) in the database.
+    assert ("ppe_pc_hypre_boomeramg_relax_type_all", "Jacobi") in default_options()
+    # Another PC chosen (command line or case file): no hypre options that would go unused.
+    ppe_options.setValue("ppe_pc_type", "gamg")
+    assert not any("hypre" in name for name, _ in default_options())
+    ppe_options.setValue("ppe_pc_type", "hypre")
+    ppe_options.setValue("ppe_pc_hypre_type", "euclid")
+    assert not any("boomeramg" in name for name, _ in default_options())
+
+
 def _disk_problem(comm, n_side):
     """PPE of the manufactured field P* = P0 (1 - r^2/R^2) on a disk of particles:
     div((1/rho) grad P*) = -4 P0 / (rho R^2), P* ~ 0 on the free surface."""
