@@ -30,12 +30,17 @@ def ppe_options():
 def test_default_smoother_only_with_boomeramg(ppe_options):
     # The fixture put the code defaults (BoomerAMG) in the database.
     assert ("ppe_pc_hypre_boomeramg_relax_type_all", "Jacobi") in default_options()
-    # Another PC chosen (command line or case file): no hypre options that would go unused.
-    ppe_options.setValue("ppe_pc_type", "gamg")
-    assert not any("hypre" in name for name, _ in default_options())
-    ppe_options.setValue("ppe_pc_type", "hypre")
-    ppe_options.setValue("ppe_pc_hypre_type", "euclid")
-    assert not any("boomeramg" in name for name, _ in default_options())
+    saved = {name: ppe_options.getString(name) for name in ("ppe_pc_type", "ppe_pc_hypre_type")}
+    try:
+        # Another PC chosen (command line or case file): no hypre options that would go unused.
+        ppe_options.setValue("ppe_pc_type", "gamg")
+        assert not any("hypre" in name for name, _ in default_options())
+        ppe_options.setValue("ppe_pc_type", "hypre")
+        ppe_options.setValue("ppe_pc_hypre_type", "euclid")
+        assert not any("boomeramg" in name for name, _ in default_options())
+    finally:  # later tests (other modules) see the database as it was
+        for name, value in saved.items():
+            ppe_options.setValue(name, value)
 
 
 def _disk_problem(comm, n_side):
