@@ -108,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
               "other_s_per_step": sum(phases.values()) - ppe_s,
               "wall_s_per_step": wall / args.steps, "particle_steps_per_s": n * args.steps / wall,
               "peak_rss_mb_per_rank": rss, "n_particles": n, "ranks": comm.size,
-              "steps": args.steps, "dt_s": dt, "ppe_iterations_per_step": iterations / args.steps, "per_rank": per_rank, "ppe_options": {
+              "steps": args.steps, "dt_s": dt, "ppe_iterations_per_step": iterations / args.steps,
+              "per_rank": per_rank, "ppe_options": {
                   k: v for k, v in PETSc.Options().getAll().items() if k.startswith("ppe_")}}
     if comm.rank == 0:
         if args.json:

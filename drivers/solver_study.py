@@ -102,10 +102,42 @@ def clear_prefix(PETSc, prefix: str) -> None:
             opts.delValue("-" + name)
 
 
+def timed_solve(PETSc, comm, A, b, prefix: str, rtol: float, max_it: int) -> dict:
+    """Set-up and solve with a fresh KSP of options ``prefix`` from a zero guess."""
+    ksp = PETSc.KSP().create(comm=comm)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setOperators(A)
+    ksp.setTolerances(rtol=rtol, atol=0.0, max_it=max_it)
+    ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
+    ksp.setFromOptions()
+    if ksp.getType() == "preonly":
+        ksp.setNormType(PETSc.KSP.NormType.NONE)
+    x = b.duplicate()
+    x.set(0.0)  # the same zero initial guess for every set
+    comm.Barrier()
+    t0 = time.perf_counter()
+    ksp.setUp()
+    ksp.getPC().setUp()
+    comm.Barrier()
+    t1 = time.perf_counter()
+    ksp.solve(b, x)
+    comm.Barrier()
+    t2 = time.perf_counter()
+    r = b.duplicate()
+    A.mult(x, r)
+    r.aypx(-1.0, b)
+    result = {"ksp": ksp.getType(), "pc": ksp.getPC().getType(),
+              "iterations": ksp.getIterationNumber(), "reason": int(ksp.getConvergedReason()),
+              "setup_s": t1 - t0, "solve_s": t2 - t1, "total_s": t2 - t0,
+              "true_relative_residual": r.norm() / b.norm()}
+    ksp.destroy()
+    return result
+
+
 def solve_with(PETSc, comm, A, b, option_set: str, rtol: float, max_it: int) -> dict:
-    """One option set on (A, b), timed on the second of two fresh KSPs (prefix
-    'study_'): the first pays each library's one-time start-up (hypre's, in
-    particular, fell on whichever set came first), not the set's cost."""
+    """One option set on (A, b) (prefix 'study_'), timed on its second
+    :func:`timed_solve`: the first pays each library's one-time start-up
+    (hypre's, in particular, fell on whichever set came first), not the set's cost."""
     prefix = "study_"
     clear_prefix(PETSc, prefix)
     opts = PETSc.Options()
@@ -116,34 +148,8 @@ def solve_with(PETSc, comm, A, b, option_set: str, rtol: float, max_it: int) -> 
         value = tokens[k + 1] if k + 1 < len(tokens) and not tokens[k + 1].startswith("-") else ""
         opts.setValue(prefix + name, value)
         k += 2 if value else 1
-    for _ in range(2):
-        ksp = PETSc.KSP().create(comm=comm)
-        ksp.setOptionsPrefix(prefix)
-        ksp.setOperators(A)
-        ksp.setTolerances(rtol=rtol, atol=0.0, max_it=max_it)
-        ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
-        ksp.setFromOptions()
-        if ksp.getType() == "preonly":
-            ksp.setNormType(PETSc.KSP.NormType.NONE)
-        x = b.duplicate()
-        x.set(0.0)  # the same zero initial guess for every set
-        comm.Barrier()
-        t0 = time.perf_counter()
-        ksp.setUp()
-        ksp.getPC().setUp()
-        comm.Barrier()
-        t1 = time.perf_counter()
-        ksp.solve(b, x)
-        comm.Barrier()
-        t2 = time.perf_counter()
-        r = b.duplicate()
-        A.mult(x, r)
-        r.aypx(-1.0, b)
-        result = {"options": option_set, "ksp": ksp.getType(), "pc": ksp.getPC().getType(),
-                  "iterations": ksp.getIterationNumber(), "reason": int(ksp.getConvergedReason()),
-                  "setup_s": t1 - t0, "solve_s": t2 - t1, "total_s": t2 - t0,
-                  "true_relative_residual": r.norm() / b.norm()}
-        ksp.destroy()
+    timed_solve(PETSc, comm, A, b, prefix, rtol, max_it)  # warm-up
+    result = {"options": option_set, **timed_solve(PETSc, comm, A, b, prefix, rtol, max_it)}
     clear_prefix(PETSc, prefix)
     return result
 
@@ -192,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     for r in results:
         r["speedup_vs_point"] = point["total_s"] / r["total_s"] if r["total_s"] > 0 else float("nan")
     source = f"the system saved in {args.load}" if args.load else f"{args.case} at t = {args.time:g} s"
-    out = {"case": str(args.load) if args.load else args.case, "time_s": None if args.load else args.time, "n_rows": n, "ranks": comm.size, "rtol": args.rtol,
+    out = {"case": str(args.load) if args.load else args.case, "time_s": None if args.load else args.time,
+           "n_rows": n, "ranks": comm.size, "rtol": args.rtol,
            "results": results, "speedup_default_vs_point": results[0]["speedup_vs_point"]}
     if comm.rank == 0:
         if args.json:

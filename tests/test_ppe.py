@@ -17,30 +17,29 @@ RADIUS = 1e-3  # m
 
 @pytest.fixture(autouse=True)
 def ppe_options():
-    """Code defaults plus a tight tolerance; options set by a test are removed after it."""
+    """Code defaults plus a tight tolerance; after the test the options
+    database is as it was (options it added removed, values it changed reset)."""
     opts = PETSc.Options()
-    before = set(opts.getAll())
+    before = opts.getAll()
     apply_defaults([("ppe_ksp_rtol", "1e-10")] + default_options())
     yield opts
-    for name in set(opts.getAll()) - before:
-        opts.delValue("-" + name)
+    for name, value in opts.getAll().items():
+        if name not in before:
+            opts.delValue("-" + name)
+        elif value != before[name]:
+            opts.setValue(name, before[name])
 
 
 @pytest.mark.skipif(not PETSc.Sys.hasExternalPackage("hypre"), reason="PETSc without hypre")
 def test_default_smoother_only_with_boomeramg(ppe_options):
     # The fixture put the code defaults (BoomerAMG) in the database.
     assert ("ppe_pc_hypre_boomeramg_relax_type_all", "Jacobi") in default_options()
-    saved = {name: ppe_options.getString(name) for name in ("ppe_pc_type", "ppe_pc_hypre_type")}
-    try:
-        # Another PC chosen (command line or case file): no hypre options that would go unused.
-        ppe_options.setValue("ppe_pc_type", "gamg")
-        assert not any("hypre" in name for name, _ in default_options())
-        ppe_options.setValue("ppe_pc_type", "hypre")
-        ppe_options.setValue("ppe_pc_hypre_type", "euclid")
-        assert not any("boomeramg" in name for name, _ in default_options())
-    finally:  # later tests (other modules) see the database as it was
-        for name, value in saved.items():
-            ppe_options.setValue(name, value)
+    # Another PC chosen (command line or case file): no hypre options that would go unused.
+    ppe_options.setValue("ppe_pc_type", "gamg")
+    assert not any("hypre" in name for name, _ in default_options())
+    ppe_options.setValue("ppe_pc_type", "hypre")
+    ppe_options.setValue("ppe_pc_hypre_type", "euclid")
+    assert not any("boomeramg" in name for name, _ in default_options())
 
 
 def _disk_problem(comm, n_side):
