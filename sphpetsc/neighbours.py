@@ -16,28 +16,6 @@ def row_major_order(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]
     return m.indptr, m.indices.astype(np.intp), m.data
 
 
-class _Segments:
-    """Sums of per-pair values into the owned particle each pair names at one
-    end: the pairs are gathered in ``order`` (grouped by particle, pair order
-    kept inside a group) and summed group by group (np.add.reduceat), which is
-    several times faster than a sparse incidence product and reproducible."""
-
-    def __init__(self, ends: np.ndarray, order: np.ndarray | None, n_owned: int) -> None:
-        self.order, self.n = order, n_owned
-        grouped = ends if order is None else ends[order]
-        counts = np.bincount(grouped, minlength=n_owned)
-        self.rows = np.flatnonzero(counts)  # particles with at least one pair here
-        self.starts = (np.cumsum(counts) - counts)[self.rows]
-
-    def sum(self, values: np.ndarray) -> np.ndarray:
-        """(n_owned, ...) sums of ``values`` (pairs, ...) over each particle's group."""
-        out = np.zeros((self.n, *values.shape[1:]))
-        if len(self.rows):
-            v = values if self.order is None else np.take(values, self.order, axis=0)
-            out[self.rows] = np.add.reduceat(v, self.starts, axis=0)
-        return out
-
-
 class PairList:
     """Pairs (i, j), i < j, i owned, within ``radius`` [m] at build time.
 
@@ -54,21 +32,27 @@ class PairList:
         _, self.j, order = row_major_order(pairs[:, 0], pairs[:, 1], (n_owned, self.n_total))
         self.i = np.ascontiguousarray(pairs[order, 0], dtype=np.intp)
         self.j_owned = self.j < n_owned
-        jo = np.flatnonzero(self.j_owned)
-        self._at_i = _Segments(self.i, None, n_owned)  # i is sorted already
-        # The pairs grouped by j, in pair order within a group.
-        self._at_j = _Segments(self.j, row_major_order(self.j[jo], jo, (n_owned, len(self.i)))[1], n_owned)
+        # The pairs as the CSR pattern of an (owned, all) matrix with row i,
+        # column j; 32-bit indices are scipy's own, so no copy per product.
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(self.i, minlength=n_owned))]
+                                      ).astype(np.int32)
+        self._cols = self.j.astype(np.int32)
+        self._ones = np.ones(self.n_total)
 
     def __len__(self) -> int:
         return len(self.i)
 
-    def sum_at_i(self, values: np.ndarray) -> np.ndarray:
-        """sum over the pairs of each owned particle a as end i of ``values`` (pairs, ...)."""
-        return self._at_i.sum(values)
-
-    def sum_at_j(self, values: np.ndarray) -> np.ndarray:
-        """sum over the pairs of each owned particle a as end j of ``values`` (pairs, ...)."""
-        return self._at_j.sum(values)
+    def pair_sum(self, t: np.ndarray, f: np.ndarray | None = None, sign_j: float = 1.0) -> np.ndarray:
+        """(n_owned,) sums over the pairs of each owned particle of the pair
+        term ``t`` (pairs,) times the other end's value of ``f`` (n_total,; 1
+        if None): t f_j into i and ``sign_j`` t f_i into j (sign_j = -1 for a
+        term odd in the pair). Two sparse products with ``t`` as the matrix
+        values (compiled loops, no gathered copy of f per pair)."""
+        f = self._ones if f is None else f
+        a = sp.csr_matrix((t, self._cols, self._indptr), shape=(self.n_owned, self.n_total))
+        at_j = a.T @ f[: self.n_owned]  # (n_total,): pair terms into end j, ghosts dropped below
+        at_j = at_j[: self.n_owned]
+        return a @ f + (at_j if sign_j == 1.0 else sign_j * at_j)
 
     def neighbour_sets(self) -> list[set[int]]:
         """Local neighbour index sets of each owned particle (for tests)."""

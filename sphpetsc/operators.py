@@ -1,8 +1,8 @@
 """SPH sums over a pair list, vectorised (no Python loop over particles or pairs).
 
 Each pair term is computed once and summed to both ends (antisymmetric terms
-with opposite signs) by the pair list's segment sums, so symmetric forms
-conserve momentum to round-off. Per-pair quantities are contiguous 1-D arrays,
+with opposite signs) by the pair list's sparse products
+(:meth:`PairList.pair_sum`), so symmetric forms conserve momentum to round-off. Per-pair quantities are contiguous 1-D arrays,
 one per vector or tensor component: numpy broadcasts over a short trailing
 axis (a (pairs, 2) array times a (pairs, 1) column) several times slower than
 it multiplies two 1-D arrays. Results are valid for owned particles only.
@@ -69,11 +69,6 @@ class PairGeometry:
         """a_i + a_j of every pair for a per-particle scalar ``a`` (n,)."""
         return take(a, self.i) + take(a, self.j)
 
-    def scatter(self, at_i: np.ndarray, at_j: np.ndarray) -> np.ndarray:
-        """sum over pairs of ``at_i`` into particle i and ``at_j`` into j (owned
-        part) for per-pair arrays (pairs, ...); trailing dimensions are kept."""
-        return self.pairs.sum_at_i(at_i) + self.pairs.sum_at_j(at_j)
-
     def dot_grad(self, vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
         """v_ab . grad_a W_ab for per-pair components (vx, vy)."""
         return vx * self.gx + vy * self.gy
@@ -82,20 +77,19 @@ class PairGeometry:
         """Components of u_a - u_b for a per-particle vector field u (n, k)."""
         return [take(c, self.i) - take(c, self.j) for c in columns(u)]
 
-    def weighted_sum(self, t: np.ndarray, w_i: np.ndarray, w_j: np.ndarray,
+    def weighted_sum(self, t: np.ndarray, w: np.ndarray | None = None,
                      sign_j: float = 1.0) -> np.ndarray:
-        """sum_b of the pair term ``t`` weighted by the other end's value:
-        t w_j summed into i and sign_j t w_i into j (1 for a term even in the
-        pair, -1 for an odd one)."""
-        return self.scatter(t * w_j, (sign_j * t) * w_i)
+        """(n_owned,) sum_b of the pair term ``t`` weighted by the other end's
+        value of the per-particle ``w`` (1 if None): t w_j summed into i and
+        sign_j t w_i into j (1 for a term even in the pair, -1 for an odd one)."""
+        return self.pairs.pair_sum(t, w, sign_j)
 
 
 def velocity_gradient(g: PairGeometry, u: np.ndarray, vol: np.ndarray) -> np.ndarray:
     """Difference form (du^i/dx^j)_a = -sum_b V_b (u_a - u_b)^i d_j W_ab [1/s],
     (n_owned, 2, 2); V = m / rho [m^2]. Zero for a uniform field."""
-    vi, vj = g.ends(vol)
     # grad_b W_ba = -grad_a W_ab and u_b - u_a = -(u_a - u_b): the same sign at b.
-    cols = [g.weighted_sum(-(du * gk), vi, vj) for du in g.differences(u) for gk in (g.gx, g.gy)]
+    cols = [g.weighted_sum(-(du * gk), vol) for du in g.differences(u) for gk in (g.gx, g.gy)]
     return np.stack(cols, axis=1).reshape(g.n, 2, 2)
 
 
@@ -103,15 +97,13 @@ def continuity(g: PairGeometry, u: np.ndarray, rho: np.ndarray, vol: np.ndarray,
                du: list[np.ndarray] | None = None) -> np.ndarray:
     """E14: (drho/dt)_a = rho_a sum_b V_b (u_a - u_b) . grad_a W_ab [kg/m^3/s];
     ``du`` the pair differences of u (``g.differences(u)``) when already at hand."""
-    vi, vj = g.ends(vol)
-    return rho[: g.n] * g.weighted_sum(g.dot_grad(*(du or g.differences(u))), vi, vj)
+    return rho[: g.n] * g.weighted_sum(g.dot_grad(*(du or g.differences(u))), vol)
 
 
 def position_divergence(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     """div r = -sum_b V_b r_ab . grad_a W_ab: ``dim`` with full kernel support,
     smaller near a free surface (the free-surface criterion)."""
-    vi, vj = g.ends(vol)
-    return g.weighted_sum(-g.dot_grad(g.rx, g.ry), vi, vj)
+    return g.weighted_sum(-g.dot_grad(g.rx, g.ry), vol)
 
 
 def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -132,8 +124,7 @@ def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray
 def _antisymmetric_sum(g: PairGeometry, tx: np.ndarray, ty: np.ndarray, m: np.ndarray) -> np.ndarray:
     """sum_b m_b t_ab for a pair vector t_ab odd in the pair (grad_b W_ba =
     -grad_a W_ab), as (n_owned, 2): equal and opposite pair terms m_a m_b t_ab."""
-    mi, mj = g.ends(m)
-    return np.stack([g.weighted_sum(t, mi, mj, -1.0) for t in (tx, ty)], axis=1)
+    return np.stack([g.weighted_sum(t, m, -1.0) for t in (tx, ty)], axis=1)
 
 
 def gradient(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -145,8 +136,7 @@ def divergence(g: PairGeometry, u: np.ndarray, rho: np.ndarray, m: np.ndarray) -
     """E11: (div u)_a = rho_a sum_b m_b (u_a/rho_a^2 + u_b/rho_b^2) . grad_a W_ab."""
     rho2 = rho * rho
     qx, qy = (g.sum_ends(c / rho2) for c in columns(u))
-    mi, mj = g.ends(m)
-    return rho[: g.n] * g.weighted_sum(g.dot_grad(qx, qy), mi, mj, -1.0)
+    return rho[: g.n] * g.weighted_sum(g.dot_grad(qx, qy), m, -1.0)
 
 
 def stress_divergence(g: PairGeometry, s: np.ndarray, rho: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -200,5 +190,4 @@ def laplacian(g: PairGeometry, a: np.ndarray, m: np.ndarray, rho: np.ndarray) ->
 def weighted_laplacian(g: PairGeometry, w: np.ndarray, a: np.ndarray, m: np.ndarray) -> np.ndarray:
     """E12 from precomputed weights: -sum_b w_ab (A_a - A_b) / m_a."""
     ai, aj = g.ends(a)
-    t = w * (ai - aj)
-    return -g.scatter(t, -t) / m[: g.n]
+    return -g.weighted_sum(w * (ai - aj), None, -1.0) / m[: g.n]

@@ -128,7 +128,7 @@ class PressureSolver:
     def _assemble(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
                   guess: np.ndarray) -> None:
         n, pairs = self.n, self.pairs
-        diag = pairs.sum_at_i(w) + pairs.sum_at_j(w)
+        diag = pairs.pair_sum(w)  # sum_b w_ab
         diag = np.where(diag > 0, diag, 1.0)
         cut = np.take(dirichlet, pairs.i) | np.take(dirichlet, pairs.j)
         off_i = np.where(cut, 0.0, -w)  # entry (i, j)

@@ -22,7 +22,12 @@ def _moment(g, vol):
     for a continuous kernel); the difference-form gradient of a linear field
     A x is exactly A M_a."""
     t = -np.einsum("pi,pj->pij", g.rij, g.gradw)
-    return g.scatter(t * vol[g.j][:, None, None], t * vol[g.i][:, None, None])
+    vi, vj = vol[g.i][:, None, None], vol[g.j][:, None, None]
+    m = np.zeros((g.n, 2, 2))
+    np.add.at(m, g.i, t * vj)
+    owned_j = g.j < g.n
+    np.add.at(m, g.j[owned_j], (t * vi)[owned_j])
+    return m
 
 
 def test_difference_gradient_exact_for_linear_fields(comm):
@@ -168,19 +173,22 @@ def test_symmetric_forms_conserve_momentum(comm):
 
 
 def test_pair_sums_match_unbuffered_add(comm):
-    # The segment sums of the pair list against np.add.at, for 1-D and 2-D
-    # per-pair values; the ghost end j of a pair adds nothing.
+    # The pair list's sparse-product sums against np.add.at: t f_j into i and
+    # sign t f_i into j, for even and odd terms and f = 1; the ghost end j of
+    # a pair adds nothing.
     mgr, p = distribute(comm, lattice_block(18, DX, jitter=0.3, seed=5), 0.5 * DX)
     pairs, n = mgr.pairs, p.n_owned
     rng = np.random.default_rng(comm.rank)
-    for shape in ((len(pairs),), (len(pairs), 3)):
-        v = rng.normal(size=shape)
-        want_i = np.zeros((n, *shape[1:]))
-        np.add.at(want_i, pairs.i, v)
-        want_j = np.zeros((p.n_total, *shape[1:]))
-        np.add.at(want_j, pairs.j, v)
-        assert np.allclose(pairs.sum_at_i(v), want_i, rtol=1e-13, atol=1e-13)
-        assert np.allclose(pairs.sum_at_j(v), want_j[:n], rtol=1e-13, atol=1e-13)
+    t, f = rng.normal(size=len(pairs)), rng.normal(size=p.n_total)
+    for sign in (1.0, -1.0):
+        for values in (f, None):
+            fv = np.ones(p.n_total) if values is None else values
+            want = np.zeros(p.n_total)
+            np.add.at(want, pairs.i, t * fv[pairs.j])
+            np.add.at(want, pairs.j, sign * t * fv[pairs.i])
+            got = pairs.pair_sum(t, values, sign)
+            assert got.shape == (n,)
+            assert np.allclose(got, want[:n], rtol=1e-13, atol=1e-13 * np.abs(want).max())
 
 
 def test_moved_geometry_equals_geometry_at_moved_positions(comm):
