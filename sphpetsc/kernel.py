@@ -29,8 +29,11 @@ def grad_factor(r: np.ndarray, h: np.ndarray | float, dim: int = 2) -> np.ndarra
     finite at r = 0 (where r_ab = 0 makes the gradient zero), zero for r >= 2h."""
     s = np.asarray(r, dtype=float) / h
     inner = -3.0 + 2.25 * s
-    outer = -0.75 * np.square(np.clip(2.0 - s, 0.0, None)) / np.maximum(s, 1.0)
-    return _norm(h, dim) / np.square(h) * np.where(s < 1.0, inner, outer)
+    outer = -0.75 * np.square(np.maximum(2.0 - s, 0.0)) / np.maximum(s, 1.0)
+    # The branch as arithmetic (exact: x 1 + y 0 = x for finite x, y), several
+    # times faster than np.where on the pair list's unordered distances.
+    near = s < 1.0
+    return _norm(h, dim) / np.square(h) * (inner * near + outer * ~near)
 
 
 def dwdr(r: np.ndarray, h: np.ndarray | float, dim: int = 2) -> np.ndarray:

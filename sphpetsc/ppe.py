@@ -80,10 +80,11 @@ class PressureSolver:
         rows = np.repeat(np.arange(n), np.diff(indptr))
         rstart = self.comm.exscan(n) or 0
         # Per block (the diagonal one, local columns; the off-diagonal one, global
-        # columns): the candidate entries' rows, columns and sources in the
-        # concatenated (diagonal, entries (i, j), entries (j, i)).
+        # columns): the candidate entries' row pointer, columns and sources in
+        # the concatenated (diagonal, entries (i, j), entries (j, i)).
         local = (cols >= rstart) & (cols < rstart + n)
-        self.blocks = [(rows[part], (cols[part] - shift).astype(PETSc.IntType), order[part])
+        self.blocks = [(np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))]),
+                        (cols[part] - shift).astype(PETSc.IntType), order[part])
                        for part, shift in ((local, rstart), (~local, 0))]
         self.n, self.n_global, self.pairs, self.jo = n, n_global, pairs, np.flatnonzero(jo)
         if self.mat is not None:  # local sizes may change: start the KSP afresh
@@ -135,12 +136,12 @@ class PressureSolver:
         off_j = np.take(off_i, self.jo)  # entry (j, i)
         sources = np.concatenate([diag, off_i, off_j])
         blocks = []
-        for rows, cols, source in self.blocks:
+        for indptr, cols, source in self.blocks:
             vals = np.take(sources, source)
-            keep = vals != 0.0  # every row keeps its (non-zero) diagonal
-            counts = np.bincount(rows[keep], minlength=n)
-            indptr = np.concatenate([[0], np.cumsum(counts)]).astype(PETSc.IntType)
-            blocks.append((indptr, cols[keep], vals[keep]))
+            kept = np.flatnonzero(vals != 0.0)  # every row keeps its (non-zero) diagonal
+            # Kept entries before each candidate row start = the new row pointer.
+            blocks.append((np.searchsorted(kept, indptr).astype(PETSc.IntType),
+                           np.take(cols, kept), np.take(vals, kept)))
         # Serial: one SeqAIJ; parallel: the diagonal and off-diagonal (global
         # columns) blocks of an MPIAIJ. PETSc keeps these arrays without a copy.
         csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
