@@ -138,3 +138,22 @@ def test_each_solve_assembles_its_own_values(comm):
     second = solver.solve(2.0 * w, fixed, rhs, np.zeros(n))
     scale = comm.allreduce(float(np.abs(first).max(initial=0.0)), op=MPI.MAX)
     assert np.abs(second - 0.5 * first).max() < 1e-6 * scale
+
+
+def test_matrix_stores_only_the_nonzero_couplings(comm):
+    # Skin pairs (w = 0) and Dirichlet couplings are dropped, each row keeps
+    # its diagonal, and columns are sorted within each row (PETSc's AIJ).
+    mgr, p, w, fixed, rhs, _, _ = _disk_problem(comm, 30)
+    pairs, n = mgr.pairs, p.n_owned
+    assert np.any(w == 0.0) and np.any(fixed[:n])  # the case exercises both
+    solver = PressureSolver(comm)
+    solver.set_structure(pairs, mgr.petsc_index, mgr.n_global)
+    solver.solve(w, fixed, rhs, np.zeros(n))
+    indptr, cols, vals = solver.mat.getValuesCSR()
+    assert np.all(vals != 0.0)
+    rows = np.repeat(np.arange(n), np.diff(indptr))
+    assert np.all(np.diff(cols)[np.diff(rows) == 0] > 0)
+    rstart = solver.mat.getOwnershipRange()[0]
+    assert np.array_equal(cols[np.flatnonzero(cols == rows + rstart)] - rstart, np.arange(n))
+    coupled = (w != 0.0) & ~fixed[pairs.i] & ~fixed[pairs.j]
+    assert len(vals) == n + np.count_nonzero(coupled) + np.count_nonzero(coupled & pairs.j_owned)
