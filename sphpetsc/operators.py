@@ -2,10 +2,11 @@
 
 Each pair term is computed once and summed to both ends (antisymmetric terms
 with opposite signs) by the pair list's sparse products
-(:meth:`PairList.pair_sum`), so symmetric forms conserve momentum to round-off. Per-pair quantities are contiguous 1-D arrays,
-one per vector or tensor component: numpy broadcasts over a short trailing
-axis (a (pairs, 2) array times a (pairs, 1) column) several times slower than
-it multiplies two 1-D arrays. Results are valid for owned particles only.
+(:meth:`PairList.pair_sum`), so symmetric forms conserve momentum to
+round-off. Per-pair quantities are contiguous 1-D arrays, one per vector or
+tensor component: numpy broadcasts over a short trailing axis (a (pairs, 2)
+array times a (pairs, 1) column) several times slower than it multiplies two
+1-D arrays. Results are valid for owned particles only.
 """
 from __future__ import annotations
 
