@@ -100,7 +100,7 @@ class Numerics:
     pressure_gradient: str = "consistent"  # E21's pair coefficient: "consistent" | "symmetric"
     # E20 removes the share dt / (dt + t_r) of the density error per step (0 s: all),
     # so the error a steady compression leaves is t_r times its rate, whatever dt.
-    projection_relaxation_time: float = 2.5e-10  # t_r [s]
+    projection_relaxation_time: float = 1e-10  # t_r [s]
 
     @property
     def h0(self) -> float:
@@ -379,10 +379,10 @@ def _parse_numerics(raw: Any) -> Numerics:
         raise fail(f"{p}.pressure_gradient", f"must be one of {', '.join(map(repr, forms))} (got {grad!r}); "
                                              f"'consistent' (the default) matches the PPE's weights")
     relax = _float(t, "projection_relaxation_time", p,
-                   "the projection's relaxation time in seconds, e.g. 2.5e-10", 2.5e-10)
+                   "the projection's relaxation time in seconds, e.g. 1e-10", 1e-10)
     if relax < 0:
         raise fail(f"{p}.projection_relaxation_time", f"must be a time >= 0 s (got {relax!r}); "
-                   f"2.5e-10 is the default, 0 restores rho0 in every step as E20 is written")
+                   f"1e-10 is the default, 0 restores rho0 in every step as E20 is written")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,

@@ -18,9 +18,7 @@ Choices the method leaves open (see docs/METHOD.md):
 - h_ab = (h_a + h_b) / 2, h_a = h0_a (rho0_a / rho_a)^(1/dim) (E13);
 - projection relaxation: the PPE removes the share dt / (dt + t_r) of the
   density error per step (E20's right-hand side times it, :func:`relaxation_share`),
-  t_r = ``relaxation_time`` (default 0.25 ns: the share 0.5 at dt = 0.25 ns,
-  the validated scheme of the fixed share; 0.71 with t_r = 0.1 ns let the
-  paper-resolution steel-Al run kick at 0.5 us);
+  t_r = ``relaxation_time`` (default 0.1 ns: the share 0.5 at dt = 0.1 ns);
   t_r = 0 is E20 as written, which let a local overshoot grow step by step
   into a kick. A steady compression then leaves the density error t_r times
   its rate whatever dt, and the surface test compares a rate too: with a fixed
@@ -50,7 +48,7 @@ class StepParams:
     szz_in_yield: bool
     dim: int
     pressure_gradient: str = "consistent"  # the form of E21 (operators.pressure_velocity)
-    relaxation_time: float = 2.5e-10  # t_r [s] of relaxation_share (config default)
+    relaxation_time: float = 1e-10  # t_r [s] of relaxation_share (config default)
 
 
 @dataclass
@@ -64,8 +62,8 @@ class StepInfo:
 
 # A surface particle compressed faster than this (relative density rise per
 # second, rho~/rho0 - 1 > rate dt) is projected, not held at P = 0; the margin
-# keeps round-off from flipping surfaces at rest. 4e6 /s is 1e-3 per 0.25 ns.
-SURFACE_COMPRESSION_RATE = 4e6
+# keeps round-off from flipping surfaces at rest. 1e7 /s is 1e-3 per 0.1 ns.
+SURFACE_COMPRESSION_RATE = 1e7
 
 
 def relaxation_share(dt: float, relaxation_time: float) -> float:

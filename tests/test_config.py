@@ -117,7 +117,7 @@ def test_defaults():
     n = case.numerics
     assert (n.dim, n.h_over_dx, n.adaptive_dt, n.cfl, n.dt_max) == (2, 1.5, False, 0.2, 0.0)
     assert (n.free_surface_threshold, n.skin_over_dx, n.szz_in_yield, n.gravity) == (1.9, 0.5, False, (0.0, 0.0))
-    assert n.pressure_gradient == "consistent" and n.projection_relaxation_time == 2.5e-10
+    assert n.pressure_gradient == "consistent" and n.projection_relaxation_time == 1e-10
     assert case.name == "case" and case.source == "<dict>"
     o = case.output
     assert (o.directory, o.times, o.every, o.progress_every, o.vtu, o.checkpoint_every) == \
