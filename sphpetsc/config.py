@@ -11,7 +11,7 @@ TOML layout::
     [case]            name                                   (default: file stem)
     [numerics]        dim dx h_over_dx dt t_end adaptive_dt cfl dt_max
                       free_surface_threshold skin_over_dx szz_in_yield gravity
-                      pressure_gradient projection_relaxation_time
+                      pressure_gradient projection_relaxation
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
     [[bodies]]        name shape material velocity + centre radius (disk)
                                                    | lower upper (rectangle)
@@ -58,7 +58,7 @@ SHAPES: tuple[str, ...] = ("disk", "rectangle")
 CASE_KEYS = ("name",)
 NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "t_end", "adaptive_dt", "cfl", "dt_max",
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
-                 "pressure_gradient", "projection_relaxation_time")
+                 "pressure_gradient", "projection_relaxation")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper")}
 BODY_KEYS = BODY_COMMON_KEYS + BODY_SHAPE_KEYS["disk"] + BODY_SHAPE_KEYS["rectangle"]
@@ -98,9 +98,7 @@ class Numerics:
     szz_in_yield: bool = False
     gravity: Vec2 = (0.0, 0.0)
     pressure_gradient: str = "consistent"  # E21's pair coefficient: "consistent" | "symmetric"
-    # E20 removes the share dt / (dt + t_r) of the density error per step (0 s: all),
-    # so the error a steady compression leaves is t_r times its rate, whatever dt.
-    projection_relaxation_time: float = 1e-10  # t_r [s]
+    projection_relaxation: float = 0.5  # share of the density error E20 removes per step (1: all)
 
     @property
     def h0(self) -> float:
@@ -378,15 +376,14 @@ def _parse_numerics(raw: Any) -> Numerics:
     if grad not in forms:
         raise fail(f"{p}.pressure_gradient", f"must be one of {', '.join(map(repr, forms))} (got {grad!r}); "
                                              f"'consistent' (the default) matches the PPE's weights")
-    relax = _float(t, "projection_relaxation_time", p,
-                   "the projection's relaxation time in seconds, e.g. 1e-10", 1e-10)
-    if relax < 0:
-        raise fail(f"{p}.projection_relaxation_time", f"must be a time >= 0 s (got {relax!r}); "
-                   f"1e-10 is the default, 0 restores rho0 in every step as E20 is written")
+    relax = _float(t, "projection_relaxation", p, "the share of the density error removed per step, e.g. 0.5", 0.5)
+    if not 0 < relax <= 1:
+        raise fail(f"{p}.projection_relaxation", f"must be in (0, 1] (got {relax!r}); "
+                                                 f"0.5 is the default, 1 restores rho0 in every step as E20 is written")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
-                    gravity=gravity, pressure_gradient=grad, projection_relaxation_time=relax)
+                    gravity=gravity, pressure_gradient=grad, projection_relaxation=relax)
 
 
 def _parse_bodies(raw: Any, materials: Mapping[str, Material], dx: float) -> tuple[Body, ...]:

@@ -4,9 +4,8 @@ The particle arrays hold owned particles then ghosts; at entry the ghosts of
 x, u, rho, h, S, m, rho0, h0 and mat are current, and so they are on return.
 Choices the method leaves open (see docs/METHOD.md):
 - free surface: particles whose position divergence (operators.position_divergence
-  at x~) is below ``free_surface_threshold`` and that are not compressed (by
-  more than SURFACE_COMPRESSION_RATE dt) get Dirichlet rows P = 0 (see
-  :func:`free_surface`);
+  at x~) is below ``free_surface_threshold`` and that are not compressed get
+  Dirichlet rows P = 0 (see :func:`free_surface`);
 - density after the step: rho~ corrected by the projection with the PPE's own
   operator, rho^{n+1} = rho~ / (1 - dt^2 L_E12(P)); interior particles return to
   rho0 to the solver tolerance, so the next PPE sees only new compression;
@@ -16,14 +15,9 @@ Choices the method leaves open (see docs/METHOD.md):
   (``pressure_gradient = "consistent"``, the default) or E21's
   1/rho_a^2 + 1/rho_b^2 (``"symmetric"``); equal for equal densities;
 - h_ab = (h_a + h_b) / 2, h_a = h0_a (rho0_a / rho_a)^(1/dim) (E13);
-- projection relaxation: the PPE removes the share dt / (dt + t_r) of the
-  density error per step (E20's right-hand side times it, :func:`relaxation_share`),
-  t_r = ``relaxation_time`` (default 0.1 ns: the share 0.5 at dt = 0.1 ns);
-  t_r = 0 is E20 as written, which let a local overshoot grow step by step
-  into a kick. A steady compression then leaves the density error t_r times
-  its rate whatever dt, and the surface test compares a rate too: with a fixed
-  share and a fixed compression threshold both were dt-dependent, and the
-  crater came out 0.25 cm narrower at 0.5 ns than at 0.1 ns (docs/VALIDATION.md).
+- projection relaxation: the PPE removes the share ``relaxation`` (default 0.5)
+  of the density error per step (E20's right-hand side times it); 1 is E20 as
+  written, which let a local overshoot grow step by step into a kick.
 """
 from __future__ import annotations
 
@@ -48,7 +42,7 @@ class StepParams:
     szz_in_yield: bool
     dim: int
     pressure_gradient: str = "consistent"  # the form of E21 (operators.pressure_velocity)
-    relaxation_time: float = 1e-10  # t_r [s] of relaxation_share (config default)
+    relaxation: float = 0.5  # share of the density error E20 removes per step (config default)
 
 
 @dataclass
@@ -60,31 +54,22 @@ class StepInfo:
     max_stress_rate: float  # Pa/s, this rank's max (the adaptive dt reduces it)
 
 
-# A surface particle compressed faster than this (relative density rise per
-# second, rho~/rho0 - 1 > rate dt) is projected, not held at P = 0; the margin
-# keeps round-off from flipping surfaces at rest. 1e7 /s is 1e-3 per 0.1 ns.
-SURFACE_COMPRESSION_RATE = 1e7
-
-
-def relaxation_share(dt: float, relaxation_time: float) -> float:
-    """Share of the density error the PPE removes in a step of dt [s]:
-    dt / (dt + t_r), so that the error left by a steady compression is t_r
-    times its rate for any dt (the carried error e obeys e = (1 - share)
-    (e + rate dt)); 1 for t_r = 0 (E20 as written)."""
-    return dt / (dt + relaxation_time)
+# A surface particle compressed by more than this (relative) is projected, not
+# held at P = 0; the margin keeps round-off from flipping surfaces at rest.
+SURFACE_COMPRESSION = 1e-3
 
 
 def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
-                 rho0: np.ndarray, threshold: float, dt: float, dim: int = 2) -> np.ndarray:
+                 rho0: np.ndarray, threshold: float, dim: int = 2) -> np.ndarray:
     """Owned particles that get the Dirichlet condition P = 0: position
     divergence below ``threshold`` (truncated kernel support) and not
-    compressed in this step of dt [s] (rho <= rho0 (1 + SURFACE_COMPRESSION_RATE dt)),
-    so two surfaces being pushed together (a contact) are projected like the bulk; and, compressed
+    compressed (rho <= rho0 (1 + SURFACE_COMPRESSION)), so two surfaces being
+    pushed together (a contact) are projected like the bulk; and, compressed
     or not, every particle with less than half a full neighbourhood
     (div r < dim / 2: corners, debris), whose PPE row would be nearly empty."""
     n = g.n
     divr = op.position_divergence(g, vol)
-    surface = (divr < threshold) & (rho[:n] <= rho0[:n] * (1.0 + SURFACE_COMPRESSION_RATE * dt))
+    surface = (divr < threshold) & (rho[:n] <= rho0[:n] * (1.0 + SURFACE_COMPRESSION))
     return surface | (divr < 0.5 * dim)
 
 
@@ -146,14 +131,13 @@ class ProjectionScheme:
             rho1 = rho.copy()
             rho1[:n] += dt * op.continuity(g1, u2, rho, vol, du2)
             free = np.zeros(len(rho), dtype=float)
-            free[:n] = free_surface(g1, vol, rho1, p.rho0, prm.free_surface_threshold, dt, prm.dim)
+            free[:n] = free_surface(g1, vol, rho1, p.rho0, prm.free_surface_threshold, prm.dim)
         mgr.update_arrays([rho1, free], n)
         dirichlet = free > 0.5
         with event("PPE assemble"):
             w = op.laplacian_weights(g1, m, rho1)  # E12 with rho~ in the weights
         rho0 = p.rho0[:n]
-        share = relaxation_share(dt, prm.relaxation_time)
-        rhs = share * m[:n] * (rho1[:n] - rho0) / (rho0 * dt * dt)  # E20, row a times -m_a
+        rhs = prm.relaxation * m[:n] * (rho1[:n] - rho0) / (rho0 * dt * dt)  # E20, row a times -m_a
         p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n])
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):

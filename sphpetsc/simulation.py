@@ -84,7 +84,7 @@ class Simulation:
                             free_surface_threshold=num.free_surface_threshold,
                             szz_in_yield=num.szz_in_yield, dim=num.dim,
                             pressure_gradient=num.pressure_gradient,
-                            relaxation_time=num.projection_relaxation_time)
+                            relaxation=num.projection_relaxation)
         self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params)
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,

@@ -117,7 +117,7 @@ def test_defaults():
     n = case.numerics
     assert (n.dim, n.h_over_dx, n.adaptive_dt, n.cfl, n.dt_max) == (2, 1.5, False, 0.2, 0.0)
     assert (n.free_surface_threshold, n.skin_over_dx, n.szz_in_yield, n.gravity) == (1.9, 0.5, False, (0.0, 0.0))
-    assert n.pressure_gradient == "consistent" and n.projection_relaxation_time == 1e-10
+    assert n.pressure_gradient == "consistent" and n.projection_relaxation == 0.5
     assert case.name == "case" and case.source == "<dict>"
     o = case.output
     assert (o.directory, o.times, o.every, o.progress_every, o.vtu, o.checkpoint_every) == \
@@ -365,12 +365,9 @@ def test_other_numerics_ranges():
     assert msg.startswith("numerics.pressure_gradient: must be one of 'consistent', 'symmetric'") and "'sym'" in msg
     assert bad(with_("numerics.pressure_gradient", 1)).startswith("numerics.pressure_gradient")
     assert case_from_dict(with_("numerics.pressure_gradient", "symmetric")).numerics.pressure_gradient == "symmetric"
-    for v in (-1e-10, -1):
-        assert bad(with_("numerics.projection_relaxation_time", v)).startswith(
-            "numerics.projection_relaxation_time: must be a time >= 0 s")
-    assert case_from_dict(with_("numerics.projection_relaxation_time", 0)).numerics.projection_relaxation_time == 0.0
-    # The share of earlier versions is gone: an unknown key, named.
-    assert bad(with_("numerics.projection_relaxation", 0.5)).startswith("numerics.projection_relaxation")
+    for v in (0, 1.5, -0.5):
+        assert bad(with_("numerics.projection_relaxation", v)).startswith("numerics.projection_relaxation: must be in (0, 1]")
+    assert case_from_dict(with_("numerics.projection_relaxation", 1)).numerics.projection_relaxation == 1.0
 
 
 def test_snapshot_times():

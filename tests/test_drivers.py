@@ -80,10 +80,9 @@ def test_kick_study_replays_both_forms():
 
 def test_relaxation_study_continues_one_state():
     proc = driver("relaxation_study.py", str(COARSE), "--dt", "1e-9", "--advance", "5", "--steps", "3",
-                  "--relaxation-times", "0", "1e-9", *SMALL)
+                  "--relaxations", "1", "0.5", *SMALL)
     lines = [l for l in proc.stdout.splitlines() if l.startswith("relaxation")]
-    assert [l.split(":")[0] for l in lines] == ["relaxation time 0 s (share 1.00)",
-                                                "relaxation time 1e-09 s (share 0.50)"]
+    assert [l.split(":")[0] for l in lines] == ["relaxation 1", "relaxation 0.5"]
     # Both continue from the same state: the same starting energy.
     starts = {l.split("E/E0 ")[1].split(" ")[0] for l in lines}
     assert len(starts) == 1

@@ -9,7 +9,6 @@ from sphpetsc import stress
 from sphpetsc.config import case_from_dict
 from sphpetsc.petsc_setup import apply_defaults
 from sphpetsc.ppe import default_options
-from sphpetsc.projection import relaxation_share
 from sphpetsc.simulation import Simulation
 
 DX = 5e-4
@@ -164,7 +163,7 @@ def test_density_is_rho0_after_every_step(comm, mpi_tmp_path):
     # most over the first 300 steps of the impact; the earlier product form
     # rho~ (1 + dt^2 L(P)) left rho0 (1 - delta^2), 3.6e-3 after a 6 % compression).
     sim = make_sim(comm, mpi_tmp_path, _impact_case(mpi_tmp_path, 1e-6), dt=5e-10, t_end=1e-6, dx=5e-4,
-                   projection_relaxation_time=0.0)
+                   projection_relaxation=1.0)
     worst = 0.0
     for _ in range(300):
         advance(sim, 1)
@@ -174,39 +173,23 @@ def test_density_is_rho0_after_every_step(comm, mpi_tmp_path):
 
 
 def test_relaxed_projection_removes_the_density_error_geometrically(comm, mpi_tmp_path):
-    # With the share a = dt / (dt + t_r) the PPE removes a of the density error
-    # of a step, the rest is carried to the next one: the density of a
-    # projected particle is rho0 + (1 - a) (rho~ - rho0), and no error builds
-    # up. t_r = dt gives a = 0.5, t_r = 0 the whole error (E20 as written).
+    # With relaxation a the PPE removes the share a of the density error of a
+    # step, the rest is carried to the next one: the density of a projected
+    # particle is rho0 + (1 - a) (rho~ - rho0), and no error builds up.
     bodies = _impact_case(mpi_tmp_path, 1e-6)
-    dt = 5e-10
-    for t_r in (dt, 0.0):
-        sim = make_sim(comm, mpi_tmp_path / str(t_r), bodies, dt=dt, dx=5e-4, projection_relaxation_time=t_r)
+    for relax in (0.5, 1.0):
+        sim = make_sim(comm, mpi_tmp_path / str(relax), bodies, dt=5e-10, dx=5e-4, projection_relaxation=relax)
         worst = 0.0
         for _ in range(100):
             p, n = sim.particles, sim.particles.n_owned
             advance(sim, 1)
             worst = max(worst, float(np.abs(p.rho[:n] / p.rho0[:n] - 1.0).max(initial=0.0)))
         worst = comm.allreduce(worst, op=MPI.MAX)
-        if t_r == 0.0:
+        if relax == 1.0:
             assert worst < 1e-9
         else:
             assert 1e-5 < worst < 2e-2  # measured: see the printout
-        print(f"relaxation time {t_r:g} s (share {relaxation_share(dt, t_r):g}): "
-              f"largest |rho/rho0 - 1| over 100 steps {worst:.2e}")
-
-
-def test_relaxation_share_makes_the_steady_density_error_independent_of_dt():
-    # The carried error of a steady compression (relative rate c) obeys
-    # e <- (1 - a) (e + c dt); with a = dt / (dt + t_r) its fixed point is
-    # c t_r for every dt, where a fixed share leaves c dt (1 - a) / a.
-    c, t_r = 1e6, 1e-10
-    assert relaxation_share(1e-10, t_r) == 0.5 and relaxation_share(1e-10, 0.0) == 1.0
-    for dt in (1e-10, 2.5e-10, 5e-10, 2e-9):
-        a, e = relaxation_share(dt, t_r), 0.0
-        for _ in range(200):
-            e = (1.0 - a) * (e + c * dt)
-        assert e == pytest.approx(c * t_r, rel=1e-12), dt
+        print(f"relaxation {relax}: largest |rho/rho0 - 1| over 100 steps {worst:.2e}")
 
 
 def _gathered(comm, sim):

@@ -52,7 +52,7 @@ def _disk_problem(comm, n_side):
     vol = p.m / p.rho
     n = p.n_owned
     fixed = np.zeros(p.n_total)
-    fixed[:n] = free_surface(g, vol, p.rho, p.rho0, 1.5, 1e-9)  # rho = rho0: not compressed
+    fixed[:n] = free_surface(g, vol, p.rho, p.rho0, 1.5)
     mgr.update_arrays([fixed], n)
     w = op.laplacian_weights(g, p.m, p.rho)
     # Row a of the matrix is -m_a times E12, so the right-hand side is -m_a L(P*).
