@@ -2,6 +2,8 @@
 Verlet list with a skin and rebuilt only when particles moved too far."""
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
@@ -29,15 +31,26 @@ class PairList:
         self.n_total = len(x)
         pairs = cKDTree(x).query_pairs(self.radius, output_type="ndarray").reshape(-1, 2)
         pairs = pairs[pairs[:, 0] < n_owned]  # query_pairs gives i < j
-        _, self.j, order = row_major_order(pairs[:, 0], pairs[:, 1], (n_owned, self.n_total))
-        self.i = np.ascontiguousarray(pairs[order, 0], dtype=np.intp)
-        self.j_owned = self.j < n_owned
+        _, j, order = row_major_order(pairs[:, 0], pairs[:, 1], (n_owned, self.n_total))
+        i = np.ascontiguousarray(pairs[order, 0], dtype=np.intp)
+        self._ones = np.ones(self.n_total)
+        self._set_pairs(i, j, np.concatenate([[0], np.cumsum(np.bincount(i, minlength=n_owned))]))
+
+    def _set_pairs(self, i: np.ndarray, j: np.ndarray, indptr: np.ndarray) -> None:
+        self.i, self.j = i, j
+        self.j_owned = j < self.n_owned
         # The pairs as the CSR pattern of an (owned, all) matrix with row i,
         # column j; 32-bit indices are scipy's own, so no copy per product.
-        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(self.i, minlength=n_owned))]
-                                      ).astype(np.int32)
-        self._cols = self.j.astype(np.int32)
-        self._ones = np.ones(self.n_total)
+        self._indptr = indptr.astype(np.int32)
+        self._cols = j.astype(np.int32)
+
+    def subset(self, index: np.ndarray) -> PairList:
+        """The pairs ``index`` (increasing) of this list, in the same order, so
+        that sums over them equal sums over all pairs whose left-out terms are
+        exact zeros, bitwise."""
+        sub = copy.copy(self)
+        sub._set_pairs(self.i[index], self.j[index], np.searchsorted(index, self._indptr))
+        return sub
 
     def __len__(self) -> int:
         return len(self.i)

@@ -36,8 +36,35 @@ class PairGeometry:
     def __init__(self, pairs: PairList, x: np.ndarray, h: np.ndarray, dim: int = 2) -> None:
         self.pairs, self.dim = pairs, dim
         self.i, self.j, self.n = pairs.i, pairs.j, pairs.n_owned
+        self.full_index: np.ndarray | None = None  # see within()
+        self.n_full = len(pairs)
         self.hij = 0.5 * self.sum_ends(h)
         self._place(*self.differences(x))
+
+    def within(self, margin: float) -> PairGeometry:
+        """This geometry on the pairs closer than the kernel support 2 h_ab
+        plus ``margin`` [m]. Every pair left out contributes an exact zero to
+        every sum at these positions, and at positions moved by less than
+        ``margin`` per pair (:meth:`moved`), so sums over the subset are
+        bitwise those over all pairs; a quarter of a Verlet list lies in its
+        skin. ``full_index`` maps the subset's pairs into the full list."""
+        keep = np.flatnonzero(self.r < 2.0 * self.hij + margin)
+        g = copy.copy(self)
+        g.pairs = self.pairs.subset(keep)
+        g.i, g.j = g.pairs.i, g.pairs.j
+        g.full_index = keep if self.full_index is None else self.full_index[keep]
+        for name in ("hij", "rx", "ry", "r", "gx", "gy"):
+            setattr(g, name, take(getattr(self, name), keep))
+        return g
+
+    def on_full_list(self, values: np.ndarray) -> np.ndarray:
+        """Per-pair ``values`` of this geometry as values on the full pair list
+        it was cut from (zeros on the pairs :meth:`within` left out)."""
+        if self.full_index is None:
+            return values
+        out = np.zeros(self.n_full)
+        out[self.full_index] = values
+        return out
 
     def _place(self, rx: np.ndarray, ry: np.ndarray) -> None:
         self.rx, self.ry = rx, ry

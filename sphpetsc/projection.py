@@ -73,6 +73,11 @@ def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
     return surface | (divr < 0.5 * dim)
 
 
+def _fastest(u: np.ndarray) -> float:
+    """The largest particle speed |u| [m/s] in ``u`` (owned and ghosts)."""
+    return float(np.sqrt(np.max(np.einsum("pk,pk->p", u, u), initial=0.0)))
+
+
 class ProjectionScheme:
     """The SPH-projection step on the particles of a :class:`ParticleManager`.
 
@@ -107,7 +112,10 @@ class ProjectionScheme:
 
         # Step 2: velocity gradient, Hooke + Jaumann (E4), radial return (E5-E6).
         with event("SPH pair geometry"):
-            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim)
+            verlet = op.PairGeometry(mgr.pairs, x, h, prm.dim)
+            # The pairs within the kernel support, with a margin for the move to
+            # x~ (each end moves by dt |u~~|; twice the fastest |u~| allows for E17).
+            g0 = verlet.within(4.0 * dt * _fastest(u1))
         with event("SPH velocity gradient"):
             grad_u = op.velocity_gradient(g0, u1, vol)
         with event("SPH stress update"):
@@ -125,6 +133,9 @@ class ProjectionScheme:
 
         # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection.
         with event("SPH pair geometry"):
+            reach = 2.0 * dt * _fastest(u2)  # the largest change of a pair distance
+            if reach >= 4.0 * dt * _fastest(u1):  # the margin was too small: take a wider one
+                g0 = verlet.within(1.01 * reach)
             du2 = g0.differences(u2)
             g1 = g0.moved(du2, dt)  # pair geometry at x~ (same h)
         with event("SPH continuity"):
@@ -138,7 +149,7 @@ class ProjectionScheme:
             w = op.laplacian_weights(g1, m, rho1)  # E12 with rho~ in the weights
         rho0 = p.rho0[:n]
         rhs = prm.relaxation * m[:n] * (rho1[:n] - rho0) / (rho0 * dt * dt)  # E20, row a times -m_a
-        p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n])
+        p.P[:n] = self.ppe.solve(g1.on_full_list(w), dirichlet, rhs, p.P[:n])
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):
             u_hat = op.pressure_velocity(g1, p.P, rho1, m, dt, prm.pressure_gradient)  # E21

@@ -251,3 +251,33 @@ def test_pressure_velocity_pair_coefficients():
     want = -1e-9 * m[1] * 8e9 / (rho.sum() ** 2) * np.array([g.gx[0], g.gy[0]])
     assert np.allclose(a[0], want, rtol=1e-12, atol=0)
     assert np.allclose(m[0] * a[0], -m[1] * a[1], rtol=1e-12, atol=0)  # momentum
+
+
+def test_sums_within_the_support_are_bitwise_those_over_all_pairs(comm):
+    # The pairs outside 2 h_ab + margin (the Verlet skin) contribute exact
+    # zeros, at x^n and at positions moved by less than the margin, so every
+    # operator on the subset equals the one on all pairs bit for bit.
+    mgr, p = distribute(comm, lattice_block(18, DX, jitter=0.2, seed=3), 0.5 * DX)
+    rng = np.random.default_rng(7 + comm.rank)
+    u = rng.normal(0.0, 300.0, p.x.shape)
+    mgr.update_arrays([u], p.n_owned)
+    s = rng.normal(0.0, 1e8, (p.n_total, 3))
+    pressure = rng.normal(0.0, 1e9, p.n_total)
+    dt = 2e-9
+    full = op.PairGeometry(mgr.pairs, p.x, p.h)
+    reach = 2.0 * dt * np.sqrt((u * u).sum(1)).max()
+    part = full.within(1.01 * reach)
+    assert len(part.pairs) < 0.9 * len(mgr.pairs)  # the skin is left out
+    vol = p.m / p.rho
+    for g in (full, part):
+        assert g.pairs.n_owned == p.n_owned
+    pairs_of = {}
+    for name, g in (("full", full), ("part", part)):
+        moved = g.moved(g.differences(u), dt)
+        w = op.laplacian_weights(moved, p.m, p.rho)
+        pairs_of[name] = [op.velocity_gradient(g, u, vol), op.stress_divergence(g, s, p.rho, p.m),
+                          op.continuity(moved, u, p.rho, vol), op.position_divergence(moved, vol),
+                          op.pressure_velocity(moved, pressure, p.rho, p.m, dt),
+                          op.weighted_laplacian(moved, w, pressure, p.m), moved.on_full_list(w)]
+    for a, b in zip(pairs_of["full"], pairs_of["part"]):
+        assert np.array_equal(a, b)
