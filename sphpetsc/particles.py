@@ -12,6 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+def largest_norm(v: np.ndarray) -> float:
+    """The largest Euclidean norm of the rows of an (n, dim) array, e.g. the
+    fastest speed [m/s] of a velocity field; 0 for no rows."""
+    return float(np.sqrt(np.max(np.einsum("pk,pk->p", v, v), initial=0.0)))
+
+
 # name -> (trailing shape, dtype); the fields that travel with a particle.
 FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
     "x": ((2,), np.float64),

@@ -28,7 +28,7 @@ import numpy as np
 from . import operators as op
 from . import stress
 from .parallel.manager import ParticleManager
-from .particles import Particles
+from .particles import Particles, largest_norm
 from .ppe import PressureSolver
 from .profiling import event
 
@@ -73,11 +73,6 @@ def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
     return surface | (divr < 0.5 * dim)
 
 
-def _fastest(u: np.ndarray) -> float:
-    """The largest particle speed |u| [m/s] in ``u`` (owned and ghosts)."""
-    return float(np.sqrt(np.max(np.einsum("pk,pk->p", u, u), initial=0.0)))
-
-
 class ProjectionScheme:
     """The SPH-projection step on the particles of a :class:`ParticleManager`.
 
@@ -115,7 +110,8 @@ class ProjectionScheme:
             verlet = op.PairGeometry(mgr.pairs, x, h, prm.dim)
             # The pairs within the kernel support, with a margin for the move to
             # x~ (each end moves by dt |u~~|; twice the fastest |u~| allows for E17).
-            g0 = verlet.within(4.0 * dt * _fastest(u1))
+            margin = 4.0 * dt * largest_norm(u1)
+            g0 = verlet.within(margin)
         with event("SPH velocity gradient"):
             grad_u = op.velocity_gradient(g0, u1, vol)
         with event("SPH stress update"):
@@ -133,8 +129,8 @@ class ProjectionScheme:
 
         # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection.
         with event("SPH pair geometry"):
-            reach = 2.0 * dt * _fastest(u2)  # the largest change of a pair distance
-            if reach >= 4.0 * dt * _fastest(u1):  # the margin was too small: take a wider one
+            reach = 2.0 * dt * largest_norm(u2)  # the largest change of a pair distance
+            if reach > margin:  # the margin was too small: take a wider one
                 g0 = verlet.within(1.01 * reach)
             du2 = g0.differences(u2)
             g1 = g0.moved(du2, dt)  # pair geometry at x~ (same h)

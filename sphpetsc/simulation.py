@@ -13,7 +13,7 @@ from . import __version__, checkpoint, diagnostics, geometry, io, stress
 from .config import Case
 from .errors import SimulationError
 from .parallel.manager import ParticleManager
-from .particles import Particles
+from .particles import Particles, largest_norm
 from .profiling import event
 from .projection import ProjectionScheme, StepInfo, StepParams
 from .timestep import adaptive_dt
@@ -142,8 +142,7 @@ class Simulation:
         mat = p.mat[:n]
         out = diagnostics.totals(self.comm, p.m[:n], p.u[:n], p.rho[:n],
                                  (p.S[:n], p.eps_p[:n], self.mu[mat], self.y0[mat]))
-        speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", p.u[:n], p.u[:n]), initial=0.0)))
-        out["max_speed"] = self.comm.allreduce(speed, op=MPI.MAX)
+        out["max_speed"] = self.comm.allreduce(largest_norm(p.u[:n]), op=MPI.MAX)
         out["total_energy"] = out["kinetic_energy"] + out["elastic_energy"] + out["plastic_work"]
         return out
 

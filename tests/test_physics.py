@@ -253,3 +253,27 @@ def test_health_check_stops_every_rank_naming_the_particle(comm, mpi_tmp_path, k
         sim.check_health()
     assert ("NaN" in str(info.value)) == (kind in ("nan", "density"))
     assert "step 2" in str(info.value)
+
+
+def test_step_on_the_cut_pair_list_is_bitwise_the_step_on_all_pairs(comm, mpi_tmp_path, monkeypatch):
+    # A disk at rest with a deviatoric stress: the first cut (margin 4 dt |u~| = 0)
+    # is too narrow once E17 accelerates it, so the step takes the wider cut;
+    # both steps must equal the step on the whole Verlet list bit for bit.
+    from sphpetsc import operators as op
+
+    def run(outdir):
+        sim = make_sim(comm, outdir, [disk("a", (0.0, 0.0), 4e-3)], dx=5e-4, dt=1e-9)
+        p = sim.particles
+        rng = np.random.default_rng(11)
+        p.S[:] = 0.0
+        p.S[: p.n_owned] = rng.normal(0.0, 5e7, (p.n_owned, 3))
+        sim.manager.update_ghosts(p, ["S"])
+        advance(sim, 2)
+        return _gathered(comm, sim)
+
+    cut = run(mpi_tmp_path / "cut")
+    monkeypatch.setattr(op.PairGeometry, "within", lambda self, margin: self)
+    whole = run(mpi_tmp_path / "whole")
+    assert np.abs(cut["u"]).max() > 0.0  # the stress did accelerate the disk
+    for name in ("x", "u", "P", "S", "rho"):
+        assert np.array_equal(cut[name], whole[name]), name

@@ -9,7 +9,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ..neighbours import PairList
-from ..particles import Particles
+from ..particles import Particles, largest_norm
 from ..profiling import event
 from .decomposition import Boxes, rcb
 from .halo import Halo
@@ -59,8 +59,7 @@ class ParticleManager:
     def needs_rebuild(self, particles: Particles) -> bool:
         """True on every rank when some particle moved too far for the pair list."""
         n = particles.n_owned
-        d = particles.arrays["x"][:n] - self.x_ref
-        dmax = float(np.sqrt(np.max(np.einsum("pk,pk->p", d, d), initial=0.0)))
+        dmax = largest_norm(particles.arrays["x"][:n] - self.x_ref)
         hmax = float(particles.arrays["h"][:n].max(initial=0.0))
         local = 2.0 * dmax + 2.0 * max(hmax - self.h_max, 0.0)
         return self.comm.allreduce(local, op=MPI.MAX) > self.skin
