@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+
 def largest_norm(v: np.ndarray) -> float:
     """The largest Euclidean norm of the rows of an (n, dim) array, e.g. the
     fastest speed [m/s] of a velocity field; 0 for no rows."""
