@@ -81,19 +81,16 @@ def main(argv: list[str] | None = None) -> int:
     sim = study_simulation(comm, args.case, sets, "bench_")
     case, dt = sim.case, sim.case.numerics.dt
 
-    def run(steps: int) -> int:
-        """Advance ``steps`` steps; their PPE iterations in all."""
-        its = 0
+    def run(steps: int) -> None:
         for _ in range(steps):
             sim.advance(dt)
-            its += sim.scheme.ppe.iterations
-        return its
 
     run(args.advance)
     before = event_times()
     comm.Barrier()
     start = time.perf_counter()
-    iterations = run(args.steps)
+    run(args.steps)
+    iterations = sum(sim.ppe_iterations[-args.steps:])  # the run's own per-step record
     sim.snapshot()  # one output, so the output phase is measured (per step: / steps)
     comm.Barrier()
     wall = time.perf_counter() - start
