@@ -39,17 +39,20 @@ class PairList:
     def _set_pairs(self, i: np.ndarray, j: np.ndarray, indptr: np.ndarray) -> None:
         self.i, self.j = i, j
         self.j_owned = j < self.n_owned
-        # The pairs as the CSR pattern of an (owned, all) matrix with row i,
-        # column j; 32-bit indices are scipy's own, so no copy per product.
-        self._indptr = indptr.astype(np.int32)
-        self._cols = j.astype(np.int32)
+        # The pairs as the pattern of an (owned, all) CSR matrix with row i,
+        # column j, and of its transpose (CSC, the same arrays); pair_sum puts
+        # each pair term in as their values (building a matrix per sum cost as
+        # much as a sixth of the sum). 32-bit indices are scipy's own: no copies.
+        indptr, cols, none = indptr.astype(np.int32), j.astype(np.int32), np.zeros(len(j))
+        self._at_i = sp.csr_matrix((none, cols, indptr), shape=(self.n_owned, self.n_total))
+        self._at_j = sp.csc_matrix((none, cols, indptr), shape=(self.n_total, self.n_owned))
 
     def subset(self, index: np.ndarray) -> PairList:
         """The pairs ``index`` (increasing) of this list, in the same order, so
         that sums over them equal sums over all pairs whose left-out terms are
         exact zeros, bitwise."""
         sub = copy.copy(self)
-        sub._set_pairs(self.i[index], self.j[index], np.searchsorted(index, self._indptr))
+        sub._set_pairs(self.i[index], self.j[index], np.searchsorted(index, self._at_i.indptr))
         return sub
 
     def __len__(self) -> int:
@@ -61,11 +64,13 @@ class PairList:
         if None): t f_j into i and ``sign_j`` t f_i into j (sign_j = -1 for a
         term odd in the pair). Two sparse products with ``t`` as the matrix
         values (compiled loops, no gathered copy of f per pair)."""
+        if t.shape != (len(self.i),) or t.dtype != np.float64:
+            raise ValueError(f"pair term of shape {t.shape} ({t.dtype}); expected ({len(self.i)},) float64")
         f = self._ones if f is None else f
-        a = sp.csr_matrix((t, self._cols, self._indptr), shape=(self.n_owned, self.n_total))
-        at_j = a.T @ f[: self.n_owned]  # (n_total,): pair terms into end j, ghosts dropped below
+        self._at_i.data = self._at_j.data = t
+        at_j = self._at_j @ f[: self.n_owned]  # (n_total,): pair terms into end j, ghosts dropped below
         at_j = at_j[: self.n_owned]
-        return a @ f + (at_j if sign_j == 1.0 else sign_j * at_j)
+        return self._at_i @ f + (at_j if sign_j == 1.0 else sign_j * at_j)
 
     def neighbour_sets(self) -> list[set[int]]:
         """Local neighbour index sets of each owned particle (for tests)."""

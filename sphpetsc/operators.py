@@ -29,46 +29,45 @@ def columns(a: np.ndarray) -> list[np.ndarray]:
 
 
 class PairGeometry:
-    """Kernel quantities of every pair at positions ``x`` with smoothing
+    """Kernel quantities of the pairs at positions ``x`` with smoothing
     lengths ``h`` (h_ab = (h_a + h_b) / 2, E13): r_ab = x_a - x_b [m] as
-    components (rx, ry), |r_ab| and grad_a W_ab (E9) as (gx, gy)."""
+    components (rx, ry), |r_ab| and grad_a W_ab (E9) as (gx, gy).
 
-    def __init__(self, pairs: PairList, x: np.ndarray, h: np.ndarray, dim: int = 2) -> None:
-        self.pairs, self.dim = pairs, dim
-        self.i, self.j, self.n = pairs.i, pairs.j, pairs.n_owned
-        self.full_index: np.ndarray | None = None  # see within()
-        self.n_full = len(pairs)
+    With a ``margin`` [m], only the pairs closer than the kernel support
+    2 h_ab plus the margin: every pair left out contributes an exact zero to
+    every sum at these positions, and at positions moved by less than the
+    margin per pair (:meth:`moved`), so sums over the subset are bitwise
+    those over all pairs; a quarter of a Verlet list lies in its skin.
+    ``full_index`` then maps the subset's pairs into the full list."""
+
+    def __init__(self, pairs: PairList, x: np.ndarray, h: np.ndarray, dim: int = 2,
+                 margin: float | None = None) -> None:
+        self.dim, self.n_full = dim, len(pairs)
+        self.pairs, self.i, self.j = pairs, pairs.i, pairs.j
         self.hij = 0.5 * self.sum_ends(h)
-        self._place(*self.differences(x))
-
-    def within(self, margin: float) -> PairGeometry:
-        """This geometry on the pairs closer than the kernel support 2 h_ab
-        plus ``margin`` [m]. Every pair left out contributes an exact zero to
-        every sum at these positions, and at positions moved by less than
-        ``margin`` per pair (:meth:`moved`), so sums over the subset are
-        bitwise those over all pairs; a quarter of a Verlet list lies in its
-        skin. ``full_index`` maps the subset's pairs into the full list."""
-        keep = np.flatnonzero(self.r < 2.0 * self.hij + margin)
-        g = copy.copy(self)
-        g.pairs = self.pairs.subset(keep)
-        g.i, g.j = g.pairs.i, g.pairs.j
-        g.full_index = keep if self.full_index is None else self.full_index[keep]
-        for name in ("hij", "rx", "ry", "r", "gx", "gy"):
-            setattr(g, name, take(getattr(self, name), keep))
-        return g
+        rx, ry = self.differences(x)
+        r = np.sqrt(rx * rx + ry * ry)
+        self.full_index: np.ndarray | None = None
+        if margin is not None:  # the cut before the kernel gradient, which the skin does not need
+            keep = np.flatnonzero(r < 2.0 * self.hij + margin)
+            self.pairs = pairs.subset(keep)
+            self.i, self.j, self.full_index = self.pairs.i, self.pairs.j, keep
+            self.hij, rx, ry, r = (take(a, keep) for a in (self.hij, rx, ry, r))
+        self.n = pairs.n_owned
+        self._place(rx, ry, r)
 
     def on_full_list(self, values: np.ndarray) -> np.ndarray:
         """Per-pair ``values`` of this geometry as values on the full pair list
-        it was cut from (zeros on the pairs :meth:`within` left out)."""
+        it was cut from (zeros on the pairs the margin left out)."""
         if self.full_index is None:
             return values
         out = np.zeros(self.n_full)
         out[self.full_index] = values
         return out
 
-    def _place(self, rx: np.ndarray, ry: np.ndarray) -> None:
+    def _place(self, rx: np.ndarray, ry: np.ndarray, r: np.ndarray | None = None) -> None:
         self.rx, self.ry = rx, ry
-        self.r = np.sqrt(rx * rx + ry * ry)
+        self.r = np.sqrt(rx * rx + ry * ry) if r is None else r
         f = kernel.grad_factor(self.r, self.hij, self.dim)
         self.gx, self.gy = rx * f, ry * f  # E9: grad_a W_ab
 

@@ -107,11 +107,10 @@ class ProjectionScheme:
 
         # Step 2: velocity gradient, Hooke + Jaumann (E4), radial return (E5-E6).
         with event("SPH pair geometry"):
-            verlet = op.PairGeometry(mgr.pairs, x, h, prm.dim)
             # The pairs within the kernel support, with a margin for the move to
             # x~ (each end moves by dt |u~~|; twice the fastest |u~| allows for E17).
             margin = 4.0 * dt * largest_norm(u1)
-            g0 = verlet.within(margin)
+            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin)
         with event("SPH velocity gradient"):
             grad_u = op.velocity_gradient(g0, u1, vol)
         with event("SPH stress update"):
@@ -131,7 +130,7 @@ class ProjectionScheme:
         with event("SPH pair geometry"):
             reach = 2.0 * dt * largest_norm(u2)  # the largest change of a pair distance
             if reach > margin:  # the margin was too small: take a wider one
-                g0 = verlet.within(1.01 * reach)
+                g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach)
             du2 = g0.differences(u2)
             g1 = g0.moved(du2, dt)  # pair geometry at x~ (same h)
         with event("SPH continuity"):

@@ -266,7 +266,7 @@ def test_sums_within_the_support_are_bitwise_those_over_all_pairs(comm):
     dt = 2e-9
     full = op.PairGeometry(mgr.pairs, p.x, p.h)
     reach = 2.0 * dt * np.sqrt((u * u).sum(1)).max()
-    part = full.within(1.01 * reach)
+    part = op.PairGeometry(mgr.pairs, p.x, p.h, margin=1.01 * reach)
     assert len(part.pairs) < 0.9 * len(mgr.pairs)  # the skin is left out
     vol = p.m / p.rho
     for g in (full, part):

@@ -272,7 +272,11 @@ def test_step_on_the_cut_pair_list_is_bitwise_the_step_on_all_pairs(comm, mpi_tm
         return _gathered(comm, sim)
 
     cut = run(mpi_tmp_path / "cut")
-    monkeypatch.setattr(op.PairGeometry, "within", lambda self, margin: self)
+    class AllPairs(op.PairGeometry):  # the geometry without the cut
+        def __init__(self, pairs, x, h, dim=2, margin=None):
+            super().__init__(pairs, x, h, dim)
+
+    monkeypatch.setattr(op, "PairGeometry", AllPairs)
     whole = run(mpi_tmp_path / "whole")
     assert np.abs(cut["u"]).max() > 0.0  # the stress did accelerate the disk
     for name in ("x", "u", "P", "S", "rho"):
