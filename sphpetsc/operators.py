@@ -175,7 +175,8 @@ PRESSURE_GRADIENTS = ("consistent", "symmetric")
 
 
 def pressure_velocity(g: PairGeometry, p: np.ndarray, rho: np.ndarray, m: np.ndarray,
-                      dt: float, form: str = "consistent") -> np.ndarray:
+                      dt: float, form: str = "consistent", *, rho_sum: np.ndarray | None = None,
+                      p_ends: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """The projection's velocity correction u^_a [m/s] (E21) from the pressure P [Pa].
 
     ``form="symmetric"``: E21 as written, -dt sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad_a W_ab.
@@ -185,25 +186,31 @@ def pressure_velocity(g: PairGeometry, p: np.ndarray, rho: np.ndarray, m: np.nda
     (1/rho_a^2 + 1/rho_b^2) (rho_a + rho_b)^2 / 8 times the one the PPE solved
     with (2.07 at steel/aluminium), which over-corrects colliding particles
     and creates kinetic energy (docs/METHOD.md). Both conserve momentum.
+    ``rho_sum`` (rho_a + rho_b, ``g.sum_ends(rho)``) and ``p_ends``
+    (``g.ends(p)``) when already at hand (the E12 weights and the density
+    update gather the same).
     """
     if form == "symmetric":
         return -dt * symmetric_sum(g, p, rho, m)
     if form != "consistent":
         raise ValueError(f"pressure gradient form must be one of {PRESSURE_GRADIENTS} (got {form!r})")
-    rs = g.sum_ends(rho)
-    t = (-4.0 * dt) * g.sum_ends(p) / (rs * rs)
+    rs = g.sum_ends(rho) if rho_sum is None else rho_sum
+    pi, pj = g.ends(p) if p_ends is None else p_ends
+    t = (-4.0 * dt) * (pi + pj) / (rs * rs)
     return _antisymmetric_sum(g, t * g.gx, t * g.gy, m)
 
 
-def laplacian_weights(g: PairGeometry, m: np.ndarray, rho: np.ndarray) -> np.ndarray:
+def laplacian_weights(g: PairGeometry, m: np.ndarray, rho: np.ndarray, *,
+                      rho_sum: np.ndarray | None = None) -> np.ndarray:
     """Symmetric pair weights w_ab = -8 m_a m_b (r_ab . grad_a W_ab) /
-    ((rho_a + rho_b)^2 (r_ab^2 + eta^2)) >= 0, eta = 0.1 h_ab (E12).
+    ((rho_a + rho_b)^2 (r_ab^2 + eta^2)) >= 0, eta = 0.1 h_ab (E12);
+    ``rho_sum`` = rho_a + rho_b (``g.sum_ends(rho)``) when already at hand.
 
     E12 row a is sum_b c_ab (A_a - A_b) with c_ab = -w_ab / m_a.
     """
     eta2 = 0.01 * g.hij * g.hij
     rdotg = g.dot_grad(g.rx, g.ry)
-    rs = g.sum_ends(rho)
+    rs = g.sum_ends(rho) if rho_sum is None else rho_sum
     mi, mj = g.ends(m)
     return -8.0 * mi * mj * rdotg / (rs * rs * (g.r * g.r + eta2))
 
@@ -214,7 +221,9 @@ def laplacian(g: PairGeometry, a: np.ndarray, m: np.ndarray, rho: np.ndarray) ->
     return weighted_laplacian(g, laplacian_weights(g, m, rho), a, m)
 
 
-def weighted_laplacian(g: PairGeometry, w: np.ndarray, a: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """E12 from precomputed weights: -sum_b w_ab (A_a - A_b) / m_a."""
-    ai, aj = g.ends(a)
+def weighted_laplacian(g: PairGeometry, w: np.ndarray, a: np.ndarray, m: np.ndarray, *,
+                       a_ends: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """E12 from precomputed weights: -sum_b w_ab (A_a - A_b) / m_a;
+    ``a_ends`` = ``g.ends(a)`` when already at hand."""
+    ai, aj = g.ends(a) if a_ends is None else a_ends
     return -g.weighted_sum(w * (ai - aj), None, -1.0) / m[: g.n]

@@ -141,20 +141,23 @@ class ProjectionScheme:
         mgr.update_arrays([rho1, free], n)
         dirichlet = free > 0.5
         with event("PPE assemble"):
-            w = op.laplacian_weights(g1, m, rho1)  # E12 with rho~ in the weights
+            rho_sum = g1.sum_ends(rho1)  # rho~_a + rho~_b: E12's density average, and E21's
+            w = op.laplacian_weights(g1, m, rho1, rho_sum=rho_sum)  # E12 with rho~ in the weights
         rho0 = p.rho0[:n]
         rhs = prm.relaxation * m[:n] * (rho1[:n] - rho0) / (rho0 * dt * dt)  # E20, row a times -m_a
         p.P[:n] = self.ppe.solve(g1.on_full_list(w), dirichlet, rhs, p.P[:n])
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):
-            u_hat = op.pressure_velocity(g1, p.P, rho1, m, dt, prm.pressure_gradient)  # E21
+            p_ends = g1.ends(p.P)  # for E21 and the density update
+            u_hat = op.pressure_velocity(g1, p.P, rho1, m, dt, prm.pressure_gradient,
+                                         rho_sum=rho_sum, p_ends=p_ends)  # E21
             # Density after the step: rho~ with the divergence the projection made,
             # dt div(u^) = -dt^2 div((1/rho~) grad P) with the PPE's E12 operator, as
             # rho = rho~ / (1 + dt div u^): rho0 exactly where the PPE row holds (to the
             # solver tolerance) and positive for any compression (rho~ (1 - dt div u^)
             # left rho0 (1 - delta^2) and went negative beyond delta = 1);
             # on the free surface (P = 0) the incompressible constraint rho = rho0.
-            rho[:n] = rho1[:n] / (1.0 - dt * dt * op.weighted_laplacian(g1, w, p.P, m))
+            rho[:n] = rho1[:n] / (1.0 - dt * dt * op.weighted_laplacian(g1, w, p.P, m, a_ends=p_ends))
             rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]
         u[:n] = u2[:n] + u_hat  # E22
         mgr.update_ghosts(p, ["u", "rho"])

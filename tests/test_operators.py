@@ -189,6 +189,17 @@ def test_pair_sums_match_unbuffered_add(comm):
             got = pairs.pair_sum(t, values, sign)
             assert got.shape == (n,)
             assert np.allclose(got, want[:n], rtol=1e-13, atol=1e-13 * np.abs(want).max())
+    # A subset's sums (its own pattern; the parent's is untouched by them).
+    keep = np.flatnonzero(rng.random(len(pairs)) < 0.6)
+    sub = pairs.subset(keep)
+    want = np.zeros(p.n_total)
+    np.add.at(want, pairs.i[keep], t[keep] * f[pairs.j[keep]])
+    np.add.at(want, pairs.j[keep], t[keep] * f[pairs.i[keep]])
+    whole = pairs.pair_sum(t, f)
+    assert np.allclose(sub.pair_sum(t[keep], f), want[:n], rtol=1e-13, atol=1e-13 * np.abs(want).max())
+    assert np.array_equal(pairs.pair_sum(t, f), whole)
+    with pytest.raises(ValueError, match="pair term"):
+        pairs.pair_sum(t[keep], f)  # a term per pair of another list
 
 
 def test_moved_geometry_equals_geometry_at_moved_positions(comm):
@@ -280,4 +291,12 @@ def test_sums_within_the_support_are_bitwise_those_over_all_pairs(comm):
                           op.pressure_velocity(moved, pressure, p.rho, p.m, dt),
                           op.weighted_laplacian(moved, w, pressure, p.m), moved.on_full_list(w)]
     for a, b in zip(pairs_of["full"], pairs_of["part"]):
+        assert np.array_equal(a, b)
+    # The pair gathers the step shares between E12, E21 and the density update
+    # give the same sums as the operators' own.
+    rho_sum, p_ends = moved.sum_ends(p.rho), moved.ends(pressure)
+    w = op.laplacian_weights(moved, p.m, p.rho, rho_sum=rho_sum)
+    shared = [op.pressure_velocity(moved, pressure, p.rho, p.m, dt, rho_sum=rho_sum, p_ends=p_ends),
+              op.weighted_laplacian(moved, w, pressure, p.m, a_ends=p_ends), moved.on_full_list(w)]
+    for a, b in zip(pairs_of["part"][4:], shared):
         assert np.array_equal(a, b)
