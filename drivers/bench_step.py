@@ -6,8 +6,11 @@
 The case is first advanced ``--advance`` steps past first contact (so the PPE
 is a real impact system, default 100), then ``--steps`` steps are timed.
 Phases are the PETSc.Log events of sphpetsc/profiling.py (``-log_view`` shows
-the same events). Times are the maximum over ranks, in seconds per step; the
-JSON also has each rank's own phases, owned particles and pairs (``per_rank``).
+the same events) and the rest of the wall time, which no event covers, so the
+phases add up to the wall time per step and "everything else" is all of the
+step but the PPE set-up and solve. Times are the maximum over ranks, in
+seconds per step; the JSON also has each rank's own phases, owned particles
+and pairs (``per_rank``).
 """
 from __future__ import annotations
 
@@ -20,6 +23,7 @@ import time
 # Table rows: phase name -> the PETSc.Log events it sums.
 PHASES = {
     "pair search": ("SPH pair search", "SPH migrate"),
+    "PPE pattern": ("PPE pattern",),
     "ghost updates": ("SPH ghost update",),
     "pair geometry": ("SPH pair geometry",),
     "stress step": ("SPH velocity gradient", "SPH stress update", "SPH stress divergence"),
@@ -28,8 +32,10 @@ PHASES = {
     "PPE setup": ("PPE setup",),
     "PPE solve": ("PPE solve",),
     "pressure velocity": ("SPH pressure velocity",),
+    "checks": ("SPH checks",),
     "output": ("SPH output",),
 }
+REST = "rest of the step"  # the wall time no event covers (array copies, E23, E13)
 
 
 def event_times() -> dict[str, float]:
@@ -40,9 +46,13 @@ def event_times() -> dict[str, float]:
     return {name: event(name).getPerfInfo()["time"] for name in names}
 
 
-def per_step(before: dict[str, float], after: dict[str, float], steps: int) -> dict[str, float]:
-    """Seconds per step of every phase between two :func:`event_times`."""
-    return {name: sum(after[e] - before[e] for e in events) / steps for name, events in PHASES.items()}
+def per_step(before: dict[str, float], after: dict[str, float], steps: int,
+             wall: float) -> dict[str, float]:
+    """Seconds per step of every phase between two :func:`event_times`, and
+    of the rest of the ``wall`` time [s] (what no event covers)."""
+    phases = {name: sum(after[e] - before[e] for e in events) / steps for name, events in PHASES.items()}
+    phases[REST] = max(wall / steps - sum(phases.values()), 0.0)
+    return phases
 
 
 def rank_max(comm, phases: dict[str, float]) -> dict[str, float]:
@@ -94,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     sim.snapshot()  # one output, so the output phase is measured (per step: / steps)
     comm.Barrier()
     wall = time.perf_counter() - start
-    local = per_step(before, event_times(), args.steps)
+    local = per_step(before, event_times(), args.steps, wall)
     phases = rank_max(comm, local)
     # Load balance: each rank's own phases, owned particles and pairs.
     per_rank = comm.gather({"phases": local, "n_owned": sim.particles.n_owned, "pairs": len(sim.manager.pairs)})

@@ -70,6 +70,10 @@ class PressureSolver:
 
         ``petsc_index`` (n_total,) is each local particle's global row.
         """
+        with event("PPE pattern"):
+            self._set_structure(pairs, petsc_index, n_global)
+
+    def _set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int) -> None:
         n, i, j = pairs.n_owned, pairs.i, pairs.j
         jo = pairs.j_owned
         # Entry sources: the diagonal, pair (i, j) in row i, pair (j, i) in row j (owned j);

@@ -2,18 +2,11 @@
 
 Events are created on first use, after the driver has initialised petsc4py
 with the command line (creating one earlier would initialise PETSc without it).
+``drivers/bench_step.py`` groups them into the phases of its table.
 """
 from __future__ import annotations
 
 _EVENTS: dict = {}
-
-# The phases a step is made of, in order; benchmarks report them by these names.
-PHASES = (
-    "SPH pair search", "SPH migrate", "SPH ghost update", "SPH pair geometry", "SPH velocity gradient",
-    "SPH stress update", "SPH stress divergence", "SPH continuity",
-    "PPE assemble", "PPE setup", "PPE solve", "SPH pressure velocity", "SPH output",
-)
-
 
 def event(name: str):
     """The PETSc.Log.Event called ``name`` (a context manager: ``with event(...):``)."""

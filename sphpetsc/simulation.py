@@ -194,14 +194,17 @@ class Simulation:
     def advance(self, dt: float, t_new: float | None = None) -> StepInfo:
         """One step of ``dt`` [s] (rebuilding the layout first if needed), then the
         health check; ``t_new`` sets the new time exactly (an output time). Collective."""
-        if self.manager.needs_rebuild(self.particles):
+        with event("SPH checks"):
+            rebuild = self.manager.needs_rebuild(self.particles)
+        if rebuild:
             self.relayout(self.particles)
         info = self.scheme.step(self.particles, dt)
         self.t = self.t + dt if t_new is None else t_new
         self.step_count += 1
         self.last_rate = info.max_stress_rate
         self.ppe_iterations.append(info.ppe_iterations)
-        self.check_health()
+        with event("SPH checks"):
+            self.check_health()
         return info
 
     def output_times(self) -> list[float]:
@@ -242,7 +245,8 @@ class Simulation:
                 hit = remaining <= dt * (1.0 + 1e-6)
                 dt = remaining if hit else dt
                 info = self.advance(dt, target if hit else None)
-                row = self.probe_row()
+                with event("SPH checks"):
+                    row = self.probe_row()
                 probe.write(*row)
                 if every and self.step_count % every == 0:
                     with event("SPH output"):
