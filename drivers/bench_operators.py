@@ -4,8 +4,9 @@
     python drivers/bench_operators.py [--side 134] [--repeat 10]
 
 134 x 134 particles at dx = 0.1 mm (the paper case's size, ~316k pairs with
-the default skin). Prints milliseconds per call of the pair geometry, every
-operator of a step and the PPE assembly.
+the default skin). Prints milliseconds per call of the pair geometry (of all
+pairs, and cut to the kernel support as in a step), every operator of a step
+(on all pairs) and the PPE pattern and assembly.
 """
 from __future__ import annotations
 
@@ -51,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
         return out
 
     g = timed("pair geometry", lambda: op.PairGeometry(mgr.pairs, p.x, p.h))
+    # The step's form: the pairs within the support + a margin (0.1 dx, a step at ~10 km/s).
+    timed("pair geometry, cut", lambda: op.PairGeometry(mgr.pairs, p.x, p.h, margin=0.1 * dx))
     timed("velocity gradient", lambda: op.velocity_gradient(g, p.u, vol))
     timed("stress divergence", lambda: op.stress_divergence(g, p.S, p.rho, p.m))
     timed("continuity", lambda: op.continuity(g, p.u, p.rho, vol))

@@ -95,6 +95,6 @@ def test_bench_operators_prints_every_operator():
     proc = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_operators.py"), "--side", "20",
                            "--repeat", "1"], env=mpi_env(), capture_output=True, text=True, timeout=120, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    for name in ("pair geometry", "velocity gradient", "stress divergence", "continuity", "pressure velocity",
-                 "PPE assembly"):
+    for name in ("pair geometry", "pair geometry, cut", "velocity gradient", "stress divergence", "continuity",
+                 "pressure velocity", "PPE pattern", "PPE assembly"):
         assert name in proc.stdout
