@@ -396,7 +396,7 @@ def totals(comm, m: np.ndarray, u: np.ndarray, rho: np.ndarray | None = None,
     u = np.asarray(u, float).reshape(-1, 2)
     local = np.zeros(7)
     local[0] = m.sum()
-    local[1:3] = (m[:, None] * u).sum(axis=0)
+    local[1:3] = m @ u  # (a product: numpy sums (n, 2) along its short axis several times slower)
     local[3] = 0.5 * np.sum(m * np.einsum("ij,ij->i", u, u))
     if rho is not None:
         vol = m / np.asarray(rho, float).reshape(-1)

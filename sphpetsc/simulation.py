@@ -157,9 +157,23 @@ class Simulation:
         """Stop every rank in the same step on NaN/Inf, a non-positive density or a
         particle outside the domain."""
         p, n = self.particles, self.particles.n_owned
+        dom = self.case.domain
+        # The usual case by a few reductions (1-D ones: numpy reduces or
+        # compares an (n, 2) array along its short axis several times slower):
+        # a NaN or Inf anywhere makes its field's sum non-finite (an
+        # overflowing sum of finite values only sends the check on to the
+        # per-particle test, which finds nothing).
+        fields = (p.x[:n], p.u[:n], p.P[:n], p.S[:n], p.rho[:n])
+        with np.errstate(over="ignore"):
+            total = sum(float(a.sum()) for a in fields)
+        healthy = (bool(np.isfinite(total))
+                   and bool(p.rho[:n].min(initial=np.inf) > 0)
+                   and all(p.x[:n, k].min(initial=np.inf) >= lo and p.x[:n, k].max(initial=-np.inf) < hi
+                           for k, (lo, hi) in enumerate(zip(dom.lower, dom.upper))))
+        if self.comm.allreduce(healthy, op=MPI.LAND):
+            return
         bad = ~(np.isfinite(p.x[:n]).all(1) & np.isfinite(p.u[:n]).all(1) & np.isfinite(p.P[:n])
                 & np.isfinite(p.S[:n]).all(1) & np.isfinite(p.rho[:n]) & (p.rho[:n] > 0))
-        dom = self.case.domain
         out = ~bad & ((p.x[:n] < dom.lower).any(1) | (p.x[:n] >= dom.upper).any(1))
         big = np.iinfo(np.int64).max
         local = np.array([p.gid[:n][bad].min(initial=big), p.gid[:n][out].min(initial=big)])

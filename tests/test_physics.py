@@ -255,6 +255,18 @@ def test_health_check_stops_every_rank_naming_the_particle(comm, mpi_tmp_path, k
     assert "step 2" in str(info.value)
 
 
+def test_health_check_passes_finite_fields_whose_sum_overflows(comm, mpi_tmp_path):
+    # The quick test (a field's sum is finite) fails here, and the
+    # per-particle test behind it must find every particle healthy.
+    sim = make_sim(comm, mpi_tmp_path, [disk("a", (0, 0), 3e-3, (10.0, 0.0))])
+    advance(sim, 1)
+    p, n = sim.particles, sim.particles.n_owned
+    p.P[:n] = 1e308  # finite; the sum of two is inf
+    with np.errstate(over="ignore"):
+        assert n == 0 or not np.isfinite(p.P[:n].sum())
+    sim.check_health()
+
+
 def test_step_on_the_cut_pair_list_is_bitwise_the_step_on_all_pairs(comm, mpi_tmp_path, monkeypatch):
     # A disk at rest with a deviatoric stress: the first cut (margin 4 dt |u~| = 0)
     # is too narrow once E17 accelerates it, so the step takes the wider cut;
