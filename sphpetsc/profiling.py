@@ -8,6 +8,7 @@ from __future__ import annotations
 
 _EVENTS: dict = {}
 
+
 def event(name: str):
     """The PETSc.Log.Event called ``name`` (a context manager: ``with event(...):``)."""
     ev = _EVENTS.get(name)
