@@ -71,6 +71,11 @@ def test_solver_study_json(tmp_path):
     for a, b in zip(again["results"], out["results"]):
         assert a["options"] == b["options"] and a["true_relative_residual"] <= 1.01e-8
     assert again["results"][1]["iterations"] == out["results"][1]["iterations"]  # CG + Jacobi: rank-independent
+    # The option files shipped with the drivers hold valid sets: each one converges on the saved system.
+    for shipped in sorted((REPO / "drivers").glob("solver_sets_*.txt")):
+        study = json.loads(driver("solver_study.py", "--load", str(tmp_path), "--json", "--options-file",
+                                  str(shipped), nproc=1).stdout)
+        assert len(study["results"]) > 5 and all(r["reason"] > 0 for r in study["results"]), shipped.name
 
 
 def test_kick_study_replays_both_forms():
