@@ -38,7 +38,6 @@ class PairList:
 
     def _set_pairs(self, i: np.ndarray, j: np.ndarray, indptr: np.ndarray) -> None:
         self.i, self.j = i, j
-        self.j_owned = j < self.n_owned
         # The pairs as the pattern of an (owned, all) CSR matrix with row i,
         # column j, and of its transpose (CSC, the same arrays); pair_sum puts
         # each pair term in as their values (building a matrix per sum cost as
@@ -54,6 +53,12 @@ class PairList:
         sub = copy.copy(self)
         sub._set_pairs(self.i[index], self.j[index], np.searchsorted(index, self._at_i.indptr))
         return sub
+
+    @property
+    def j_owned(self) -> np.ndarray:
+        """Which pairs have an owned end j (the PPE pattern's (j, i) entries;
+        computed on demand: the per-step subsets never need it)."""
+        return self.j < self.n_owned
 
     def __len__(self) -> int:
         return len(self.i)
