@@ -96,11 +96,12 @@ def main(argv: list[str] | None = None) -> int:
             sim.advance(dt)
 
     run(args.advance)
-    before = event_times()
+    before, setups = event_times(), sim.scheme.ppe.setups
     comm.Barrier()
     start = time.perf_counter()
     run(args.steps)
     iterations = sum(sim.ppe_iterations[-args.steps:])  # the run's own per-step record
+    setups = sim.scheme.ppe.setups - setups
     sim.snapshot()  # one output, so the output phase is measured (per step: / steps)
     comm.Barrier()
     wall = time.perf_counter() - start
@@ -116,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
               "wall_s_per_step": wall / args.steps, "particle_steps_per_s": n * args.steps / wall,
               "peak_rss_mb_per_rank": rss, "n_particles": n, "ranks": comm.size,
               "steps": args.steps, "dt_s": dt, "ppe_iterations_per_step": iterations / args.steps,
+              "ppe_setups_per_step": setups / args.steps,
               "per_rank": per_rank, "ppe_options": {
                   k: v for k, v in PETSc.Options().getAll().items() if k.startswith("ppe_")}}
     if comm.rank == 0:
@@ -130,7 +132,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name:<20} {sec:10.5f} {100 * sec / total:6.1f}%")
             print(f"{'sum of phases':<20} {total:10.5f}")
             print(f"{'wall per step':<20} {wall / args.steps:10.5f}")
-            print(f"PPE (setup + solve) {ppe_s:.5f} s/step ({result['ppe_iterations_per_step']:.1f} iterations), "
+            print(f"PPE (setup + solve) {ppe_s:.5f} s/step ({result['ppe_iterations_per_step']:.1f} iterations, "
+                  f"{result['ppe_setups_per_step']:.2f} set-ups), "
                   f"everything else {result['other_s_per_step']:.5f} s/step")
             print(f"particle-steps per second {result['particle_steps_per_s']:.3g}; "
                   f"peak RSS per rank (MB) {', '.join(f'{r:.0f}' for r in rss)}")

@@ -30,9 +30,11 @@ def phase_table(runs: dict[str, list[dict]]) -> list[str]:
     for key, label in (("ppe_s_per_step", "**PPE setup + solve**"),
                        ("other_s_per_step", "**everything else**"), ("wall_s_per_step", "wall per step")):
         lines.append(f"| {label} | " + " | ".join(f"{median(runs[k], key) * 1e3:.1f}" for k in labels) + " |")
-    if all("ppe_iterations_per_step" in r for k in labels for r in runs[k]):
-        lines.append("| PPE iterations per step | " + " | ".join(
-            f"{median(runs[k], 'ppe_iterations_per_step'):.1f}" for k in labels) + " |")
+    for key, label, digits in (("ppe_iterations_per_step", "PPE iterations per step", 1),
+                               ("ppe_setups_per_step", "PPE set-ups per step", 2)):
+        if all(key in r for k in labels for r in runs[k]):
+            lines.append(f"| {label} | " + " | ".join(
+                f"{median(runs[k], key):.{digits}f}" for k in labels) + " |")
     lines.append("| particle-steps per second | "
                  + " | ".join(f"{median(runs[k], 'particle_steps_per_s'):.3g}" for k in labels) + " |")
     lines.append("| peak RSS per rank (MB) | " + " | ".join(

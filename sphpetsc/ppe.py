@@ -63,15 +63,26 @@ class PressureSolver:
         self.reason = 0
         self.pc_reuse = 1
         self.solves_since_setup = 0
+        self.setups = 0  # preconditioner set-ups so far
 
-    def set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int) -> None:
+    def set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int,
+                      rows_kept: bool = False) -> None:
         """Candidate CSR pattern of the owned rows straight from the pair list
         (every entry the pairs can make), sorted by row and column.
 
         ``petsc_index`` (n_total,) is each local particle's global row.
+        ``rows_kept``: every rank owns the same particles in the same order as
+        at the last call, so the rows and their global numbers are unchanged
+        and the preconditioner (AMG hierarchy) stays valid for reuse
+        (``-ppe_pc_reuse``) across the new pattern; otherwise the KSP starts
+        afresh.
         """
+        n = pairs.n_owned
         with event("PPE pattern"):
             self._set_structure(pairs, petsc_index, n_global)
+            if not (rows_kept and self.mat is not None and (self.n, self.n_global) == (n, n_global)):
+                self._fresh_solver(n, n_global)
+            self.n, self.n_global = n, n_global
 
     def _set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int) -> None:
         n, i, j = pairs.n_owned, pairs.i, pairs.j
@@ -90,7 +101,10 @@ class PressureSolver:
         self.blocks = [(np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))]),
                         (cols[part] - shift).astype(PETSc.IntType), order[part])
                        for part, shift in ((local, rstart), (~local, 0))]
-        self.n, self.n_global, self.pairs, self.jo = n, n_global, pairs, np.flatnonzero(jo)
+        self.pairs, self.jo = pairs, np.flatnonzero(jo)
+
+    def _fresh_solver(self, n: int, n_global: int) -> None:
+        """Vectors of the new sizes and a KSP without a preconditioner."""
         if self.mat is not None:  # local sizes may change: start the KSP afresh
             self.ksp.reset()
             self.mat.destroy()
@@ -119,6 +133,7 @@ class PressureSolver:
             self.ksp.setUp()
             if fresh:
                 self.ksp.getPC().setUp()
+                self.setups += 1
             self.solves_since_setup += 1
         with event("PPE solve"):
             self.ksp.solve(self.b, self.x)

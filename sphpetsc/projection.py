@@ -88,10 +88,13 @@ class ProjectionScheme:
         self.params = params
         self.ppe = PressureSolver(comm)
 
-    def structure_changed(self) -> None:
-        """Call after every ``manager.rebuild``: new PPE sparsity pattern."""
+    def structure_changed(self, fresh_solver: bool = False) -> None:
+        """Call after every ``manager.rebuild``: new PPE sparsity pattern. The
+        PPE's preconditioner is kept for reuse when the rebuild left the owned
+        particles as they were, unless ``fresh_solver``."""
         m = self.manager
-        self.ppe.set_structure(m.pairs, m.petsc_index, m.n_global)
+        self.ppe.set_structure(m.pairs, m.petsc_index, m.n_global,
+                               rows_kept=m.rows_kept and not fresh_solver)
 
     def step(self, p: Particles, dt: float) -> StepInfo:
         """Advance ``p`` in place from t - dt to t. Collective."""

@@ -123,8 +123,9 @@ class Simulation:
             self.writer.write(self.step_count, self.t, self.fields())
 
     def write_checkpoint(self) -> Path:
-        """Rebuild the layout (so a restart rebuilds the same one), then checkpoint."""
-        self.relayout(self.particles)
+        """Rebuild the layout (so a restart rebuilds the same one) with a fresh
+        PPE solver (as a restart starts), then checkpoint."""
+        self.relayout(self.particles, fresh_solver=True)
         state = {"t": self.t, "step": self.step_count, "last_rate": self.last_rate,
                  "probe_gid": self.probe_gid, "energy0": self.energy0}
         return checkpoint.write_checkpoint(self.comm, self.outdir, self.particles, self.manager.boxes,
@@ -199,11 +200,13 @@ class Simulation:
         return adaptive_dt(self.comm, p.h[:n], p.u[:n], c_shear, self.y0[mat], self.last_rate,
                            num.cfl, num.dt_max or num.dt * 1e3)
 
-    def relayout(self, particles: Particles) -> None:
+    def relayout(self, particles: Particles, fresh_solver: bool = False) -> None:
         """Make ``particles`` (owned first; ghosts are rebuilt) the run's state:
-        decomposition, ghosts, pair list and PPE pattern. Collective."""
+        decomposition, ghosts, pair list and PPE pattern (``fresh_solver``: a
+        new PPE preconditioner even if the owned particles did not move
+        between ranks). Collective."""
         self.particles = self.manager.rebuild(particles)
-        self.scheme.structure_changed()
+        self.scheme.structure_changed(fresh_solver)
 
     def advance(self, dt: float, t_new: float | None = None) -> StepInfo:
         """One step of ``dt`` [s] (rebuilding the layout first if needed), then the

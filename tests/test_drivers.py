@@ -35,6 +35,7 @@ def test_bench_step_json(tmp_path):
     assert out["other_s_per_step"] == pytest.approx(sum(out["phases"].values()) - out["ppe_s_per_step"])
     assert all(v >= 0 for v in out["phases"].values()) and out["phases"]["PPE solve"] > 0
     assert out["ppe_iterations_per_step"] >= 1
+    assert 0.0 <= out["ppe_setups_per_step"] <= 1.0  # at most one AMG set-up per solve
     ranks = out["per_rank"]
     assert len(ranks) == 2 and sum(r["n_owned"] for r in ranks) == out["n_particles"]
     for name, worst in out["phases"].items():  # the table is the per-phase maximum

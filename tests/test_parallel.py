@@ -74,3 +74,21 @@ def test_rebuild_criterion_is_collective(comm):
     if comm.rank == comm.size - 1 and p.n_owned:
         p.x[0, 0] += 0.3 * dx  # 2 * 0.3 dx > skin = 0.5 dx
     assert mgr.needs_rebuild(p)
+
+
+def test_rows_kept_only_when_no_particle_changes_rank(comm):
+    # A rebuild without movement keeps every rank's owned particles in order;
+    # a particle moved into another rank's box changes the rows of both.
+    dx = 1e-4
+    mgr, p = distribute(comm, lattice_block(16, dx), 0.5 * dx)
+    p = mgr.rebuild(p, rebalance=False)
+    assert mgr.rows_kept
+    if comm.size > 1:
+        n = p.n_owned
+        # Rank 0's first particle onto the rank-1 particle farthest from rank 0's box.
+        deep = p.x[int(np.argmax(mgr.boxes.distance(p.x[:n], 0)))] if comm.rank == 1 else None
+        deep = comm.bcast(deep, root=1)
+        if comm.rank == 0:
+            p.x[0] = deep
+        p = mgr.rebuild(p, rebalance=False)
+        assert not mgr.rows_kept

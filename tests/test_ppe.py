@@ -48,6 +48,12 @@ def _disk_problem(comm, n_side):
     dx = 2 * RADIUS / n_side
     lat = lattice_block(n_side, dx, disk=True)
     mgr, p = distribute(comm, lat, 0.5 * dx)
+    return (mgr, p, *_disk_system(mgr, p), len(lat["gid"]))
+
+
+def _disk_system(mgr, p):
+    """(w, Dirichlet flags, right-hand side, P*) of the disk problem on the
+    manager's current layout."""
     g = op.PairGeometry(mgr.pairs, p.x, p.h)
     vol = p.m / p.rho
     n = p.n_owned
@@ -58,7 +64,7 @@ def _disk_problem(comm, n_side):
     # Row a of the matrix is -m_a times E12, so the right-hand side is -m_a L(P*).
     rhs = p.m[:n] * 4.0 * P0 / (RHO0 * RADIUS**2)
     exact = P0 * (1.0 - np.sum(p.x[:n] ** 2, axis=1) / RADIUS**2)
-    return mgr, p, w, fixed > 0.5, rhs, exact, len(lat["gid"])
+    return w, fixed > 0.5, rhs, exact
 
 
 def _solve(comm, n_side):
@@ -157,3 +163,26 @@ def test_matrix_stores_only_the_nonzero_couplings(comm):
     assert np.array_equal(cols[np.flatnonzero(cols == rows + rstart)] - rstart, np.arange(n))
     coupled = (w != 0.0) & ~fixed[pairs.i] & ~fixed[pairs.j]
     assert len(vals) == n + np.count_nonzero(coupled) + np.count_nonzero(coupled & pairs.j_owned)
+
+
+def test_preconditioner_kept_across_a_rebuild_that_keeps_the_rows(comm, ppe_options):
+    # A rebuild that moves no particle between ranks keeps each row's particle
+    # and global number: the AMG hierarchy stays valid for -ppe_pc_reuse and is
+    # not set up again; after a layout that changed the rows, the KSP starts afresh.
+    ppe_options.setValue("ppe_pc_reuse", "5")
+    mgr, p, w, fixed, rhs, exact, n_global = _disk_problem(comm, 30)
+    solver = PressureSolver(comm)
+    solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+    first = solver.solve(w, fixed, rhs, np.zeros(p.n_owned))
+    assert solver.setups == 1
+    p = mgr.rebuild(p)  # nothing moved: new ghosts and pair list, the same rows
+    assert mgr.rows_kept
+    w, fixed, rhs, _ = _disk_system(mgr, p)
+    solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global, rows_kept=True)
+    again = solver.solve(w, fixed, rhs, np.zeros(p.n_owned))
+    assert solver.setups == 1 and solver.reason > 0
+    scale = comm.allreduce(float(np.abs(first).max(initial=0.0)), op=MPI.MAX)
+    assert np.abs(again - first).max() < 1e-7 * scale  # the same system, to the tolerance
+    solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global, rows_kept=False)
+    solver.solve(w, fixed, rhs, np.zeros(p.n_owned))
+    assert solver.setups == 2

@@ -30,6 +30,7 @@ class ParticleManager:
         self.halo = Halo(comm)
         self.boxes: Boxes | None = None
         self.pairs: PairList | None = None
+        self.rows_kept = False  # the last rebuild left every rank's owned particles as they were
         self.rebuilds = 0
         self.rebalances = 0
 
@@ -43,7 +44,12 @@ class ParticleManager:
             self.boxes = rcb(comm, x)
             self.rebalances += 1
         with event("SPH migrate"):
+            before = particles.arrays["gid"][: particles.n_owned]
             owned = migrate(comm, particles, self.boxes)
+            # The same owned particles in the same order on every rank: the
+            # global numbering of the owned rows is unchanged.
+            same = np.array_equal(before, owned.arrays["gid"][: owned.n_owned])
+            self.rows_kept = bool(comm.allreduce(int(same), op=MPI.MIN))
             self.h_max = comm.allreduce(float(owned.arrays["h"].max(initial=0.0)), op=MPI.MAX)
             radius = 2.0 * self.h_max + self.skin
             full = self.halo.build(owned, self.boxes, radius)
