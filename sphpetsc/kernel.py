@@ -24,16 +24,24 @@ def w(r: np.ndarray, h: np.ndarray | float, dim: int = 2) -> np.ndarray:
     return _norm(h, dim) * np.where(s < 1.0, inner, outer)
 
 
-def grad_factor(r: np.ndarray, h: np.ndarray | float, dim: int = 2) -> np.ndarray:
+def grad_scale(h: np.ndarray | float, dim: int = 2) -> np.ndarray:
+    """kappa / h^(dim+2) [1/m^(dim+2)]: the factor of :func:`grad_factor` that
+    depends on h only (pairs whose h_ab did not change can share it)."""
+    return _norm(h, dim) / np.square(h)
+
+
+def grad_factor(r: np.ndarray, h: np.ndarray | float, dim: int = 2,
+                scale: np.ndarray | None = None) -> np.ndarray:
     """(dW/dr) / r [1/m^(dim+2)], so that grad_a W_ab = grad_factor * r_ab (E9);
-    finite at r = 0 (where r_ab = 0 makes the gradient zero), zero for r >= 2h."""
+    finite at r = 0 (where r_ab = 0 makes the gradient zero), zero for r >= 2h.
+    ``scale`` = ``grad_scale(h, dim)`` when already at hand."""
     s = np.asarray(r, dtype=float) / h
     inner = -3.0 + 2.25 * s
     outer = -0.75 * np.square(np.maximum(2.0 - s, 0.0)) / np.maximum(s, 1.0)
     # The branch as arithmetic (exact: x 1 + y 0 = x for finite x, y), several
     # times faster than np.where on the pair list's unordered distances.
     near = s < 1.0
-    return _norm(h, dim) / np.square(h) * (inner * near + outer * ~near)
+    return (grad_scale(h, dim) if scale is None else scale) * (inner * near + outer * ~near)
 
 
 def dwdr(r: np.ndarray, h: np.ndarray | float, dim: int = 2) -> np.ndarray:

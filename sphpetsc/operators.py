@@ -54,6 +54,7 @@ class PairGeometry:
             self.i, self.j, self.full_index = self.pairs.i, self.pairs.j, keep
             self.hij, rx, ry, r = (take(a, keep) for a in (self.hij, rx, ry, r))
         self.n = pairs.n_owned
+        self.scale = kernel.grad_scale(self.hij, dim)  # shared with the moved geometry (same h_ab)
         self._place(rx, ry, r)
 
     def on_full_list(self, values: np.ndarray) -> np.ndarray:
@@ -68,7 +69,7 @@ class PairGeometry:
     def _place(self, rx: np.ndarray, ry: np.ndarray, r: np.ndarray | None = None) -> None:
         self.rx, self.ry = rx, ry
         self.r = np.sqrt(rx * rx + ry * ry) if r is None else r
-        f = kernel.grad_factor(self.r, self.hij, self.dim)
+        f = kernel.grad_factor(self.r, self.hij, self.dim, self.scale)
         self.gx, self.gy = rx * f, ry * f  # E9: grad_a W_ab
 
     def moved(self, du: list[np.ndarray], dt: float) -> PairGeometry:

@@ -52,3 +52,13 @@ def test_derivative_matches_finite_difference(dim):
     scale = np.abs(kernel.dwdr(r, h, dim)).max()
     assert np.abs(kernel.dwdr(r, h, dim) - fd).max() < 1e-6 * scale
     assert np.all(kernel.dwdr(r, h, dim) <= 0.0)
+
+
+def test_grad_factor_with_a_shared_scale_is_bitwise_the_same():
+    # Pairs whose h_ab did not change share kappa / h^(dim+2) (the geometry at x~).
+    rng = np.random.default_rng(3)
+    h = rng.uniform(1e-4, 2e-4, 500)
+    r = rng.uniform(0.0, 2.2, 500) * h
+    for dim in (1, 2, 3):
+        assert np.array_equal(kernel.grad_factor(r, h, dim, kernel.grad_scale(h, dim)),
+                              kernel.grad_factor(r, h, dim))
