@@ -10,6 +10,8 @@ matrix symmetric, so CG applies.
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 from petsc4py import PETSc
 
@@ -118,15 +120,19 @@ class PressureSolver:
         self.solves_since_setup = 0
 
     def solve(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
-              guess: np.ndarray) -> np.ndarray:
+              guess: np.ndarray, pairs: PairList | None = None,
+              on_full_list: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
         """Pressure [Pa] of the owned particles.
 
-        ``w`` the pair weights, ``dirichlet`` (n_total,) bool (ghosts included),
-        ``rhs`` (n_owned,) the scaled right-hand side m_a (rho~ - rho0)/(rho0 dt^2),
-        ``guess`` (n_owned,) the previous pressure.
+        ``w`` the pair weights on ``pairs``: the pattern's pair list by default,
+        or a subset of it (``PairGeometry`` cut to the support) whose left-out
+        pairs have w = 0, with ``on_full_list`` mapping per-pair values of the
+        subset onto the pattern's list. ``dirichlet`` (n_total,) bool (ghosts
+        included), ``rhs`` (n_owned,) the scaled right-hand side
+        m_a (rho~ - rho0)/(rho0 dt^2), ``guess`` (n_owned,) the previous pressure.
         """
         with event("PPE assemble"):
-            self._assemble(w, dirichlet, rhs, guess)
+            self._assemble(w, dirichlet, rhs, guess, pairs or self.pairs, on_full_list)
         with event("PPE setup"):  # the preconditioner (AMG hierarchy) of the new values
             fresh = self.solves_since_setup % self.pc_reuse == 0
             self.ksp.getPC().setReusePreconditioner(not fresh)
@@ -146,12 +152,16 @@ class PressureSolver:
         return self.x.array.copy()
 
     def _assemble(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
-                  guess: np.ndarray) -> None:
-        n, pairs = self.n, self.pairs
+                  guess: np.ndarray, pairs: PairList,
+                  on_full_list: Callable[[np.ndarray], np.ndarray] | None) -> None:
+        n = self.n
+        # On the pairs given (the sums skip exact zeros: bitwise those over the full list).
         diag = pairs.pair_sum(w)  # sum_b w_ab
         diag = np.where(diag > 0, diag, 1.0)
         cut = np.take(dirichlet, pairs.i) | np.take(dirichlet, pairs.j)
         off_i = np.where(cut, 0.0, -w)  # entry (i, j)
+        if on_full_list is not None:
+            off_i = on_full_list(off_i)  # zeros on the left-out pairs, dropped below
         off_j = np.take(off_i, self.jo)  # entry (j, i)
         sources = np.concatenate([diag, off_i, off_j])
         blocks = []

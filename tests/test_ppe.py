@@ -186,3 +186,22 @@ def test_preconditioner_kept_across_a_rebuild_that_keeps_the_rows(comm, ppe_opti
     solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global, rows_kept=False)
     solver.solve(w, fixed, rhs, np.zeros(p.n_owned))
     assert solver.setups == 2
+
+
+def test_weights_on_the_support_assemble_the_full_lists_matrix(comm):
+    # The step passes E12's weights on the pairs within the support (the
+    # geometry's cut) and their map onto the pattern's list: the same matrix,
+    # bitwise, as the weights on the full list with zeros on the left-out pairs.
+    mgr, p, _, fixed, rhs, _, _ = _disk_problem(comm, 30)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h, margin=0.0)
+    assert len(g.pairs) < len(mgr.pairs)  # the skin pairs are left out
+    w = op.laplacian_weights(g, p.m, p.rho)
+    solved = []
+    for args in ((g.on_full_list(w),), (w, g.pairs, g.on_full_list)):
+        solver = PressureSolver(comm)
+        solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+        pressure = solver.solve(args[0], fixed, rhs, np.zeros(p.n_owned), *args[1:])
+        solved.append((solver.mat.getValuesCSR(), pressure))
+    (a, pa), (b, pb) = solved
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert np.array_equal(pa, pb)
