@@ -44,15 +44,16 @@ class PairGeometry:
                  margin: float | None = None) -> None:
         self.dim, self.n_full = dim, len(pairs)
         self.pairs, self.i, self.j = pairs, pairs.i, pairs.j
-        self.hij = 0.5 * self.sum_ends(h)
+        support = self.sum_ends(h)  # 2 h_ab, the kernel support
         rx, ry = self.differences(x)
         r = np.sqrt(rx * rx + ry * ry)
         self.full_index: np.ndarray | None = None
         if margin is not None:  # the cut before the kernel gradient, which the skin does not need
-            keep = np.flatnonzero(r < 2.0 * self.hij + margin)
+            keep = np.flatnonzero(r < support + margin)
             self.pairs = pairs.subset(keep)
             self.i, self.j, self.full_index = self.pairs.i, self.pairs.j, keep
-            self.hij, rx, ry, r = (take(a, keep) for a in (self.hij, rx, ry, r))
+            support, rx, ry, r = (take(a, keep) for a in (support, rx, ry, r))
+        self.hij = 0.5 * support
         self.n = pairs.n_owned
         self.scale = kernel.grad_scale(self.hij, dim)  # shared with the moved geometry (same h_ab)
         self._place(rx, ry, r)
