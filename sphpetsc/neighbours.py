@@ -55,6 +55,11 @@ class PairList:
         return sub
 
     @property
+    def row_start(self) -> np.ndarray:
+        """(n_owned + 1,) the first pair of each owned particle i (CSR row pointer)."""
+        return self._at_i.indptr
+
+    @property
     def j_owned(self) -> np.ndarray:
         """Which pairs have an owned end j (the PPE pattern's (j, i) entries;
         computed on demand: the per-step subsets never need it)."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
+import scipy.sparse as sp
 from petsc4py import PETSc
 
 from .errors import SimulationError
@@ -72,7 +73,9 @@ class PressureSolver:
         """Candidate CSR pattern of the owned rows straight from the pair list
         (every entry the pairs can make), sorted by row and column.
 
-        ``petsc_index`` (n_total,) is each local particle's global row.
+        ``petsc_index`` (n_total,) is each local particle's global row: the
+        owned particles' rows are contiguous (rstart + a), the ghosts' belong
+        to other ranks (the manager's numbering).
         ``rows_kept``: every rank owns the same particles in the same order as
         at the last call, so the rows and their global numbers are unchanged
         and the preconditioner (AMG hierarchy) stays valid for reuse
@@ -87,23 +90,48 @@ class PressureSolver:
             self.n, self.n_global = n, n_global
 
     def _set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int) -> None:
+        # Entry sources, in the concatenated (diagonal (n), entries (i, j) (one per
+        # pair), entries (j, i) (one per pair with an owned j)); every entry off the
+        # diagonal is zero or -w (Dirichlet rows and columns: zero).
         n, i, j = pairs.n_owned, pairs.i, pairs.j
-        jo = pairs.j_owned
-        # Entry sources: the diagonal, pair (i, j) in row i, pair (j, i) in row j (owned j);
-        # every entry off the diagonal is zero or -w (Dirichlet rows and columns: zero).
-        rows = np.concatenate([np.arange(n), i, j[jo]])
-        cols = petsc_index[np.concatenate([np.arange(n), j, i[jo]])]
-        indptr, cols, order = row_major_order(rows, cols, (n, n_global))
-        rows = np.repeat(np.arange(n), np.diff(indptr))
-        rstart = self.comm.exscan(n) or 0
-        # Per block (the diagonal one, local columns; the off-diagonal one, global
-        # columns): the candidate entries' row pointer, columns and sources in
-        # the concatenated (diagonal, entries (i, j), entries (j, i)).
-        local = (cols >= rstart) & (cols < rstart + n)
-        self.blocks = [(np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))]),
-                        (cols[part] - shift).astype(PETSc.IntType), order[part])
-                       for part, shift in ((local, rstart), (~local, 0))]
-        self.pairs, self.jo = pairs, np.flatnonzero(jo)
+        jo = np.flatnonzero(pairs.j_owned)
+        self.blocks = [self._local_block(pairs, jo),
+                       self._ghost_block(pairs, np.flatnonzero(~pairs.j_owned), petsc_index, n_global)]
+        self.pairs, self.jo = pairs, jo
+
+    @staticmethod
+    def _local_block(pairs: PairList, jo: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row pointer, local columns and sources of the diagonal block, placed
+        without a sort: as i < j in every pair, row a is its (j, i) entries (the
+        pairs (b, a), b ascending), the diagonal, then its (i, j) entries with an
+        owned j (the pairs (a, b), b ascending; they come first among row a's
+        pairs since ghosts are numbered after the owned particles)."""
+        n, i, j = pairs.n_owned, pairs.i, pairs.j
+        n_pairs, n_jo = len(i), len(jo)
+        forward = np.bincount(i[jo], minlength=n)  # (i, j) entries per row
+        # The owned-j pairs ordered by j, then i: a CSR-to-CSC conversion (stable counting sort).
+        by_j = sp.csr_matrix((np.arange(n_jo), j[jo], np.concatenate([[0], np.cumsum(forward)])),
+                             shape=(n, n)).tocsc()
+        backward = np.diff(by_j.indptr)  # (j, i) entries per row
+        indptr = np.concatenate([[0], np.cumsum(backward + 1 + forward)])
+        cols = np.empty(indptr[-1], dtype=PETSc.IntType)
+        sources = np.empty(indptr[-1], dtype=np.intp)
+        pos = np.arange(n_jo) + (indptr[:-1] - by_j.indptr[:-1])[np.repeat(np.arange(n), backward)]
+        cols[pos], sources[pos] = by_j.indices, n + n_pairs + by_j.data
+        diag = indptr[:-1] + backward
+        cols[diag], sources[diag] = np.arange(n), np.arange(n)
+        pos = jo + (diag + 1 - pairs.row_start[:-1])[i[jo]]
+        cols[pos], sources[pos] = j[jo], n + jo
+        return indptr, cols, sources
+
+    @staticmethod
+    def _ghost_block(pairs: PairList, jg: np.ndarray, petsc_index: np.ndarray,
+                     n_global: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row pointer, global columns and sources of the off-diagonal block:
+        the (i, j) entries of the pairs ``jg`` with a ghost j, sorted by global column."""
+        n = pairs.n_owned
+        indptr, cols, order = row_major_order(pairs.i[jg], petsc_index[pairs.j[jg]], (n, n_global))
+        return indptr.astype(np.int64), cols.astype(PETSc.IntType), n + jg[order]
 
     def _fresh_solver(self, n: int, n_global: int) -> None:
         """Vectors of the new sizes and a KSP without a preconditioner."""

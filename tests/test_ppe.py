@@ -205,3 +205,26 @@ def test_weights_on_the_support_assemble_the_full_lists_matrix(comm):
     (a, pa), (b, pb) = solved
     assert all(np.array_equal(x, y) for x, y in zip(a, b))
     assert np.array_equal(pa, pb)
+
+
+def test_candidate_pattern_is_every_pair_entry_sorted_by_row_and_column(comm):
+    # The pattern placed without a sort against a lexsort of every candidate
+    # entry (diagonal, (i, j) and, for an owned j, (j, i)) by (row, global column),
+    # split into the diagonal block (local columns) and the off-diagonal one.
+    dx = 2 * RADIUS / 24
+    mgr, p = distribute(comm, lattice_block(24, dx, jitter=0.3, seed=7), 0.5 * dx)
+    pairs, n = mgr.pairs, p.n_owned
+    solver = PressureSolver(comm)
+    solver.set_structure(pairs, mgr.petsc_index, mgr.n_global)
+    jo = pairs.j < n
+    rows = np.concatenate([np.arange(n), pairs.i, pairs.j[jo]])
+    cols = mgr.petsc_index[np.concatenate([np.arange(n), pairs.j, pairs.i[jo]])]
+    order = np.lexsort((cols, rows))
+    rows, cols = rows[order], cols[order]
+    rstart = comm.exscan(n) or 0
+    local = (cols >= rstart) & (cols < rstart + n)
+    assert comm.size == 1 or np.any(~local)  # on 2 ranks both blocks have entries
+    for (indptr, got_cols, sources), part, shift in zip(solver.blocks, (local, ~local), (rstart, 0)):
+        assert np.array_equal(indptr, np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))]))
+        assert np.array_equal(got_cols, cols[part] - shift)
+        assert np.array_equal(sources, order[part])
