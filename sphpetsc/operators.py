@@ -118,7 +118,8 @@ def velocity_gradient(g: PairGeometry, u: np.ndarray, vol: np.ndarray) -> np.nda
     """Difference form (du^i/dx^j)_a = -sum_b V_b (u_a - u_b)^i d_j W_ab [1/s],
     (n_owned, 2, 2); V = m / rho [m^2]. Zero for a uniform field."""
     # grad_b W_ba = -grad_a W_ab and u_b - u_a = -(u_a - u_b): the same sign at b.
-    cols = [g.weighted_sum(-(du * gk), vol) for du in g.differences(u) for gk in (g.gx, g.gy)]
+    ngrad = (-g.gx, -g.gy)  # du (-g) = -(du g) exactly: two negations instead of four
+    cols = [g.weighted_sum(du * gk, vol) for du in g.differences(u) for gk in ngrad]
     return np.stack(cols, axis=1).reshape(g.n, 2, 2)
 
 
