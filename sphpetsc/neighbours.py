@@ -31,10 +31,10 @@ class PairList:
         self.n_total = len(x)
         pairs = cKDTree(x).query_pairs(self.radius, output_type="ndarray").reshape(-1, 2)
         pairs = pairs[pairs[:, 0] < n_owned]  # query_pairs gives i < j
-        _, j, order = row_major_order(pairs[:, 0], pairs[:, 1], (n_owned, self.n_total))
-        i = np.ascontiguousarray(pairs[order, 0], dtype=np.intp)
+        indptr, j, _ = row_major_order(pairs[:, 0], pairs[:, 1], (n_owned, self.n_total))
+        i = np.repeat(np.arange(n_owned), np.diff(indptr))
         self._ones = np.ones(self.n_total)
-        self._set_pairs(i, j, np.concatenate([[0], np.cumsum(np.bincount(i, minlength=n_owned))]))
+        self._set_pairs(i, j, indptr)
 
     def _set_pairs(self, i: np.ndarray, j: np.ndarray, indptr: np.ndarray) -> None:
         self.i, self.j = i, j

@@ -3,7 +3,9 @@ a communicator with the real decomposition, migration and halo code."""
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator, Sequence
 
 import numpy as np
 from mpi4py import MPI
@@ -80,3 +82,28 @@ def mpi_env() -> dict[str, str]:
         PYTHONUNBUFFERED="1",
     )
     return env
+
+
+@contextmanager
+def ppe_options(pinned: Sequence[tuple[str, str]] = ()) -> Iterator:
+    """The PETSc options database with ``pinned`` (name, value) pairs set over
+    whatever it holds and the code's PPE defaults under them; afterwards it is
+    as it was (options added removed, values changed reset)."""
+    from petsc4py import PETSc
+
+    from sphpetsc.petsc_setup import apply_defaults
+    from sphpetsc.ppe import default_options
+
+    opts = PETSc.Options()
+    before = opts.getAll()
+    for name, value in pinned:
+        opts.setValue(name, value)
+    apply_defaults(default_options())
+    try:
+        yield opts
+    finally:
+        for name, value in opts.getAll().items():
+            if name not in before:
+                opts.delValue("-" + name)
+            elif value != before[name]:
+                opts.setValue(name, before[name])

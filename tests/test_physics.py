@@ -7,16 +7,18 @@ from mpi4py import MPI
 
 from sphpetsc import stress
 from sphpetsc.config import case_from_dict
-from sphpetsc.petsc_setup import apply_defaults
-from sphpetsc.ppe import default_options
 from sphpetsc.simulation import Simulation
+from sph_setup import ppe_options
 
 DX = 5e-4
 
 
 @pytest.fixture(autouse=True)
 def _ppe_defaults():
-    apply_defaults(default_options())
+    # The code's PPE defaults with the solver tolerance these tests assume
+    # (one and two ranks agree in P to 1e-6), whatever the default tolerance.
+    with ppe_options([("ppe_ksp_rtol", "1e-8")]):
+        yield
 
 
 def disk(name, centre, radius, velocity=(0.0, 0.0), material="aluminium"):

@@ -6,28 +6,20 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from sphpetsc import operators as op
-from sphpetsc.petsc_setup import apply_defaults
 from sphpetsc.ppe import PressureSolver, default_options
 from sphpetsc.projection import free_surface
-from sph_setup import RHO0, distribute, gather_by_gid, lattice_block
+from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, ppe_options
 
 P0 = 1e9  # Pa
 RADIUS = 1e-3  # m
 
 
-@pytest.fixture(autouse=True)
-def ppe_options():
+@pytest.fixture(autouse=True, name="ppe_options")
+def _ppe_options():
     """Code defaults plus a tight tolerance; after the test the options
-    database is as it was (options it added removed, values it changed reset)."""
-    opts = PETSc.Options()
-    before = opts.getAll()
-    apply_defaults([("ppe_ksp_rtol", "1e-10")] + default_options())
-    yield opts
-    for name, value in opts.getAll().items():
-        if name not in before:
-            opts.delValue("-" + name)
-        elif value != before[name]:
-            opts.setValue(name, before[name])
+    database is as it was."""
+    with ppe_options([("ppe_ksp_rtol", "1e-10")]) as opts:
+        yield opts
 
 
 @pytest.mark.skipif(not PETSc.Sys.hasExternalPackage("hypre"), reason="PETSc without hypre")

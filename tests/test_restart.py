@@ -8,9 +8,8 @@ from mpi4py import MPI
 
 from sphpetsc.config import case_from_dict
 from sphpetsc.io import list_snapshots, read_csv, read_snapshot
-from sphpetsc.petsc_setup import apply_defaults
-from sphpetsc.ppe import default_options
 from sphpetsc.simulation import Simulation
+from sph_setup import ppe_options
 
 FIELDS = ("x", "u", "P", "S", "rho", "h", "eps_p")
 STEPS = 40
@@ -18,7 +17,10 @@ STEPS = 40
 
 @pytest.fixture(autouse=True)
 def _ppe_defaults():
-    apply_defaults(default_options())
+    # The code's PPE defaults with the solver tolerance these tests assume
+    # (restarts on another rank count agree in P to 1e-6), whatever the default tolerance.
+    with ppe_options([("ppe_ksp_rtol", "1e-8")]):
+        yield
 
 
 def impact_case(outdir):
