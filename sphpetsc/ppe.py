@@ -93,7 +93,6 @@ class PressureSolver:
         # Entry sources, in the concatenated (diagonal (n), entries (i, j) (one per
         # pair), entries (j, i) (one per pair with an owned j)); every entry off the
         # diagonal is zero or -w (Dirichlet rows and columns: zero).
-        n, i, j = pairs.n_owned, pairs.i, pairs.j
         jo = np.flatnonzero(pairs.j_owned)
         self.blocks = [self._local_block(pairs, jo),
                        self._ghost_block(pairs, np.flatnonzero(~pairs.j_owned), petsc_index, n_global)]

@@ -5,7 +5,6 @@ The subprocess tests launch their own ``mpirun -n 2`` and so are marked
 """
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import sys

@@ -1,7 +1,6 @@
 """The adaptive time step: the smallest of its three limits, collective."""
 import numpy as np
 import pytest
-from mpi4py import MPI
 
 from sphpetsc.timestep import adaptive_dt
 
