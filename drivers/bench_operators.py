@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
 
     g = timed("pair geometry", lambda: op.PairGeometry(mgr.pairs, p.x, p.h))
     # The step's form: the pairs within the support + a margin (0.1 dx, a step at ~10 km/s).
-    timed("pair geometry, cut", lambda: op.PairGeometry(mgr.pairs, p.x, p.h, margin=0.1 * dx))
+    cut = timed("pair geometry, cut", lambda: op.PairGeometry(mgr.pairs, p.x, p.h, margin=0.1 * dx))
     timed("velocity gradient", lambda: op.velocity_gradient(g, p.u, vol))
     timed("stress divergence", lambda: op.stress_divergence(g, p.S, p.rho, p.m))
     timed("continuity", lambda: op.continuity(g, p.u, p.rho, vol))
@@ -66,7 +66,10 @@ def main(argv: list[str] | None = None) -> int:
     fixed = np.zeros(p.n_total, bool)
     fixed[::50] = True
     rhs = rng.random(p.n_owned)
-    timed("PPE assembly", lambda: ppe._assemble(w, fixed, rhs, np.zeros(p.n_owned)))
+    # As in the step: the weights on the cut list, mapped onto the pattern's list.
+    w_cut = op.laplacian_weights(cut, p.m, p.rho)
+    timed("PPE assembly", lambda: ppe.assemble(w_cut, fixed, rhs, np.zeros(p.n_owned),
+                                               cut.pairs, cut.on_full_list))
     return 0
 
 

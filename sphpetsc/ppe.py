@@ -159,7 +159,7 @@ class PressureSolver:
         m_a (rho~ - rho0)/(rho0 dt^2), ``guess`` (n_owned,) the previous pressure.
         """
         with event("PPE assemble"):
-            self._assemble(w, dirichlet, rhs, guess, pairs or self.pairs, on_full_list)
+            self.assemble(w, dirichlet, rhs, guess, pairs, on_full_list)
         with event("PPE setup"):  # the preconditioner (AMG hierarchy) of the new values
             fresh = self.solves_since_setup % self.pc_reuse == 0
             self.ksp.getPC().setReusePreconditioner(not fresh)
@@ -178,10 +178,12 @@ class PressureSolver:
                 f"{self.iterations} iterations); try -ppe_ksp_monitor or a smaller dt")
         return self.x.array.copy()
 
-    def _assemble(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
-                  guess: np.ndarray, pairs: PairList,
-                  on_full_list: Callable[[np.ndarray], np.ndarray] | None) -> None:
-        n = self.n
+    def assemble(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
+                 guess: np.ndarray, pairs: PairList | None = None,
+                 on_full_list: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+        """The matrix, right-hand side and initial guess of one solve (the
+        arguments of :meth:`solve`), without solving."""
+        n, pairs = self.n, pairs or self.pairs
         # On the pairs given (the sums skip exact zeros: bitwise those over the full list).
         diag = pairs.pair_sum(w)  # sum_b w_ab
         diag = np.where(diag > 0, diag, 1.0)
