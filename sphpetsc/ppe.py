@@ -183,7 +183,7 @@ class PressureSolver:
                  on_full_list: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
         """The matrix, right-hand side and initial guess of one solve (the
         arguments of :meth:`solve`), without solving."""
-        n, pairs = self.n, pairs or self.pairs
+        n, pairs = self.n, (self.pairs if pairs is None else pairs)
         # On the pairs given (the sums skip exact zeros: bitwise those over the full list).
         diag = pairs.pair_sum(w)  # sum_b w_ab
         diag = np.where(diag > 0, diag, 1.0)

@@ -199,6 +199,23 @@ def test_weights_on_the_support_assemble_the_full_lists_matrix(comm):
     assert np.array_equal(pa, pb)
 
 
+def test_an_empty_cut_list_assembles_the_diagonal(comm):
+    # A rank whose pairs all lie outside the support (debris far apart) passes
+    # an empty cut list: not the pattern's list in its place, but rows with no
+    # coupling, whose diagonal falls back to 1, so P = rhs off the Dirichlet rows.
+    mgr, p, _, fixed, rhs, _, _ = _disk_problem(comm, 30)
+    empty = mgr.pairs.subset(np.array([], dtype=np.intp))
+    solver = PressureSolver(comm)
+    solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+    pressure = solver.solve(np.zeros(0), fixed, rhs, np.zeros(p.n_owned), empty,
+                            lambda values: np.zeros(len(mgr.pairs)))
+    indptr, cols, vals = solver.mat.getValuesCSR()
+    rstart = comm.exscan(p.n_owned) or 0
+    assert np.array_equal(indptr, np.arange(p.n_owned + 1))
+    assert np.array_equal(cols, rstart + np.arange(p.n_owned)) and np.all(vals == 1.0)
+    assert np.allclose(pressure, np.where(fixed[: p.n_owned], 0.0, rhs), rtol=1e-12, atol=0.0)
+
+
 def test_candidate_pattern_is_every_pair_entry_sorted_by_row_and_column(comm):
     # The pattern placed without a sort against a lexsort of every candidate
     # entry (diagonal, (i, j) and, for an owned j, (j, i)) by (row, global column),
