@@ -166,7 +166,10 @@ class Domain:
 
 @dataclass(frozen=True, kw_only=True)
 class Measure:
-    """Which bodies the benchmark measurements use (names, or None)."""
+    """Which bodies the benchmark measurements use (names, or None: the run's
+    lengths are then not measured). Defaults: the first disk (projectile) and
+    the first rectangle (target); a body named in the case must be measurable
+    (a projectile with a velocity, a rectangular target)."""
 
     projectile: Optional[str] = None
     target: Optional[str] = None
@@ -519,6 +522,15 @@ def _parse_measure(raw: Any, bodies: Sequence[Body]) -> Measure:
     if out["projectile"] is not None and out["projectile"] == out["target"]:
         raise fail(f"{p}.target", f"is the same body as measure.projectile ({out['target']}); "
                                   f"name two different bodies")
+    # Bodies named here must be measurable: the lengths run along the
+    # projectile's initial velocity, the crater is cut in a rectangular plate.
+    by_name = {b.name: b for b in bodies}
+    if "projectile" in t and not any(by_name[t["projectile"]].velocity):
+        raise fail(f"{p}.projectile", f"body {quote(t['projectile'])} has no velocity: the impact lengths are "
+                                      f"measured along it; give bodies.{t['projectile']}.velocity or name a moving body")
+    if "target" in t and by_name[t["target"]].shape != "rectangle":
+        raise fail(f"{p}.target", f"body {quote(t['target'])} is a {by_name[t['target']].shape}: the crater is "
+                                  f"measured in a rectangular plate; name a rectangle")
     return Measure(**out)
 
 

@@ -227,6 +227,10 @@ def projectile_extent(x_proj: np.ndarray, d: np.ndarray, link: float) -> tuple[f
     return lo, hi, hi - lo, int(x_proj.shape[0] - main.sum())
 
 
+#: the benchmark lengths of :func:`measure` (cm)
+LENGTHS = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
+
+
 def measure(
     x: np.ndarray,
     body: np.ndarray,

@@ -11,7 +11,7 @@ from mpi4py import MPI
 
 from . import __version__, checkpoint, diagnostics, geometry, io, stress
 from .config import Case
-from .errors import SimulationError
+from .errors import CaseError, SimulationError
 from .parallel.manager import ParticleManager
 from .particles import Particles, largest_norm
 from .profiling import event
@@ -94,7 +94,12 @@ class Simulation:
         self.probe_gid = state["probe_gid"] if state["probe_gid"] is not None else self._probe_gid()
         self.ppe_iterations: list[int] = []
         # Kinetic + elastic energy + plastic work at t = 0 [J/m]: can only fall (E/E0 <= 1).
-        self.energy0 = state.get("energy0") or self.total_energy()
+        energy0 = state.get("energy0")
+        self.energy0 = self.total_energy() if energy0 is None else energy0
+
+    def over_start(self, energy: float) -> float | None:
+        """``energy`` [J/m] over E(0); None when the run started without energy (bodies at rest)."""
+        return float(energy / self.energy0) if self.energy0 > 0 else None
 
     def total_energy(self) -> float:
         """Kinetic + elastic energy + plastic work [J/m]. Collective."""
@@ -273,10 +278,10 @@ class Simulation:
                     last_print = now
                     frac = (self.t - t_start) / (num.t_end - t_start)
                     eta = (now - start) * (1 - frac) / max(frac, 1e-300)
-                    energy = sum(row[3:6]) / max(self.energy0, 1e-300)
+                    ratio = self.over_start(sum(row[3:6]))
                     print(f"step {self.step_count:7d}  t {self.t:.4e} s  dt {dt:.3e} s  "
                           f"PPE its {info.ppe_iterations:3d}  free surface {info.n_free_surface:6d}  "
-                          f"E/E0 {energy:.4f}  v_max {row[6]:7.0f} m/s  "
+                          f"E/E0 {'-' if ratio is None else f'{ratio:.4f}':>6s}  v_max {row[6]:7.0f} m/s  "
                           f"wall {now - start:7.1f} s  ETA {eta:7.1f} s", flush=True)
             self.snapshot()
         probe.close()
@@ -284,24 +289,41 @@ class Simulation:
         return self.finish(wall, n_global)
 
     def finish(self, wall: float, n_global: int) -> dict:
-        """metrics.json from the last snapshot (rank 0 computes, all ranks return it)."""
+        """metrics.json from the last snapshot (rank 0 computes, all ranks
+        return it; an I/O error is raised on every rank)."""
         totals = self.energies()  # collective
-        metrics = None
+        metrics, err = None, None
         if self.comm.rank == 0:
+            try:
+                metrics = self._metrics(wall, n_global, totals)
+                io.write_json_atomic(self.outdir / "metrics.json", metrics)
+            except OSError as exc:
+                err = f"writing {self.outdir / 'metrics.json'}: {exc}"
+        metrics, err = self.comm.bcast((metrics, err), root=0)
+        if err:
+            raise OSError(err)
+        return metrics
+
+    def _metrics(self, wall: float, n_global: int, totals: dict) -> dict:
+        """The run's metrics (rank 0): the benchmark lengths of the last
+        snapshot (None, with the reason, for a case that is no impact), the
+        centre pressure at 1 us, energies, counts and the resolved case."""
+        try:
             metrics = diagnostics.measure_run(self.outdir)
-            metrics["totals_end"] = totals
-            probe = io.read_csv(self.outdir / "probe.csv")
-            metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9
-                                           if probe["time_s"][-1] >= 1e-6 else None)
-            if "kinetic_J_per_m" in probe:  # (probe files of older versions lack the energies)
-                energy = probe["kinetic_J_per_m"] + probe["elastic_J_per_m"] + probe["plastic_work_J_per_m"]
-                metrics.update(energy_end_over_start=float(energy[-1] / self.energy0),
-                               energy_max_over_start=float(energy.max() / self.energy0),
-                               max_speed_m_s=float(probe["max_speed_m_s"].max()))
-            metrics.update(t_end_s=self.t, steps=self.step_count, n_particles=n_global,
-                           ranks=self.comm.size, wall_s=wall,
-                           ppe_iterations_mean=float(np.mean(self.ppe_iterations or [0])),
-                           version=__version__, git_revision=self.meta["git_revision"],
-                           case=self.meta["case"])
-            io.write_json_atomic(self.outdir / "metrics.json", metrics)
-        return self.comm.bcast(metrics, root=0)
+        except CaseError as exc:  # a projectile at rest, no target body: nothing to measure
+            metrics = {**dict.fromkeys(diagnostics.LENGTHS), "not_measured": str(exc)}
+        metrics["totals_end"] = totals
+        probe = io.read_csv(self.outdir / "probe.csv")
+        metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9
+                                       if probe["time_s"][-1] >= 1e-6 else None)
+        if "kinetic_J_per_m" in probe:  # (probe files of older versions lack the energies)
+            energy = probe["kinetic_J_per_m"] + probe["elastic_J_per_m"] + probe["plastic_work_J_per_m"]
+            metrics.update(energy_end_over_start=self.over_start(energy[-1]),
+                           energy_max_over_start=self.over_start(energy.max()),
+                           max_speed_m_s=float(probe["max_speed_m_s"].max()))
+        metrics.update(t_end_s=self.t, steps=self.step_count, n_particles=n_global,
+                       ranks=self.comm.size, wall_s=wall,
+                       ppe_iterations_mean=float(np.mean(self.ppe_iterations or [0])),
+                       version=__version__, git_revision=self.meta["git_revision"],
+                       case=self.meta["case"])
+        return metrics

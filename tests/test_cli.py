@@ -97,6 +97,35 @@ def test_short_run_writes_outputs(tmp_path):
     assert (out / "particles.xdmf").exists() and (out / "probe.csv").exists()
 
 
+def test_measured_projectile_at_rest_is_refused_before_the_run(tmp_path):
+    out = tmp_path / "rest"
+    proc = sphpetsc("run", str(COARSE), "--out", str(out), "--set", "bodies.projectile.velocity=[0.0, 0.0]")
+    assert proc.returncode == 2
+    assert 'measure.projectile: body "projectile" has no velocity' in proc.stderr
+    assert not out.exists()
+
+
+def test_run_without_an_impact_leaves_the_lengths_unmeasured(tmp_path):
+    # A plate at rest, no projectile: E(0) = 0 and nothing to measure. The run
+    # still succeeds and says so; metrics.json is strict JSON (no NaN, no Infinity).
+    case = tmp_path / "plate.toml"
+    case.write_text('[numerics]\ndx = 5e-4\ndt = 1e-9\nt_end = 5e-9\n[output]\ntimes = [5e-9]\n'
+                    '[[bodies]]\nname = "plate"\nshape = "rectangle"\nmaterial = "aluminium"\n'
+                    'lower = [-0.01, -0.002]\nupper = [0.01, 0.0]\n')
+    out = tmp_path / "out"
+    proc = sphpetsc("run", str(case), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "lengths not measured: measure.projectile" in proc.stdout
+    assert "E/E0      -" in proc.stdout
+
+    def no_constants(name):
+        raise AssertionError(f"metrics.json holds {name}")
+    metrics = json.loads((out / "metrics.json").read_text(), parse_constant=no_constants)
+    assert all(metrics[k] is None for k in ("d_cra_cm", "L_exten_cm", "L_proj_cm"))
+    assert metrics["energy_end_over_start"] is None and metrics["energy_max_over_start"] is None
+    assert metrics["steps"] == 5 and metrics["max_speed_m_s"] == 0.0
+
+
 def _short(out: Path, *extra: str) -> list[str]:
     return [str(COARSE), "--out", str(out), "--set", "numerics.dx=5e-4", "--set", "numerics.dt=1e-9",
             "--set", "output.every=0.0", *extra]

@@ -411,6 +411,15 @@ def test_measure_errors():
     assert bad(with_("measure.projectile", "nobody")).startswith('measure.projectile: no body named "nobody"')
     assert bad(with_("measure.target", "ball")).startswith("measure.target: is the same body")
     assert bad(with_("measure.probe", "ball")).startswith("measure.probe: unknown key")
+    at_rest = with_("bodies.1.velocity", [0.0, 0.0], with_("measure.projectile", "ball"))
+    assert bad(at_rest).startswith('measure.projectile: body "ball" has no velocity')
+    assert "bodies.ball.velocity" in bad(at_rest)
+    swapped = with_("bodies.0.velocity", [0.0, 100.0])
+    swapped["measure"] = {"projectile": "plate", "target": "ball"}
+    assert bad(swapped).startswith('measure.target: body "ball" is a disk')
+    # The defaults stay as they were: a resting disk is still the default projectile
+    # (a case that is no impact: the run leaves its lengths unmeasured, test_cli).
+    assert case_from_dict(with_("bodies.1.velocity", [0.0, 0.0])).measure.projectile == "ball"
 
 
 def test_petsc_errors():
