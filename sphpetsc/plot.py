@@ -1,6 +1,6 @@
 """Figures of a run directory in the style of the method paper (serial, rank 0).
 
-- ``frame_{t}us.png`` for each requested time: the snapshot nearest to it,
+- ``frame_{t}us.png`` for each requested time the run reached: the snapshot nearest to it,
   two panels side by side: particles coloured by body/material (projectile
   steel grey, target light blue, more bodies from a fixed palette) and by
   pressure in GPa (diverging colormap centred at 0, symmetric limits at the
@@ -176,7 +176,9 @@ def plot_pressure_probe(csv_path: Path | str, out: Path | str, meta: dict | None
 def plot_run(outdir: Path | str, times_us: Sequence[float] = (2, 4, 6, 8)) -> list[Path]:
     """Frames at ``times_us`` (nearest snapshot each) and the probe plot. Serial.
 
-    Writes ``outdir/frame_{t}us.png`` per time and ``outdir/pressure_center.png``
+    Writes ``outdir/frame_{t}us.png`` per time the run reached (the last
+    snapshot's time, to a relative 1e-6; a run that reached none gets one
+    frame of its last snapshot, labelled with its time) and ``outdir/pressure_center.png``
     if ``outdir/probe.csv`` exists; returns the written paths. Raises
     CaseError if the directory has no snapshot.
     """
@@ -187,9 +189,10 @@ def plot_run(outdir: Path | str, times_us: Sequence[float] = (2, 4, 6, 8)) -> li
         raise CaseError(f"{outdir}: no snapshot (snap_*.h5) to plot")
     if snaps:
         times = snapshot_times(snaps) * 1e6
-        for t in times_us:
-            i = int(np.argmin(np.abs(times - float(t))))
-            written.append(plot_frame(snaps[i], outdir / f"frame_{_time_label(float(t))}us.png"))
+        reached = [float(t) for t in times_us if float(t) <= times[-1] * (1 + 1e-6)] or [times[-1]]
+        for t in reached:
+            i = int(np.argmin(np.abs(times - t)))
+            written.append(plot_frame(snaps[i], outdir / f"frame_{_time_label(t)}us.png"))
     probe = outdir / "probe.csv"
     if probe.exists():
         meta = read_snapshot(snaps[-1])[2] if snaps else None

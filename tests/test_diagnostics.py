@@ -220,3 +220,8 @@ def test_plot_run(comm, mpi_tmp_path):
     assert [p.name for p in paths] == ["frame_2us.png", "frame_4us.png", "pressure_center.png"]
     for p in paths:
         assert p.stat().st_size > 1000 and p.read_bytes()[:4] == b"\x89PNG"
+    # Times the run (to 4 us) did not reach get no frame; if it reached none, its last snapshot.
+    if comm.rank == 0:
+        assert [p.name for p in plot.plot_run(mpi_tmp_path, times_us=(4, 6))][:-1] == ["frame_4us.png"]
+        assert [p.name for p in plot.plot_run(mpi_tmp_path, times_us=(6, 8))][:-1] == ["frame_4us.png"]
+        assert [p.name for p in plot.plot_run(mpi_tmp_path, times_us=(1,))][:-1] == ["frame_1us.png"]
