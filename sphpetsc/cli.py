@@ -125,7 +125,7 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
         _check_outdir(outdir)
     except CaseError as exc:
         _fail(str(exc), 2, comm.rank)
-    from . import ppe
+    from . import diagnostics, ppe
     from .simulation import Simulation
 
     # Report misspelt or unused options (case [petsc] table and command line)
@@ -147,7 +147,7 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
         _fail(str(exc), 2, comm.rank)
     except SimulationError as exc:
         _fail(f"run stopped: {exc}; earlier snapshots in {outdir} are kept", 3, comm.rank)
-    keys = ("d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa", "steps", "wall_s")
+    keys = (*diagnostics.LENGTHS, "p_center_1us_GPa", "steps", "wall_s")
     root_print("metrics: " + ", ".join(f"{k} = {metrics.get(k)}" for k in keys), comm=comm)
     if metrics.get("not_measured"):
         root_print(f"metrics: lengths not measured: {metrics['not_measured']}", comm=comm)

@@ -262,9 +262,7 @@ def measure(
     d_cra, n_debris = crater_diameter(x[body == target_id], d, t, c, s_mid, h0, dx, link=link)
     _, s_max, L_ext, n_stray = projectile_extent(x[body == projectile_id], d, link)
     return {
-        "d_cra_cm": d_cra * CM,
-        "L_exten_cm": L_ext * CM,
-        "L_proj_cm": (s_max - s_front) * CM,
+        **dict(zip(LENGTHS, (d_cra * CM, L_ext * CM, (s_max - s_front) * CM))),
         "n_target_debris": n_debris,
         "n_projectile_stray": n_stray,
         "n_target": int(np.count_nonzero(body == target_id)),
