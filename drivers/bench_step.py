@@ -96,12 +96,13 @@ def main(argv: list[str] | None = None) -> int:
             sim.advance(dt)
 
     run(args.advance)
-    before, setups = event_times(), sim.scheme.ppe.setups
+    before, setups, cuts = event_times(), sim.scheme.ppe.setups, sim.scheme.support_cuts
     comm.Barrier()
     start = time.perf_counter()
     run(args.steps)
     iterations = sum(sim.ppe_iterations[-args.steps:])  # the run's own per-step record
     setups = sim.scheme.ppe.setups - setups
+    cuts = comm.allreduce(sim.scheme.support_cuts - cuts, op=MPI.MAX)
     sim.snapshot()  # one output, so the output phase is measured (per step: / steps)
     comm.Barrier()
     wall = time.perf_counter() - start
@@ -117,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
               "wall_s_per_step": wall / args.steps, "particle_steps_per_s": n * args.steps / wall,
               "peak_rss_mb_per_rank": rss, "n_particles": n, "ranks": comm.size,
               "steps": args.steps, "dt_s": dt, "ppe_iterations_per_step": iterations / args.steps,
-              "ppe_setups_per_step": setups / args.steps,
+              "ppe_setups_per_step": setups / args.steps, "support_cuts_per_step": cuts / args.steps,
               "per_rank": per_rank, "ppe_options": {
                   k: v for k, v in PETSc.Options().getAll().items() if k.startswith("ppe_")}}
     if comm.rank == 0:

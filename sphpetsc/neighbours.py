@@ -8,6 +8,27 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from .particles import largest_norm
+
+
+def take(a: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Rows ``index`` of ``a`` (np.take is several times faster than a[index] for 2-D a)."""
+    return np.take(a, index, axis=0)
+
+
+def columns(a: np.ndarray) -> list[np.ndarray]:
+    """The columns of a per-particle (n, k) array as contiguous 1-D arrays."""
+    return [np.ascontiguousarray(a[:, c]) for c in range(a.shape[1])]
+
+
+def excursion(x: np.ndarray, x_ref: np.ndarray, h: np.ndarray, h_ref: np.ndarray | float) -> float:
+    """2 (largest displacement) + 2 (largest growth of h) [m] since positions
+    ``x_ref`` and smoothing lengths ``h_ref`` (per particle, or the largest
+    h of a list's search radius): how much closer than at the reference a
+    pair can have come, relative to its kernel support h_a + h_b."""
+    grown = float(np.max(h - h_ref, initial=0.0))
+    return 2.0 * largest_norm(x - x_ref) + 2.0 * max(grown, 0.0)
+
 
 def row_major_order(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -65,6 +86,18 @@ class PairList:
         computed on demand: the per-step subsets never need it)."""
         return self.j < self.n_owned
 
+    def ends(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(a_i, a_j) of every pair for a per-particle scalar ``a`` (n_total,)."""
+        return take(a, self.i), take(a, self.j)
+
+    def sum_ends(self, a: np.ndarray) -> np.ndarray:
+        """a_i + a_j of every pair for a per-particle scalar ``a`` (n_total,)."""
+        return take(a, self.i) + take(a, self.j)
+
+    def differences(self, u: np.ndarray) -> list[np.ndarray]:
+        """Components of u_a - u_b for a per-particle vector field u (n_total, k)."""
+        return [take(c, self.i) - take(c, self.j) for c in columns(u)]
+
     def __len__(self) -> int:
         return len(self.i)
 
@@ -90,3 +123,44 @@ class PairList:
             if b < self.n_owned:
                 sets[b].add(a)
         return sets
+
+
+class SupportCut:
+    """The pairs of a Verlet list that can lie within the kernel support,
+    |r_ab| < h_a + h_b = 2 h_ab (E13), plus a margin [m]: a second, tighter
+    Verlet level. The list is cut with ``reserve`` [m] beyond the margin
+    asked for and the cut is kept while no pair left out can have come
+    within the support plus a later call's margin (:func:`excursion` +
+    margin <= the cut's width). E9's gradient vanishes beyond the support,
+    so the pairs left out add exact zeros to every SPH sum at positions
+    moved by less than the margin: sums over the cut are bitwise those over
+    the whole list. No communication: ghosts are local copies."""
+
+    def __init__(self, pairs: PairList, reserve: float = 0.0) -> None:
+        if not reserve >= 0.0:
+            raise ValueError(f"the cut's reserve must be >= 0 (got {reserve!r})")
+        self.pairs, self.reserve = pairs, float(reserve)
+        self.cut: PairList | None = None  # none yet: the first call cuts
+        self.index = np.zeros(0, dtype=np.intp)
+        self.x_ref, self.h_ref, self.width = np.zeros((0, 2)), np.zeros(0), 0.0  # of the last cut
+        self.cuts = 0  # how often the list was cut (the rest of the calls reused a cut)
+
+    def within(self, x: np.ndarray, h: np.ndarray, margin: float
+               ) -> tuple[PairList, np.ndarray, list[np.ndarray] | None]:
+        """The pairs that can be closer than h_a + h_b + ``margin`` at positions
+        ``x`` [m] with smoothing lengths ``h`` [m] (all local particles, ghosts
+        included), in the list's order; their index in the list; and, when the
+        list was cut in this call, h_a + h_b and the components of x_a - x_b [m]
+        on them (else None: compute them on the cut)."""
+        if self.cut is not None and excursion(x, self.x_ref, h, self.h_ref) + margin <= self.width:
+            return self.cut, self.index, None
+        self.width = margin + self.reserve
+        hsum = self.pairs.sum_ends(h)
+        rx, ry = self.pairs.differences(x)
+        reach = hsum + self.width
+        # The squares compare as the distances do, or keep a pair more (a superset).
+        self.index = np.flatnonzero(rx * rx + ry * ry < reach * reach)
+        self.cut = self.pairs.subset(self.index)
+        self.x_ref, self.h_ref = x.copy(), h.copy()
+        self.cuts += 1
+        return self.cut, self.index, [take(a, self.index) for a in (hsum, rx, ry)]

@@ -15,17 +15,7 @@ import copy
 import numpy as np
 
 from . import kernel
-from .neighbours import PairList
-
-
-def take(a: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """Rows ``index`` of ``a`` (np.take is several times faster than a[index] for 2-D a)."""
-    return np.take(a, index, axis=0)
-
-
-def columns(a: np.ndarray) -> list[np.ndarray]:
-    """The columns of a per-particle (n, k) array as contiguous 1-D arrays."""
-    return [np.ascontiguousarray(a[:, c]) for c in range(a.shape[1])]
+from .neighbours import PairList, SupportCut, columns
 
 
 class PairGeometry:
@@ -33,30 +23,31 @@ class PairGeometry:
     lengths ``h`` (h_ab = (h_a + h_b) / 2, E13): r_ab = x_a - x_b [m] as
     components (rx, ry), |r_ab| and grad_a W_ab (E9) as (gx, gy).
 
-    With a ``margin`` [m], only the pairs closer than the kernel support
-    2 h_ab plus the margin: every pair left out contributes an exact zero to
-    every sum at these positions, and at positions moved by less than the
-    margin per pair (:meth:`moved`), so sums over the subset are bitwise
-    those over all pairs; a quarter of a Verlet list lies in its skin.
-    ``full_index`` then maps the subset's pairs into the full list."""
+    With a ``margin`` [m], only the pairs that can be closer than the kernel
+    support 2 h_ab plus the margin (:class:`SupportCut`; ``cut``: one of
+    ``pairs`` kept from earlier steps): every pair left out contributes an
+    exact zero to every sum at these positions, and at positions moved by
+    less than the margin per pair (:meth:`moved`), so sums over the subset
+    are bitwise those over all pairs; a quarter of a Verlet list lies in its
+    skin. ``full_index`` then maps the subset's pairs into the full list."""
 
     def __init__(self, pairs: PairList, x: np.ndarray, h: np.ndarray, dim: int = 2,
-                 margin: float | None = None) -> None:
+                 margin: float | None = None, cut: SupportCut | None = None) -> None:
         self.dim, self.n_full = dim, len(pairs)
-        self.pairs, self.i, self.j = pairs, pairs.i, pairs.j
-        support = self.sum_ends(h)  # 2 h_ab, the kernel support
-        rx, ry = self.differences(x)
-        r = np.sqrt(rx * rx + ry * ry)
         self.full_index: np.ndarray | None = None
+        fresh = None
         if margin is not None:  # the cut before the kernel gradient, which the skin does not need
-            keep = np.flatnonzero(r < support + margin)
-            self.pairs = pairs.subset(keep)
-            self.i, self.j, self.full_index = self.pairs.i, self.pairs.j, keep
-            support, rx, ry, r = (take(a, keep) for a in (support, rx, ry, r))
-        self.hij = 0.5 * support
+            if cut is None:
+                cut = SupportCut(pairs)
+            elif cut.pairs is not pairs:
+                raise ValueError("the support cut belongs to another pair list")
+            pairs, self.full_index, fresh = cut.within(x, h, margin)
+        self.pairs, self.i, self.j = pairs, pairs.i, pairs.j
+        hsum, rx, ry = fresh or [self.sum_ends(h), *self.differences(x)]
+        self.hij = 0.5 * hsum
         self.n = pairs.n_owned
         self.scale = kernel.grad_scale(self.hij, dim)  # shared with the moved geometry (same h_ab)
-        self._place(rx, ry, r)
+        self._place(rx, ry)
 
     def on_full_list(self, values: np.ndarray) -> np.ndarray:
         """Per-pair ``values`` of this geometry as values on the full pair list
@@ -67,9 +58,9 @@ class PairGeometry:
         out[self.full_index] = values
         return out
 
-    def _place(self, rx: np.ndarray, ry: np.ndarray, r: np.ndarray | None = None) -> None:
+    def _place(self, rx: np.ndarray, ry: np.ndarray) -> None:
         self.rx, self.ry = rx, ry
-        self.r = np.sqrt(rx * rx + ry * ry) if r is None else r
+        self.r = np.sqrt(rx * rx + ry * ry)
         f = kernel.grad_factor(self.r, self.hij, self.dim, self.scale)
         self.gx, self.gy = rx * f, ry * f  # E9: grad_a W_ab
 
@@ -92,11 +83,11 @@ class PairGeometry:
 
     def ends(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(a_i, a_j) of every pair for a per-particle scalar ``a`` (n,)."""
-        return take(a, self.i), take(a, self.j)
+        return self.pairs.ends(a)
 
     def sum_ends(self, a: np.ndarray) -> np.ndarray:
         """a_i + a_j of every pair for a per-particle scalar ``a`` (n,)."""
-        return take(a, self.i) + take(a, self.j)
+        return self.pairs.sum_ends(a)
 
     def dot_grad(self, vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
         """v_ab . grad_a W_ab for per-pair components (vx, vy)."""
@@ -104,7 +95,7 @@ class PairGeometry:
 
     def differences(self, u: np.ndarray) -> list[np.ndarray]:
         """Components of u_a - u_b for a per-particle vector field u (n, k)."""
-        return [take(c, self.i) - take(c, self.j) for c in columns(u)]
+        return self.pairs.differences(u)
 
     def weighted_sum(self, t: np.ndarray, w: np.ndarray | None = None,
                      sign_j: float = 1.0) -> np.ndarray:

@@ -27,6 +27,7 @@ import numpy as np
 
 from . import operators as op
 from . import stress
+from .neighbours import SupportCut
 from .parallel.manager import ParticleManager
 from .particles import Particles, largest_norm
 from .ppe import PressureSolver
@@ -53,6 +54,13 @@ class StepInfo:
     n_free_surface: int  # global count of Dirichlet (P = 0) particles
     max_stress_rate: float  # Pa/s, this rank's max (the adaptive dt reduces it)
 
+
+# The pairs within the support (neighbours.SupportCut) are cut this share of
+# the Verlet skin wider than a step needs and the cut is reused while that
+# lasts: at the benchmark (skin 0.5 dx, h = 1.5 dx) 1/8 keeps the lattice's
+# next shell of neighbours (sqrt(10) dx, 0.16 dx beyond the support) out of the
+# cut and reuses it every other step; 1/6 lets that shell in (docs/BENCHMARKS.md).
+CUT_RESERVE = 1.0 / 8.0
 
 # A surface particle compressed by more than this (relative) is projected, not
 # held at P = 0; the margin keeps round-off from flipping surfaces at rest.
@@ -87,12 +95,23 @@ class ProjectionScheme:
         self.y0 = np.asarray(y0, dtype=float)
         self.params = params
         self.ppe = PressureSolver(comm)
+        self.cut: SupportCut | None = None
+        self.cuts_before = 0  # support cuts of the pair lists before the current one
+
+    @property
+    def support_cuts(self) -> int:
+        """How often a step cut the Verlet list to the support (the other
+        steps reused the last cut; neighbours.SupportCut), on this rank."""
+        return self.cuts_before + (self.cut.cuts if self.cut else 0)
 
     def structure_changed(self, fresh_solver: bool = False) -> None:
         """Call after every ``manager.rebuild``: new PPE sparsity pattern. The
         PPE's preconditioner is kept for reuse when the rebuild left the owned
         particles as they were, unless ``fresh_solver``."""
         m = self.manager
+        if self.cut is not None:
+            self.cuts_before += self.cut.cuts
+        self.cut = SupportCut(m.pairs, CUT_RESERVE * m.skin)
         self.ppe.set_structure(m.pairs, m.petsc_index, m.n_global,
                                rows_kept=m.rows_kept and not fresh_solver)
 
@@ -113,7 +132,7 @@ class ProjectionScheme:
             # The pairs within the kernel support, with a margin for the move to
             # x~ (each end moves by dt |u~~|; twice the fastest |u~| allows for E17).
             margin = 4.0 * dt * largest_norm(u1)
-            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin)
+            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut)
         with event("SPH velocity gradient"):
             grad_u = op.velocity_gradient(g0, u1, vol)
         with event("SPH stress update"):
@@ -133,7 +152,7 @@ class ProjectionScheme:
         with event("SPH pair geometry"):
             reach = 2.0 * dt * largest_norm(u2)  # the largest change of a pair distance
             if reach > margin:  # the margin was too small: take a wider one
-                g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach)
+                g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach, self.cut)
             du2 = g0.differences(u2)
             g1 = g0.moved(du2, dt)  # pair geometry at x~ (same h)
         with event("SPH continuity"):

@@ -300,3 +300,55 @@ def test_sums_within_the_support_are_bitwise_those_over_all_pairs(comm):
               op.weighted_laplacian(moved, w, pressure, p.m, a_ends=p_ends), moved.on_full_list(w)]
     for a, b in zip(pairs_of["part"][4:], shared):
         assert np.array_equal(a, b)
+
+
+def _within_support(pairs, x, h, margin):
+    """Indices (into ``pairs``) of the pairs closer than h_a + h_b + margin, by
+    a direct distance test (the reference for the cut)."""
+    r = np.hypot(*(x[pairs.i] - x[pairs.j]).T)
+    return set(np.flatnonzero(r < h[pairs.i] + h[pairs.j] + margin).tolist())
+
+
+def test_support_cut_is_reused_only_while_no_pair_can_have_entered(comm):
+    # A second Verlet level: the cut (support + margin + reserve) serves later
+    # positions while 2 max|displacement| + 2 max(growth of h) + margin fits in
+    # its width; every call returns a superset of the pairs within the support
+    # plus the margin at the new positions, and the left-out pairs carry zeros.
+    from sphpetsc.neighbours import SupportCut
+
+    mgr, p = distribute(comm, lattice_block(16, DX, jitter=0.3, seed=5), 0.5 * DX)
+    margin, reserve = 0.02 * DX, 0.1 * DX
+    cut = SupportCut(mgr.pairs, reserve)
+    first, index, fresh = cut.within(p.x, p.h, margin)
+    assert cut.cuts == 1 and fresh is not None and len(first) < len(mgr.pairs)
+    assert set(index.tolist()) >= _within_support(mgr.pairs, p.x, p.h, margin)
+    assert np.array_equal(first.i, mgr.pairs.i[index]) and np.array_equal(first.j, mgr.pairs.j[index])
+    rng = np.random.default_rng(3 + comm.rank)
+    # Inside the budget: random moves of at most 0.045 dx (2 x 0.045 + 0.02 <= 0.12).
+    step = rng.normal(size=p.x.shape)
+    x = p.x + 0.045 * DX * step / np.linalg.norm(step, axis=1).max()
+    again, index2, fresh2 = cut.within(x, p.h, margin)
+    assert again is first and index2 is index and fresh2 is None and cut.cuts == 1
+    assert set(index.tolist()) >= _within_support(mgr.pairs, x, p.h, margin)
+    # A smoothing length that grew by 0.02 dx leaves 2 x 0.045 + 2 x 0.02 + 0.02 > 0.12: a new cut.
+    h = p.h.copy()
+    h[0] += 0.02 * DX
+    third, index3, fresh3 = cut.within(x, h, margin)
+    assert cut.cuts == 2 and fresh3 is not None and third is not first
+    assert set(index3.tolist()) >= _within_support(mgr.pairs, x, h, margin)
+    hsum, rx, ry = fresh3
+    assert np.array_equal(rx, (x[:, 0][third.i] - x[:, 0][third.j])) and np.array_equal(hsum, h[third.i] + h[third.j])
+    # A larger margin than the cut allows forces a cut too.
+    cut.within(x, h, margin + reserve + 1e-9 * DX)
+    assert cut.cuts == 3
+    with pytest.raises(ValueError, match="reserve"):
+        SupportCut(mgr.pairs, -1.0)
+
+
+def test_geometry_refuses_a_cut_of_another_pair_list(comm):
+    from sphpetsc.neighbours import SupportCut
+
+    mgr, p = distribute(comm, lattice_block(10, DX), 0.5 * DX)
+    other, _ = distribute(comm, lattice_block(10, DX), 0.5 * DX)
+    with pytest.raises(ValueError, match="another pair list"):
+        op.PairGeometry(mgr.pairs, p.x, p.h, margin=0.0, cut=SupportCut(other.pairs))

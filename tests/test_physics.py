@@ -287,7 +287,7 @@ def test_step_on_the_cut_pair_list_is_bitwise_the_step_on_all_pairs(comm, mpi_tm
 
     cut = run(mpi_tmp_path / "cut")
     class AllPairs(op.PairGeometry):  # the geometry without the cut
-        def __init__(self, pairs, x, h, dim=2, margin=None):
+        def __init__(self, pairs, x, h, dim=2, margin=None, cut=None):
             super().__init__(pairs, x, h, dim)
 
     monkeypatch.setattr(op, "PairGeometry", AllPairs)
@@ -295,3 +295,37 @@ def test_step_on_the_cut_pair_list_is_bitwise_the_step_on_all_pairs(comm, mpi_tm
     assert np.abs(cut["u"]).max() > 0.0  # the stress did accelerate the disk
     for name in ("x", "u", "P", "S", "rho"):
         assert np.array_equal(cut[name], whole[name]), name
+
+
+def test_impact_steps_reusing_the_support_cut_are_bitwise_the_steps_on_all_pairs(
+        comm, mpi_tmp_path, monkeypatch):
+    # The cut to the support is kept across steps while no left-out pair can
+    # have come within the support (neighbours.SupportCut): an impact whose
+    # steps reuse it must equal, bit for bit, the same steps cut afresh every
+    # step (no reserve) and the steps on the whole Verlet list.
+    from sphpetsc import operators as op
+    from sphpetsc import projection
+
+    steps = 30
+
+    def run(outdir):
+        sim = make_sim(comm, outdir, _impact_case(outdir, 1e-6), dt=5e-10, t_end=1e-6)
+        advance(sim, steps)
+        return _gathered(comm, sim), sim.scheme.support_cuts, sim.manager.rebuilds
+
+    reused, cuts, rebuilds = run(mpi_tmp_path / "reused")
+    assert rebuilds < cuts < steps  # the cut outlived steps, the Verlet list outlived cuts
+    monkeypatch.setattr(projection, "CUT_RESERVE", 0.0)
+    fresh, fresh_cuts, _ = run(mpi_tmp_path / "fresh")
+    assert fresh_cuts == steps
+
+    class AllPairs(op.PairGeometry):  # the geometry without the cut
+        def __init__(self, pairs, x, h, dim=2, margin=None, cut=None):
+            super().__init__(pairs, x, h, dim)
+
+    monkeypatch.setattr(op, "PairGeometry", AllPairs)
+    whole, _, _ = run(mpi_tmp_path / "whole")
+    assert np.abs(reused["P"]).max() > 0.0  # a real impact: the PPE acted
+    for name in ("x", "u", "P", "S", "rho", "eps_p"):
+        assert np.array_equal(reused[name], fresh[name]), name
+        assert np.array_equal(reused[name], whole[name]), name

@@ -8,8 +8,8 @@ from typing import Sequence
 import numpy as np
 from mpi4py import MPI
 
-from ..neighbours import PairList
-from ..particles import Particles, largest_norm
+from ..neighbours import PairList, excursion
+from ..particles import Particles
 from ..profiling import event
 from .decomposition import Boxes, rcb
 from .halo import Halo
@@ -65,9 +65,7 @@ class ParticleManager:
     def needs_rebuild(self, particles: Particles) -> bool:
         """True on every rank when some particle moved too far for the pair list."""
         n = particles.n_owned
-        dmax = largest_norm(particles.arrays["x"][:n] - self.x_ref)
-        hmax = float(particles.arrays["h"][:n].max(initial=0.0))
-        local = 2.0 * dmax + 2.0 * max(hmax - self.h_max, 0.0)
+        local = excursion(particles.arrays["x"][:n], self.x_ref, particles.arrays["h"][:n], self.h_max)
         return self.comm.allreduce(local, op=MPI.MAX) > self.skin
 
     def update_ghosts(self, particles: Particles, names: Sequence[str]) -> None:
