@@ -57,10 +57,11 @@ class StepInfo:
 
 # The pairs within the support (neighbours.SupportCut) are cut this share of
 # the Verlet skin wider than a step needs and the cut is reused while that
-# lasts: at the benchmark (skin 0.5 dx, h = 1.5 dx) 1/8 keeps the lattice's
-# next shell of neighbours (sqrt(10) dx, 0.16 dx beyond the support) out of the
-# cut and reuses it every other step; 1/6 lets that shell in (docs/BENCHMARKS.md).
-CUT_RESERVE = 1.0 / 8.0
+# lasts: at the benchmark (skin 0.5 dx, h = 1.5 dx, dt 0.25 ns, up to 6.5 km/s)
+# 1/5 reuses it for two steps in three and keeps the lattice's next shell of
+# neighbours (sqrt(10) dx, 0.16 dx beyond the support) out of the cut, which
+# 1/4 lets in (docs/BENCHMARKS.md).
+CUT_RESERVE = 1.0 / 5.0
 
 # A surface particle compressed by more than this (relative) is projected, not
 # held at P = 0; the margin keeps round-off from flipping surfaces at rest.
@@ -130,8 +131,9 @@ class ProjectionScheme:
         # Step 2: velocity gradient, Hooke + Jaumann (E4), radial return (E5-E6).
         with event("SPH pair geometry"):
             # The pairs within the kernel support, with a margin for the move to
-            # x~ (each end moves by dt |u~~|; twice the fastest |u~| allows for E17).
-            margin = 4.0 * dt * largest_norm(u1)
+            # x~ (each end moves by dt |u~~|; 1.1 times the fastest |u~| allows for
+            # E17, and a larger reach is checked below).
+            margin = 2.2 * dt * largest_norm(u1)
             g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut)
         with event("SPH velocity gradient"):
             grad_u = op.velocity_gradient(g0, u1, vol)
