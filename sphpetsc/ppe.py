@@ -45,6 +45,19 @@ def default_options() -> list[tuple[str, str]]:
     return opts
 
 
+def _row_pointer(kept: np.ndarray, indptr: np.ndarray) -> np.ndarray:
+    """The CSR row pointer of the entries ``kept`` (bool, per candidate entry)
+    of a candidate pattern with row pointer ``indptr``: kept entries per row
+    (segment sums; an empty row counts zero), accumulated."""
+    counts = np.zeros(len(indptr) - 1, dtype=np.intp)
+    rows = np.flatnonzero(np.diff(indptr))  # np.add.reduceat needs non-empty segments
+    if len(rows):
+        counts[rows] = np.add.reduceat(kept.view(np.uint8), indptr[rows], dtype=np.intp)
+    out = np.zeros(len(indptr), dtype=PETSc.IntType)
+    np.cumsum(counts, out=out[1:])
+    return out
+
+
 class PressureSolver:
     """Assembles and solves the PPE on the current pair list. Collective.
 
@@ -187,8 +200,10 @@ class PressureSolver:
         # On the pairs given (the sums skip exact zeros: bitwise those over the full list).
         diag = pairs.pair_sum(w)  # sum_b w_ab
         diag = np.where(diag > 0, diag, 1.0)
-        cut = np.take(dirichlet, pairs.i) | np.take(dirichlet, pairs.j)
-        off_i = np.where(cut, 0.0, -w)  # entry (i, j)
+        # Entry (i, j): -w, or zero (-0.0) if an end is a Dirichlet particle (as
+        # products: faster than a gather of booleans and np.where on their pattern).
+        free = np.where(dirichlet, 0.0, 1.0)
+        off_i = -w * np.take(free, pairs.i) * np.take(free, pairs.j)
         if on_full_list is not None:
             off_i = on_full_list(off_i)  # zeros on the left-out pairs, dropped below
         off_j = np.take(off_i, self.jo)  # entry (j, i)
@@ -196,10 +211,9 @@ class PressureSolver:
         blocks = []
         for indptr, cols, source in self.blocks:
             vals = np.take(sources, source)
-            kept = np.flatnonzero(vals != 0.0)  # every row keeps its (non-zero) diagonal
-            # Kept entries before each candidate row start = the new row pointer.
-            blocks.append((np.searchsorted(kept, indptr).astype(PETSc.IntType),
-                           np.take(cols, kept), np.take(vals, kept)))
+            nonzero = vals != 0.0
+            kept = np.flatnonzero(nonzero)
+            blocks.append((_row_pointer(nonzero, indptr), np.take(cols, kept), np.take(vals, kept)))
         # Serial: one SeqAIJ; parallel: the diagonal and off-diagonal (global
         # columns) blocks of an MPIAIJ. PETSc keeps these arrays without a copy.
         csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
