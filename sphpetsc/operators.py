@@ -24,12 +24,13 @@ class PairGeometry:
     components (rx, ry), |r_ab| and grad_a W_ab (E9) as (gx, gy).
 
     With a ``margin`` [m], only the pairs that can be closer than the kernel
-    support 2 h_ab plus the margin (:class:`SupportCut`; ``cut``: one of
-    ``pairs`` kept from earlier steps): every pair left out contributes an
-    exact zero to every sum at these positions, and at positions moved by
-    less than the margin per pair (:meth:`moved`), so sums over the subset
-    are bitwise those over all pairs; a quarter of a Verlet list lies in its
-    skin. ``full_index`` then maps the subset's pairs into the full list."""
+    support 2 h_ab plus the margin (:class:`SupportCut`; ``cut``: the
+    support cut of ``pairs`` that earlier steps used, reused while it
+    holds): every pair left out contributes an exact zero to every sum at
+    these positions, and at positions moved by less than the margin per
+    pair (:meth:`moved`), so sums over the subset are bitwise those over
+    all pairs; a quarter of a Verlet list lies in its skin. ``full_index``
+    then maps the subset's pairs into the full list."""
 
     def __init__(self, pairs: PairList, x: np.ndarray, h: np.ndarray, dim: int = 2,
                  margin: float | None = None, cut: SupportCut | None = None) -> None:
