@@ -45,19 +45,6 @@ def default_options() -> list[tuple[str, str]]:
     return opts
 
 
-def _row_pointer(kept: np.ndarray, indptr: np.ndarray) -> np.ndarray:
-    """The CSR row pointer of the entries ``kept`` (bool, per candidate entry)
-    of a candidate pattern with row pointer ``indptr``: kept entries per row
-    (segment sums; an empty row counts zero), accumulated."""
-    counts = np.zeros(len(indptr) - 1, dtype=np.intp)
-    rows = np.flatnonzero(np.diff(indptr))  # np.add.reduceat needs non-empty segments
-    if len(rows):
-        counts[rows] = np.add.reduceat(kept.view(np.uint8), indptr[rows], dtype=np.intp)
-    out = np.zeros(len(indptr), dtype=PETSc.IntType)
-    np.cumsum(counts, out=out[1:])
-    return out
-
-
 class PressureSolver:
     """Assembles and solves the PPE on the current pair list. Collective.
 
@@ -211,9 +198,10 @@ class PressureSolver:
         blocks = []
         for indptr, cols, source in self.blocks:
             vals = np.take(sources, source)
-            nonzero = vals != 0.0
-            kept = np.flatnonzero(nonzero)
-            blocks.append((_row_pointer(nonzero, indptr), np.take(cols, kept), np.take(vals, kept)))
+            kept = np.flatnonzero(vals != 0.0)  # every row keeps its (non-zero) diagonal
+            # Kept entries before each candidate row start = the new row pointer.
+            blocks.append((np.searchsorted(kept, indptr).astype(PETSc.IntType),
+                           np.take(cols, kept), np.take(vals, kept)))
         # Serial: one SeqAIJ; parallel: the diagonal and off-diagonal (global
         # columns) blocks of an MPIAIJ. PETSc keeps these arrays without a copy.
         csr = blocks[0] if self.comm.size == 1 else tuple(blocks)

@@ -36,6 +36,8 @@ def test_bench_step_json(tmp_path):
     assert all(v >= 0 for v in out["phases"].values()) and out["phases"]["PPE solve"] > 0
     assert out["ppe_iterations_per_step"] >= 1
     assert 0.0 <= out["ppe_setups_per_step"] <= 1.0  # at most one AMG set-up per solve
+    # at most one cut to the support per step, two if a step's reach outgrew its margin
+    assert 0.0 <= out["support_cuts_per_step"] <= 2.0
     ranks = out["per_rank"]
     assert len(ranks) == 2 and sum(r["n_owned"] for r in ranks) == out["n_particles"]
     for name, worst in out["phases"].items():  # the table is the per-phase maximum

@@ -237,15 +237,3 @@ def test_candidate_pattern_is_every_pair_entry_sorted_by_row_and_column(comm):
         assert np.array_equal(indptr, np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))]))
         assert np.array_equal(got_cols, cols[part] - shift)
         assert np.array_equal(sources, order[part])
-
-
-def test_row_pointer_of_the_kept_entries_counts_empty_rows():
-    # Candidate rows of 3, 0, 2, 0, 4 entries (empty rows occur in the ghost
-    # block); the kept entries' row pointer equals a count row by row.
-    from sphpetsc.ppe import _row_pointer
-
-    indptr = np.array([0, 3, 3, 5, 5, 9])
-    kept = np.array([1, 0, 1, 0, 0, 1, 1, 0, 1], dtype=bool)
-    want = [0] + np.cumsum([kept[a:b].sum() for a, b in zip(indptr[:-1], indptr[1:])]).tolist()
-    assert _row_pointer(kept, indptr).tolist() == want == [0, 2, 2, 2, 2, 5]
-    assert _row_pointer(np.zeros(0, dtype=bool), np.zeros(4, dtype=np.int64)).tolist() == [0, 0, 0, 0]
