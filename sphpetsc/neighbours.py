@@ -26,8 +26,8 @@ def excursion(x: np.ndarray, x_ref: np.ndarray, h: np.ndarray, h_ref: np.ndarray
     ``x_ref`` and smoothing lengths ``h_ref`` (per particle, or the largest
     h of a list's search radius): how much closer than at the reference a
     pair can have come, relative to its kernel support h_a + h_b."""
-    grown = float(np.max(h - h_ref, initial=0.0))
-    return 2.0 * largest_norm(x - x_ref) + 2.0 * max(grown, 0.0)
+    grown = float(np.max(h - h_ref, initial=0.0))  # >= 0: shrinking frees no room
+    return 2.0 * largest_norm(x - x_ref) + 2.0 * grown
 
 
 def row_major_order(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]

@@ -189,8 +189,8 @@ class PressureSolver:
         diag = np.where(diag > 0, diag, 1.0)
         # Entry (i, j): -w, or zero (-0.0) if an end is a Dirichlet particle (as
         # products: faster than a gather of booleans and np.where on their pattern).
-        free = np.where(dirichlet, 0.0, 1.0)
-        off_i = -w * np.take(free, pairs.i) * np.take(free, pairs.j)
+        coupled = np.where(dirichlet, 0.0, 1.0)
+        off_i = -w * np.take(coupled, pairs.i) * np.take(coupled, pairs.j)
         if on_full_list is not None:
             off_i = on_full_list(off_i)  # zeros on the left-out pairs, dropped below
         off_j = np.take(off_i, self.jo)  # entry (j, i)

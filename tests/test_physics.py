@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from sphpetsc import operators as op
 from sphpetsc import stress
 from sphpetsc.config import case_from_dict
 from sphpetsc.simulation import Simulation
@@ -269,11 +270,17 @@ def test_health_check_passes_finite_fields_whose_sum_overflows(comm, mpi_tmp_pat
     sim.check_health()
 
 
+class _AllPairs(op.PairGeometry):
+    """The pair geometry without the cut to the support (every Verlet pair)."""
+
+    def __init__(self, pairs, x, h, dim=2, margin=None, cut=None):
+        super().__init__(pairs, x, h, dim)
+
+
 def test_step_on_the_cut_pair_list_is_bitwise_the_step_on_all_pairs(comm, mpi_tmp_path, monkeypatch):
-    # A disk at rest with a deviatoric stress: the first cut (margin 4 dt |u~| = 0)
+    # A disk at rest with a deviatoric stress: the first cut (margin 2.2 dt |u~| = 0)
     # is too narrow once E17 accelerates it, so the step takes the wider cut;
     # both steps must equal the step on the whole Verlet list bit for bit.
-    from sphpetsc import operators as op
 
     def run(outdir):
         sim = make_sim(comm, outdir, [disk("a", (0.0, 0.0), 4e-3)], dx=5e-4, dt=1e-9)
@@ -286,11 +293,7 @@ def test_step_on_the_cut_pair_list_is_bitwise_the_step_on_all_pairs(comm, mpi_tm
         return _gathered(comm, sim)
 
     cut = run(mpi_tmp_path / "cut")
-    class AllPairs(op.PairGeometry):  # the geometry without the cut
-        def __init__(self, pairs, x, h, dim=2, margin=None, cut=None):
-            super().__init__(pairs, x, h, dim)
-
-    monkeypatch.setattr(op, "PairGeometry", AllPairs)
+    monkeypatch.setattr(op, "PairGeometry", _AllPairs)
     whole = run(mpi_tmp_path / "whole")
     assert np.abs(cut["u"]).max() > 0.0  # the stress did accelerate the disk
     for name in ("x", "u", "P", "S", "rho"):
@@ -303,7 +306,6 @@ def test_impact_steps_reusing_the_support_cut_are_bitwise_the_steps_on_all_pairs
     # have come within the support (neighbours.SupportCut): an impact whose
     # steps reuse it must equal, bit for bit, the same steps cut afresh every
     # step (no reserve) and the steps on the whole Verlet list.
-    from sphpetsc import operators as op
     from sphpetsc import projection
 
     steps = 30
@@ -319,11 +321,7 @@ def test_impact_steps_reusing_the_support_cut_are_bitwise_the_steps_on_all_pairs
     fresh, fresh_cuts, _ = run(mpi_tmp_path / "fresh")
     assert fresh_cuts == steps
 
-    class AllPairs(op.PairGeometry):  # the geometry without the cut
-        def __init__(self, pairs, x, h, dim=2, margin=None, cut=None):
-            super().__init__(pairs, x, h, dim)
-
-    monkeypatch.setattr(op, "PairGeometry", AllPairs)
+    monkeypatch.setattr(op, "PairGeometry", _AllPairs)
     whole, _, _ = run(mpi_tmp_path / "whole")
     assert np.abs(reused["P"]).max() > 0.0  # a real impact: the PPE acted
     for name in ("x", "u", "P", "S", "rho", "eps_p"):
