@@ -6,12 +6,16 @@
     mpirun -n 2 python drivers/solver_study.py --load DIR [--options-file sets.txt] [--json]
 
 Advances the case to ``--time`` (default 1 us), keeps that step's pressure
-Poisson system (matrix and right-hand side; written as PETSc binary to
-``DIR/ppe_A.bin``, ``DIR/ppe_b.bin``), then solves it with each option set
+Poisson system (matrix and right-hand side, and the near operator the run's
+default preconditioner is built on (``-ppe_pc_near_radius``, sphpetsc.ppe);
+written as PETSc binary to ``DIR/ppe_A.bin``, ``DIR/ppe_b.bin``,
+``DIR/ppe_P.bin``, its radius in ``DIR/ppe_near.json``), then solves it with each option set
 (one per line of ``--options-file``, or the built-in list), all from a zero
 initial guess to the same relative residual ||b - A x|| / ||b|| <= --rtol in
 the unpreconditioned norm, each timed on its second solve (the first warms up
-the libraries). Prints iterations, set-up and solve time, the true
+the libraries). A set with ``-pc_near_radius c`` builds its preconditioner on
+the near operator (which the system must have for that c); the others on the
+matrix itself. Prints iterations, set-up and solve time, the true
 final residual and the speed-up over the paper's point iteration. ``--load DIR``
 solves a system kept by ``--save DIR`` instead of advancing a case (seconds
 instead of minutes, for trying option sets).
@@ -55,10 +59,35 @@ def frozen_system(args, petsc_args):
     sets = list(args.set) + ([f"numerics.dt={args.dt!r}"] if args.dt else [])
     sim = study_simulation(comm, args.case, sets, "solver_study_")
     dt = sim.case.numerics.dt
-    for _ in range(max(1, round(args.time / dt))):
-        sim.advance(dt)
+    steps = max(1, round(args.time / dt))
     solver = sim.scheme.ppe
-    return PETSc, comm, solver.mat, solver.b, sim.manager.n_global
+    for k in range(steps):
+        solver.near_every_solve = k == steps - 1  # the last system's own near operator
+        sim.advance(dt)
+    return PETSc, comm, solver.mat, solver.b, sim.manager.n_global, Near(solver.pmat, solver.near_radius)
+
+
+class Near:
+    """The near operator of a system (None if it has none) and its radius [h_ab]."""
+
+    FILE = "ppe_near.json"
+
+    def __init__(self, mat, radius: float) -> None:
+        self.mat, self.radius = mat, radius if mat is not None else 0.0
+
+    def operators(self, A, option_set: str):
+        """(Amat, Pmat) for an option set: the near operator if the set asks for
+        it with -pc_near_radius (the system's radius), else A twice."""
+        tokens = shlex.split(option_set)
+        flag = next((k for k, t in enumerate(tokens) if t.lstrip("-").removeprefix("ppe_") == "pc_near_radius"), None)
+        radius = float(tokens[flag + 1]) if flag is not None and flag + 1 < len(tokens) else 0.0
+        if radius == 0.0:
+            return A, A
+        if self.mat is None or abs(radius - self.radius) > 1e-12 * radius:
+            have = f"the near operator of radius {self.radius:g} only" if self.mat is not None else "no near operator"
+            raise SystemExit(f"solver_study: the set '{option_set}' asks for -pc_near_radius {radius:g}; "
+                             f"the system has {have} (advance or --save it with -ppe_pc_near_radius {radius:g})")
+        return A, self.mat
 
 
 def builtin_sets() -> list[str]:
@@ -72,7 +101,7 @@ def builtin_sets() -> list[str]:
 
 
 def saved_system(directory: Path, petsc_args):
-    """(PETSc, comm, A, b, n_rows) of a system written by --save."""
+    """(PETSc, comm, A, b, n_rows, Near) of a system written by --save."""
     from sphpetsc.petsc_setup import init_petsc
 
     PETSc = init_petsc(petsc_args)
@@ -80,7 +109,12 @@ def saved_system(directory: Path, petsc_args):
 
     comm = MPI.COMM_WORLD
     objs = []
-    for name, kind in (("ppe_A.bin", PETSc.Mat), ("ppe_b.bin", PETSc.Vec)):
+    names = [("ppe_A.bin", PETSc.Mat), ("ppe_b.bin", PETSc.Vec)]
+    near_file = directory / Near.FILE
+    radius = json.loads(near_file.read_text())["near_radius"] if near_file.is_file() else 0.0
+    if radius > 0:
+        names.append(("ppe_P.bin", PETSc.Mat))
+    for name, kind in names:
         path = directory / name
         if not path.is_file():
             raise SystemExit(f"solver_study: --load {directory}: no {name} (write it with --save)")
@@ -91,8 +125,8 @@ def saved_system(directory: Path, petsc_args):
         obj.load(viewer)
         viewer.destroy()
         objs.append(obj)
-    A, b = objs
-    return PETSc, comm, A, b, A.getSize()[0]
+    A, b = objs[:2]
+    return PETSc, comm, A, b, A.getSize()[0], Near(objs[2] if radius > 0 else None, radius)
 
 
 def clear_prefix(PETSc, prefix: str) -> None:
@@ -102,11 +136,12 @@ def clear_prefix(PETSc, prefix: str) -> None:
             opts.delValue("-" + name)
 
 
-def timed_solve(PETSc, comm, A, b, prefix: str, rtol: float, max_it: int) -> dict:
-    """Set-up and solve with a fresh KSP of options ``prefix`` from a zero guess."""
+def timed_solve(PETSc, comm, A, b, P, prefix: str, rtol: float, max_it: int) -> dict:
+    """Set-up and solve of A x = b with a fresh KSP of options ``prefix`` from
+    a zero guess, its preconditioner built on ``P``."""
     ksp = PETSc.KSP().create(comm=comm)
     ksp.setOptionsPrefix(prefix)
-    ksp.setOperators(A)
+    ksp.setOperators(A, P)
     ksp.setTolerances(rtol=rtol, atol=0.0, max_it=max_it)
     ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
     ksp.setFromOptions()
@@ -134,10 +169,11 @@ def timed_solve(PETSc, comm, A, b, prefix: str, rtol: float, max_it: int) -> dic
     return result
 
 
-def solve_with(PETSc, comm, A, b, option_set: str, rtol: float, max_it: int) -> dict:
+def solve_with(PETSc, comm, A, b, near: Near, option_set: str, rtol: float, max_it: int) -> dict:
     """One option set on (A, b) (prefix 'study_'), timed on its second
     :func:`timed_solve`: the first pays each library's one-time start-up
     (hypre's, in particular, fell on whichever set came first), not the set's cost."""
+    A, P = near.operators(A, option_set)
     prefix = "study_"
     clear_prefix(PETSc, prefix)
     opts = PETSc.Options()
@@ -146,10 +182,11 @@ def solve_with(PETSc, comm, A, b, option_set: str, rtol: float, max_it: int) -> 
     while k < len(tokens):
         name = tokens[k].lstrip("-").removeprefix("ppe_")
         value = tokens[k + 1] if k + 1 < len(tokens) and not tokens[k + 1].startswith("-") else ""
-        opts.setValue(prefix + name, value)
+        if name != "pc_near_radius":  # sphpetsc's, not the KSP's: it chose P above
+            opts.setValue(prefix + name, value)
         k += 2 if value else 1
-    timed_solve(PETSc, comm, A, b, prefix, rtol, max_it)  # warm-up
-    result = {"options": option_set, **timed_solve(PETSc, comm, A, b, prefix, rtol, max_it)}
+    timed_solve(PETSc, comm, A, b, P, prefix, rtol, max_it)  # warm-up
+    result = {"options": option_set, **timed_solve(PETSc, comm, A, b, P, prefix, rtol, max_it)}
     clear_prefix(PETSc, prefix)
     return result
 
@@ -163,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--options-file", type=Path, help="one PETSc option set per line ('#' comments)")
     ap.add_argument("--rtol", type=float, default=1e-8)
     ap.add_argument("--max-it", type=int, default=1000000)
-    ap.add_argument("--save", type=Path, help="directory for ppe_A.bin and ppe_b.bin")
+    ap.add_argument("--save", type=Path, help="directory for ppe_A.bin, ppe_b.bin (and the near operator)")
     ap.add_argument("--load", type=Path, help="solve the system a --save wrote there (no case run)")
     ap.add_argument("--json", action="store_true")
     args, petsc_args = ap.parse_known_args(argv)
@@ -174,22 +211,25 @@ def main(argv: list[str] | None = None) -> int:
         if POINT not in sets:
             sets.append(POINT)
     if args.load:
-        PETSc, comm, A, b, n = saved_system(args.load, petsc_args)
+        PETSc, comm, A, b, n, near = saved_system(args.load, petsc_args)
     else:
-        PETSc, comm, A, b, n = frozen_system(args, petsc_args)
+        PETSc, comm, A, b, n, near = frozen_system(args, petsc_args)
     sets = sets or builtin_sets()
     if args.save:
         if comm.rank == 0:
             args.save.mkdir(parents=True, exist_ok=True)
         comm.Barrier()
-        for obj, name in ((A, "ppe_A.bin"), (b, "ppe_b.bin")):
+        objs = [(A, "ppe_A.bin"), (b, "ppe_b.bin")] + ([(near.mat, "ppe_P.bin")] if near.mat else [])
+        for obj, name in objs:
             viewer = PETSc.Viewer().createBinary(str(args.save / name), "w", comm=comm)
             obj.view(viewer)
             viewer.destroy()
+        if comm.rank == 0:
+            (args.save / Near.FILE).write_text(json.dumps({"near_radius": near.radius}) + "\n")
     results = []
     for option_set in sets:
         try:
-            results.append(solve_with(PETSc, comm, A, b, option_set, args.rtol, args.max_it))
+            results.append(solve_with(PETSc, comm, A, b, near, option_set, args.rtol, args.max_it))
         except PETSc.Error as exc:  # an option set this build cannot run: report it, go on
             results.append({"options": option_set, "error": str(exc).splitlines()[0], "iterations": 0,
                             "setup_s": float("nan"), "solve_s": float("nan"), "total_s": float("nan"),

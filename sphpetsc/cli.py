@@ -130,8 +130,13 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
 
     # Report misspelt or unused options (case [petsc] table and command line)
     # when PETSc finalises; -options_left 0 silences it.
-    apply_defaults([("options_left", "true")] + list(case.petsc))
+    apply_defaults(list(case.petsc))
     apply_defaults(ppe.default_options())
+    try:
+        ppe.near_radius()  # a bad value stops the run before its directory is touched
+    except CaseError as exc:
+        _fail(str(exc), 2, comm.rank)
+    apply_defaults([("options_left", "true")])
     if comm.rank == 0:
         _prepare_outdir(outdir, keep_outputs=args.restart is not None)
     comm.Barrier()

@@ -7,6 +7,16 @@ with the E12 weights w_ab >= 0 (``operators.laplacian_weights``). This is E20
 multiplied by -m_a. Free-surface particles get Dirichlet rows P_a = 0; their
 columns are dropped from the other rows (P_b = 0 there), which keeps the
 matrix symmetric, so CG applies.
+
+The preconditioner (BoomerAMG by default) can be built on the near part of
+the operator instead of the operator itself (``-ppe_pc_near_radius c``, in
+units of h_ab; 1.15 by default with BoomerAMG): the couplings of pairs
+farther apart than c h_ab are dropped and taken off the diagonal with them,
+so every row keeps its row sum (the constant stays in the null space of the
+interior rows). On a square lattice with h = 1.5 dx, c = 1.15 keeps the
+eight nearest neighbours (dx and sqrt(2) dx) of the 28 within the support.
+The hierarchy of that sparser matrix costs about half as much to build and
+to apply; CG still solves the full system to its tolerance.
 """
 from __future__ import annotations
 
@@ -16,11 +26,12 @@ import numpy as np
 import scipy.sparse as sp
 from petsc4py import PETSc
 
-from .errors import SimulationError
+from .errors import CaseError, SimulationError
 from .neighbours import PairList, row_major_order
 from .profiling import event
 
 PREFIX = "ppe_"
+NEAR_RADIUS = 1.15  # -ppe_pc_near_radius with BoomerAMG: between the lattice's sqrt(2) dx and 2 dx shells [h_ab]
 
 
 def default_options() -> list[tuple[str, str]]:
@@ -30,7 +41,10 @@ def default_options() -> list[tuple[str, str]]:
     solves (``-ppe_pc_reuse``) and, when the PC is BoomerAMG, a Jacobi
     smoother on every level (``-ppe_pc_hypre_boomeramg_relax_type_all
     Jacobi``: a third less PPE time per step than hypre's default hybrid
-    Gauss-Seidel at the benchmark, docs/BENCHMARKS.md)."""
+    Gauss-Seidel at the benchmark, docs/BENCHMARKS.md) and HMIS coarsening,
+    built on the near part of the operator (``-ppe_pc_near_radius``, see the
+    module docstring: together a quarter less PPE time per step and a third
+    less for one solve from a zero guess)."""
     opts = [(PREFIX + "ksp_type", "cg"), (PREFIX + "ksp_rtol", "1e-8"), (PREFIX + "pc_reuse", "5")]
     default_pc = "hypre" if PETSc.Sys.hasExternalPackage("hypre") else "gamg"
     if default_pc != "hypre":
@@ -42,7 +56,23 @@ def default_options() -> list[tuple[str, str]]:
         opts.append((PREFIX + "pc_hypre_type", "boomeramg"))
         if db.getString(PREFIX + "pc_hypre_type", "boomeramg") == "boomeramg":
             opts.append((PREFIX + "pc_hypre_boomeramg_relax_type_all", "Jacobi"))
+            opts.append((PREFIX + "pc_hypre_boomeramg_coarsen_type", "HMIS"))
+            opts.append((PREFIX + "pc_near_radius", repr(NEAR_RADIUS)))
     return opts
+
+
+def near_radius() -> float:
+    """``-ppe_pc_near_radius`` [h_ab] (0: the preconditioner is built on the
+    operator itself); CaseError unless a number >= 0."""
+    name = PREFIX + "pc_near_radius"
+    fix = f"give a number >= 0 (0 builds the preconditioner on the whole operator; {NEAR_RADIUS} is the default)"
+    try:
+        c = PETSc.Options().getReal(name, 0.0)
+    except PETSc.Error:
+        raise CaseError(f"-{name} {PETSc.Options().getString(name)!r} is not a number; {fix}") from None
+    if not c >= 0.0:
+        raise CaseError(f"-{name} {c!r}: {fix}")
+    return c
 
 
 class PressureSolver:
@@ -62,11 +92,15 @@ class PressureSolver:
         self.ksp.setOptionsPrefix(PREFIX)
         self.ksp.setInitialGuessNonzero(True)  # warm start from the previous P
         self.mat: PETSc.Mat | None = None
+        self.pmat: PETSc.Mat | None = None  # the preconditioner's matrix, if not mat
+        self.near_radius = 0.0
+        self.near_every_solve = False  # the near operator of every system, not only at set-ups (solver study)
         self.iterations = 0
         self.reason = 0
         self.pc_reuse = 1
         self.solves_since_setup = 0
         self.setups = 0  # preconditioner set-ups so far
+        self.fallbacks = 0  # solves repeated with the preconditioner on the operator itself
 
     def set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int,
                       rows_kept: bool = False) -> None:
@@ -136,19 +170,23 @@ class PressureSolver:
         """Vectors of the new sizes and a KSP without a preconditioner."""
         if self.mat is not None:  # local sizes may change: start the KSP afresh
             self.ksp.reset()
-            self.mat.destroy()
-            self.mat = None
+            for m in (self.mat, self.pmat):
+                if m is not None:
+                    m.destroy()
+            self.mat = self.pmat = None
         self.x = PETSc.Vec().createMPI((n, n_global), comm=self.comm)
         self.b = self.x.duplicate()
         self.ksp.setFromOptions()  # always last: every -ppe_* flag applies
         # -ppe_pc_reuse N: rebuild the preconditioner (AMG hierarchy) every N solves
         # only (the matrix changes little from step to step); 1 = every solve.
         self.pc_reuse = max(1, PETSc.Options().getInt(PREFIX + "pc_reuse", 1))
+        self.near_radius = near_radius()
         self.solves_since_setup = 0
 
     def solve(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
               guess: np.ndarray, pairs: PairList | None = None,
-              on_full_list: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+              on_full_list: Callable[[np.ndarray], np.ndarray] | None = None,
+              near: Callable[[float], np.ndarray] | None = None) -> np.ndarray:
         """Pressure [Pa] of the owned particles.
 
         ``w`` the pair weights on ``pairs``: the pattern's pair list by default,
@@ -157,11 +195,14 @@ class PressureSolver:
         subset onto the pattern's list. ``dirichlet`` (n_total,) bool (ghosts
         included), ``rhs`` (n_owned,) the scaled right-hand side
         m_a (rho~ - rho0)/(rho0 dt^2), ``guess`` (n_owned,) the previous pressure.
+        ``near(c)``: which of those pairs are closer than c h_ab (bool), for
+        the preconditioner's near operator (``-ppe_pc_near_radius``; without
+        it the preconditioner is built on the operator itself).
         """
+        fresh = self.solves_since_setup % self.pc_reuse == 0
         with event("PPE assemble"):
-            self.assemble(w, dirichlet, rhs, guess, pairs, on_full_list)
+            self.assemble(w, dirichlet, rhs, guess, pairs, on_full_list, near, fresh)
         with event("PPE setup"):  # the preconditioner (AMG hierarchy) of the new values
-            fresh = self.solves_since_setup % self.pc_reuse == 0
             self.ksp.getPC().setReusePreconditioner(not fresh)
             self.ksp.setUp()
             if fresh:
@@ -172,25 +213,78 @@ class PressureSolver:
             self.ksp.solve(self.b, self.x)
         self.iterations = self.ksp.getIterationNumber()
         self.reason = self.ksp.getConvergedReason()
+        if self.reason < 0 and self.pmat is not None:
+            self._solve_on_operator(guess, dirichlet)
         if self.reason < 0:
             raise SimulationError(
                 f"PPE solve did not converge (KSP reason {self._reason_name()}, "
                 f"{self.iterations} iterations); try -ppe_ksp_monitor or a smaller dt")
         return self.x.array.copy()
 
+    def _solve_on_operator(self, guess: np.ndarray, dirichlet: np.ndarray) -> None:
+        """The solve again from the same guess with a preconditioner built on
+        the operator itself: the near operator can be singular where it cuts
+        a cluster of particles off from the rest (the lumping keeps the
+        constant in its null space there), and its preconditioner fail."""
+        self.fallbacks += 1
+        self.pmat.destroy()
+        self.pmat = None
+        self.ksp.setOperators(self.mat, self.mat)
+        self.ksp.getPC().setReusePreconditioner(False)
+        with event("PPE setup"):
+            self.ksp.setUp()
+            self.ksp.getPC().setUp()
+            self.setups += 1
+        self.solves_since_setup = 1  # the next solves reuse this preconditioner
+        self.x.array[:] = np.where(dirichlet[: self.n], 0.0, guess)
+        with event("PPE solve"):
+            self.ksp.solve(self.b, self.x)
+        self.iterations += self.ksp.getIterationNumber()
+        self.reason = self.ksp.getConvergedReason()
+
     def assemble(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
                  guess: np.ndarray, pairs: PairList | None = None,
-                 on_full_list: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+                 on_full_list: Callable[[np.ndarray], np.ndarray] | None = None,
+                 near: Callable[[float], np.ndarray] | None = None, fresh: bool = True) -> None:
         """The matrix, right-hand side and initial guess of one solve (the
-        arguments of :meth:`solve`), without solving."""
-        n, pairs = self.n, (self.pairs if pairs is None else pairs)
-        # On the pairs given (the sums skip exact zeros: bitwise those over the full list).
-        diag = pairs.pair_sum(w)  # sum_b w_ab
-        diag = np.where(diag > 0, diag, 1.0)
+        arguments of :meth:`solve`), without solving; with ``fresh`` (the
+        preconditioner is built for this solve) and ``near`` also the near
+        operator of ``-ppe_pc_near_radius`` (kept for the solves that reuse
+        the preconditioner)."""
+        pairs = self.pairs if pairs is None else pairs
+        mat = self._matrix(w, dirichlet, pairs, on_full_list)
+        use_near = near is not None and self.near_radius > 0.0
+        pmat = self.pmat if use_near else None  # (None after a fallback: see _solve_on_operator)
+        if use_near and (fresh or self.near_every_solve):
+            pmat = self._matrix(w, dirichlet, pairs, on_full_list, near(self.near_radius))
+        # A preconditioner kept for reuse (-ppe_pc_reuse) stays valid for the new matrix.
+        self.ksp.setOperators(mat, mat if pmat is None else pmat)
+        for old, new in ((self.mat, mat), (self.pmat, pmat)):
+            if old is not None and old is not new:
+                old.destroy()
+        self.mat, self.pmat = mat, pmat
+        fixed = dirichlet[: self.n]
+        self.b.array[:] = np.where(fixed, 0.0, rhs)
+        self.x.array[:] = np.where(fixed, 0.0, guess)
+
+    def _matrix(self, w: np.ndarray, dirichlet: np.ndarray, pairs: PairList,
+                on_full_list: Callable[[np.ndarray], np.ndarray] | None,
+                near: np.ndarray | None = None) -> PETSc.Mat:
+        """The PPE matrix of the weights ``w`` on ``pairs`` (the arguments of
+        :meth:`solve`); with ``near`` (bool per pair) its near operator: the
+        couplings of the other pairs dropped from their rows' diagonals too,
+        except those with a Dirichlet end, which are the boundary condition."""
+        n = self.n
         # Entry (i, j): -w, or zero (-0.0) if an end is a Dirichlet particle (as
         # products: faster than a gather of booleans and np.where on their pattern).
         coupled = np.where(dirichlet, 0.0, 1.0)
-        off_i = -w * np.take(coupled, pairs.i) * np.take(coupled, pairs.j)
+        both = np.take(coupled, pairs.i) * np.take(coupled, pairs.j)
+        if near is not None:  # far couplings between two free ends: out, off the diagonal too
+            w = w * (1.0 - both * ~near)
+        # On the pairs given (the sums skip exact zeros: bitwise those over the full list).
+        diag = pairs.pair_sum(w)  # sum_b w_ab
+        diag = np.where(diag > 0, diag, 1.0)
+        off_i = -w * both
         if on_full_list is not None:
             off_i = on_full_list(off_i)  # zeros on the left-out pairs, dropped below
         off_j = np.take(off_i, self.jo)  # entry (j, i)
@@ -205,16 +299,8 @@ class PressureSolver:
         # Serial: one SeqAIJ; parallel: the diagonal and off-diagonal (global
         # columns) blocks of an MPIAIJ. PETSc keeps these arrays without a copy.
         csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
-        mat = PETSc.Mat().createAIJWithArrays(((n, self.n_global), (n, self.n_global)), csr,
-                                              comm=self.comm)
-        # A preconditioner kept for reuse (-ppe_pc_reuse) stays valid for the new matrix.
-        self.ksp.setOperators(mat)
-        if self.mat is not None:
-            self.mat.destroy()
-        self.mat = mat
-        fixed = dirichlet[:n]
-        self.b.array[:] = np.where(fixed, 0.0, rhs)
-        self.x.array[:] = np.where(fixed, 0.0, guess)
+        return PETSc.Mat().createAIJWithArrays(((n, self.n_global), (n, self.n_global)), csr,
+                                               comm=self.comm)
 
     def _reason_name(self) -> str:
         names = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
