@@ -6,8 +6,9 @@
     mpirun -n 2 python drivers/solver_study.py --load DIR [--options-file sets.txt] [--json]
 
 Advances the case to ``--time`` (default 1 us), keeps that step's pressure
-Poisson system (matrix and right-hand side, and the near operator the run's
-default preconditioner is built on (``-ppe_pc_near_radius``, sphpetsc.ppe);
+Poisson system (matrix and right-hand side, and its near operator of radius
+``--near-radius`` for the sets that build their preconditioner on it,
+``-ppe_pc_near_radius``, sphpetsc.ppe);
 written as PETSc binary to ``DIR/ppe_A.bin``, ``DIR/ppe_b.bin``,
 ``DIR/ppe_P.bin``, its radius in ``DIR/ppe_near.json``), then solves it with each option set
 (one per line of ``--options-file``, or the built-in list), all from a zero
@@ -62,9 +63,13 @@ def frozen_system(args, petsc_args):
     steps = max(1, round(args.time / dt))
     solver = sim.scheme.ppe
     for k in range(steps):
-        solver.near_every_solve = k == steps - 1  # the last system's own near operator
+        solver.keep_last = k == steps - 1  # the last system, for its near operator
         sim.advance(dt)
-    return PETSc, comm, solver.mat, solver.b, sim.manager.n_global, Near(solver.pmat, solver.near_radius)
+    from sphpetsc.ppe import NEAR_RADIUS
+
+    radius = NEAR_RADIUS if args.near_radius is None else args.near_radius
+    near = Near(solver.near_operator(radius), radius) if radius > 0 else Near(None, 0.0)
+    return PETSc, comm, solver.mat, solver.b, sim.manager.n_global, near
 
 
 class Near:
@@ -95,9 +100,14 @@ def builtin_sets() -> list[str]:
     its tolerance and set-up reuse) first, then the other built-in sets."""
     from sphpetsc.ppe import PREFIX, default_options
 
+    from sphpetsc.ppe import NEAR_RADIUS
+
     skip = {PREFIX + "ksp_rtol", PREFIX + "pc_reuse"}
     default = " ".join(f"-{k.removeprefix(PREFIX)} {v}" for k, v in default_options() if k not in skip)
-    return [default] + [s for s in OTHERS if s != default]
+    # BoomerAMG (Jacobi smoother, HMIS coarsening) built on the near operator (-ppe_pc_near_radius)
+    near = ("-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_relax_type_all Jacobi "
+            f"-pc_hypre_boomeramg_coarsen_type HMIS -pc_near_radius {NEAR_RADIUS}")
+    return [default] + [s for s in OTHERS if s not in (default, POINT)] + [near, POINT]
 
 
 def saved_system(directory: Path, petsc_args):
@@ -199,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], help="case override section.key=value")
     ap.add_argument("--options-file", type=Path, help="one PETSc option set per line ('#' comments)")
     ap.add_argument("--rtol", type=float, default=1e-8)
+    ap.add_argument("--near-radius", type=float,
+                    help="radius [h_ab] of the near operator kept with the system (default sphpetsc.ppe.NEAR_RADIUS; 0: none)")
     ap.add_argument("--max-it", type=int, default=1000000)
     ap.add_argument("--save", type=Path, help="directory for ppe_A.bin, ppe_b.bin (and the near operator)")
     ap.add_argument("--load", type=Path, help="solve the system a --save wrote there (no case run)")

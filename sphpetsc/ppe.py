@@ -8,15 +8,18 @@ multiplied by -m_a. Free-surface particles get Dirichlet rows P_a = 0; their
 columns are dropped from the other rows (P_b = 0 there), which keeps the
 matrix symmetric, so CG applies.
 
-The preconditioner (BoomerAMG by default) can be built on the near part of
-the operator instead of the operator itself (``-ppe_pc_near_radius c``, in
-units of h_ab; 1.15 by default with BoomerAMG): the couplings of pairs
-farther apart than c h_ab are dropped and taken off the diagonal with them,
-so every row keeps its row sum (the constant stays in the null space of the
-interior rows). On a square lattice with h = 1.5 dx, c = 1.15 keeps the
-eight nearest neighbours (dx and sqrt(2) dx) of the 28 within the support.
-The hierarchy of that sparser matrix costs about half as much to build and
-to apply; CG still solves the full system to its tolerance.
+The preconditioner can be built on the near part of the operator instead
+of the operator itself (``-ppe_pc_near_radius c``, in units of h_ab; off
+by default): the couplings of pairs farther apart than c h_ab are dropped
+and taken off the diagonal with them, so every row keeps its row sum (the
+constant stays in the null space of the interior rows). On a square lattice
+with h = 1.5 dx, c = 1.15 keeps the eight nearest neighbours (dx and
+sqrt(2) dx) of the 28 within the support. BoomerAMG's hierarchy of that
+sparser matrix costs about half as much to build and each V-cycle about
+half as much; CG still solves the full system to its tolerance, in more
+iterations. One solve from a zero guess takes 0.6 times as long with
+HMIS coarsening, but the warm-started solves of a run take about twice the
+iterations, and a whole impact run was no faster (docs/BENCHMARKS.md).
 """
 from __future__ import annotations
 
@@ -31,7 +34,7 @@ from .neighbours import PairList, row_major_order
 from .profiling import event
 
 PREFIX = "ppe_"
-NEAR_RADIUS = 1.15  # -ppe_pc_near_radius with BoomerAMG: between the lattice's sqrt(2) dx and 2 dx shells [h_ab]
+NEAR_RADIUS = 1.15  # a -ppe_pc_near_radius between the lattice's sqrt(2) dx and 2 dx shells [h_ab]
 
 
 def default_options() -> list[tuple[str, str]]:
@@ -41,10 +44,7 @@ def default_options() -> list[tuple[str, str]]:
     solves (``-ppe_pc_reuse``) and, when the PC is BoomerAMG, a Jacobi
     smoother on every level (``-ppe_pc_hypre_boomeramg_relax_type_all
     Jacobi``: a third less PPE time per step than hypre's default hybrid
-    Gauss-Seidel at the benchmark, docs/BENCHMARKS.md) and HMIS coarsening,
-    built on the near part of the operator (``-ppe_pc_near_radius``, see the
-    module docstring: together a quarter less PPE time per step and a third
-    less for one solve from a zero guess)."""
+    Gauss-Seidel at the benchmark, docs/BENCHMARKS.md)."""
     opts = [(PREFIX + "ksp_type", "cg"), (PREFIX + "ksp_rtol", "1e-8"), (PREFIX + "pc_reuse", "5")]
     default_pc = "hypre" if PETSc.Sys.hasExternalPackage("hypre") else "gamg"
     if default_pc != "hypre":
@@ -56,8 +56,6 @@ def default_options() -> list[tuple[str, str]]:
         opts.append((PREFIX + "pc_hypre_type", "boomeramg"))
         if db.getString(PREFIX + "pc_hypre_type", "boomeramg") == "boomeramg":
             opts.append((PREFIX + "pc_hypre_boomeramg_relax_type_all", "Jacobi"))
-            opts.append((PREFIX + "pc_hypre_boomeramg_coarsen_type", "HMIS"))
-            opts.append((PREFIX + "pc_near_radius", repr(NEAR_RADIUS)))
     return opts
 
 
@@ -65,7 +63,7 @@ def near_radius() -> float:
     """``-ppe_pc_near_radius`` [h_ab] (0: the preconditioner is built on the
     operator itself); CaseError unless a number >= 0."""
     name = PREFIX + "pc_near_radius"
-    fix = f"give a number >= 0 (0 builds the preconditioner on the whole operator; {NEAR_RADIUS} is the default)"
+    fix = f"give a number >= 0 (0, the default, builds the preconditioner on the whole operator; try {NEAR_RADIUS})"
     try:
         c = PETSc.Options().getReal(name, 0.0)
     except PETSc.Error:
@@ -94,7 +92,8 @@ class PressureSolver:
         self.mat: PETSc.Mat | None = None
         self.pmat: PETSc.Mat | None = None  # the preconditioner's matrix, if not mat
         self.near_radius = 0.0
-        self.near_every_solve = False  # the near operator of every system, not only at set-ups (solver study)
+        self.last_system: tuple | None = None  # kept only on request (keep_last): the solver study's near operator
+        self.keep_last = False
         self.iterations = 0
         self.reason = 0
         self.pc_reuse = 1
@@ -252,10 +251,11 @@ class PressureSolver:
         operator of ``-ppe_pc_near_radius`` (kept for the solves that reuse
         the preconditioner)."""
         pairs = self.pairs if pairs is None else pairs
+        self.last_system = (w, dirichlet, pairs, on_full_list, near) if self.keep_last else None
         mat = self._matrix(w, dirichlet, pairs, on_full_list)
         use_near = near is not None and self.near_radius > 0.0
         pmat = self.pmat if use_near else None  # (None after a fallback: see _solve_on_operator)
-        if use_near and (fresh or self.near_every_solve):
+        if use_near and fresh:
             pmat = self._matrix(w, dirichlet, pairs, on_full_list, near(self.near_radius))
         # A preconditioner kept for reuse (-ppe_pc_reuse) stays valid for the new matrix.
         self.ksp.setOperators(mat, mat if pmat is None else pmat)
@@ -266,6 +266,14 @@ class PressureSolver:
         fixed = dirichlet[: self.n]
         self.b.array[:] = np.where(fixed, 0.0, rhs)
         self.x.array[:] = np.where(fixed, 0.0, guess)
+
+    def near_operator(self, radius: float) -> PETSc.Mat:
+        """The near operator of radius ``radius`` [h_ab] of the last system
+        assembled with ``keep_last`` set (a new Mat)."""
+        if self.last_system is None or self.last_system[-1] is None:
+            raise ValueError("no system kept with its pair distances (set keep_last and pass near to solve)")
+        w, dirichlet, pairs, on_full_list, near = self.last_system
+        return self._matrix(w, dirichlet, pairs, on_full_list, near(radius))
 
     def _matrix(self, w: np.ndarray, dirichlet: np.ndarray, pairs: PairList,
                 on_full_list: Callable[[np.ndarray], np.ndarray] | None,

@@ -211,3 +211,20 @@ def test_misspelt_petsc_option_is_reported(tmp_path):
     proc = sphpetsc("run", *_short(tmp_path / "o", "--set", "numerics.t_end=2e-9"), "-ppe_ksp_typo", "cg")
     assert proc.returncode == 0, proc.stderr
     assert "ppe_ksp_typo" in proc.stdout + proc.stderr
+
+
+@pytest.mark.parametrize("where", ["command line", "case file"])
+def test_bad_near_radius_exits_2_before_writing(where, tmp_path):
+    # -ppe_pc_near_radius is sphpetsc's own PETSc option: a negative or
+    # non-numeric value is refused with one line that names it, nothing written.
+    out = tmp_path / "out"
+    if where == "command line":
+        proc = sphpetsc("run", str(COARSE), "--out", str(out), "-ppe_pc_near_radius", "abc")
+    else:
+        case = write(tmp_path, BASE + "ppe_pc_near_radius = -1.0\n")  # the [petsc] table is last
+        proc = sphpetsc("run", str(case), "--out", str(out))
+    assert proc.returncode == 2, proc.stderr
+    lines = [l for l in proc.stderr.splitlines() if l.startswith("sphpetsc: error:")]
+    assert len(lines) == 1 and "-ppe_pc_near_radius" in lines[0] and ">= 0" in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()

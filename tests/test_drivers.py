@@ -16,12 +16,12 @@ SMALL = ["--set", "numerics.dx=5e-4", "--set", "output.times=[]"]
 pytestmark = pytest.mark.skip_in_parallel  # each test launches its own mpirun
 
 
-def driver(name: str, *args: str, nproc: int = 2) -> subprocess.CompletedProcess:
+def driver(name: str, *args: str, nproc: int = 2, check: bool = True) -> subprocess.CompletedProcess:
     cmd = [shutil.which("mpirun"), "-n", str(nproc), "--oversubscribe", sys.executable,
            str(REPO / "drivers" / name), *args]
     proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=180,
                           stdin=subprocess.DEVNULL, cwd=REPO)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.returncode == 0 or not check, proc.stderr[-2000:]
     return proc
 
 
@@ -57,16 +57,18 @@ def test_bench_step_json(tmp_path):
 
 def test_solver_study_json(tmp_path):
     sets = tmp_path / "sets.txt"
-    sets.write_text("-ksp_type cg -pc_type hypre  # the default\n-ksp_type cg -pc_type jacobi\n")
+    sets.write_text("-ksp_type cg -pc_type hypre  # BoomerAMG on the matrix\n-ksp_type cg -pc_type jacobi\n"
+                    "-ksp_type cg -pc_type hypre -pc_near_radius 1.15  # on its near operator\n")
     out = json.loads(driver("solver_study.py", str(COARSE), "--time", "5e-9", "--dt", "1e-9", "--json",
                             "--options-file", str(sets), "--save", str(tmp_path), *SMALL).stdout)
     names = [r["options"] for r in out["results"]]
     assert names == ["-ksp_type cg -pc_type hypre", "-ksp_type cg -pc_type jacobi",
-                     "-ksp_type richardson -pc_type jacobi"]
+                     "-ksp_type cg -pc_type hypre -pc_near_radius 1.15", "-ksp_type richardson -pc_type jacobi"]
     for r in out["results"]:  # the same residual from the same guess
         assert r["true_relative_residual"] <= 1.01e-8 and r["iterations"] > 0
     assert out["speedup_default_vs_point"] == pytest.approx(out["results"][0]["speedup_vs_point"])
-    assert (tmp_path / "ppe_A.bin").stat().st_size > 0 and (tmp_path / "ppe_b.bin").stat().st_size > 0
+    assert all((tmp_path / f).stat().st_size > 0 for f in ("ppe_A.bin", "ppe_b.bin", "ppe_P.bin"))
+    assert json.loads((tmp_path / "ppe_near.json").read_text()) == {"near_radius": 1.15}
     # The saved system, loaded on one rank, is the same system: same iterations per set.
     again = json.loads(driver("solver_study.py", "--load", str(tmp_path), "--json", "--options-file", str(sets),
                               nproc=1).stdout)
@@ -74,6 +76,17 @@ def test_solver_study_json(tmp_path):
     for a, b in zip(again["results"], out["results"]):
         assert a["options"] == b["options"] and a["true_relative_residual"] <= 1.01e-8
     assert again["results"][1]["iterations"] == out["results"][1]["iterations"]  # CG + Jacobi: rank-independent
+    # The near operator is a sparser matrix of the same system: BoomerAMG on it
+    # reaches the same residual (the set that used it converged, above).
+    # A radius the system has no near operator for is refused, naming both.
+    sets.write_text("-ksp_type cg -pc_type hypre -pc_near_radius 2\n")
+    bad = driver("solver_study.py", "--load", str(tmp_path), "--options-file", str(sets), nproc=1, check=False)
+    assert bad.returncode != 0 and "-pc_near_radius 2" in bad.stderr and "radius 1.15 only" in bad.stderr
+    # The built-in list holds a set on the near operator, and it converges on the saved one.
+    builtin = json.loads(driver("solver_study.py", "--load", str(tmp_path), "--json", nproc=1).stdout)["results"]
+    on_near = [r for r in builtin if "-pc_near_radius 1.15" in r["options"]]
+    assert len(on_near) == 1 and on_near[0]["true_relative_residual"] <= 1.01e-8
+    assert "-pc_near_radius" not in builtin[0]["options"]  # the run's default: on the matrix itself
     # The option files shipped with the drivers hold valid sets: each one converges on the saved system.
     for shipped in sorted((REPO / "drivers").glob("solver_sets_*.txt")):
         study = json.loads(driver("solver_study.py", "--load", str(tmp_path), "--json", "--options-file",

@@ -237,3 +237,105 @@ def test_candidate_pattern_is_every_pair_entry_sorted_by_row_and_column(comm):
         assert np.array_equal(indptr, np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))]))
         assert np.array_equal(got_cols, cols[part] - shift)
         assert np.array_equal(sources, order[part])
+
+
+def _csr(mat) -> "sp.csr_matrix":
+    """This rank's rows of a PETSc AIJ matrix (global columns) as scipy CSR."""
+    import scipy.sparse as sp
+
+    indptr, cols, vals = mat.getValuesCSR()
+    return sp.csr_matrix((vals, cols, indptr), shape=(len(indptr) - 1, mat.getSize()[1]))
+
+
+def _near_problem(comm):
+    """The disk problem on a jittered lattice (pair distances spread across
+    the near radius) and its geometry's near test."""
+    dx = 2 * RADIUS / 30
+    lat = lattice_block(30, dx, disk=True, jitter=0.2, seed=3)
+    mgr, p = distribute(comm, lat, 0.5 * dx)
+    w, fixed, rhs, exact = _disk_system(mgr, p)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    return mgr, p, w, fixed, rhs, lambda c: g.r < c * g.hij
+
+
+@pytest.mark.skipif(not PETSc.Sys.hasExternalPackage("hypre"), reason="PETSc without hypre")
+def test_near_operator_keeps_the_near_couplings_and_every_row_sum(comm, ppe_options):
+    # -ppe_pc_near_radius 1.15 builds the preconditioner on the near operator:
+    # the couplings of pairs closer than 1.15 h_ab as in the matrix, the others
+    # dropped (checked against the pair distances), every row sum the matrix's
+    # own (the dropped couplings lumped), symmetric. Off by default.
+    assert not any(name == "ppe_pc_near_radius" for name, _ in default_options())
+    ppe_options.setValue("ppe_pc_near_radius", "1.15")
+    mgr, p, w, fixed, rhs, near = _near_problem(comm)
+    n = p.n_owned
+    solver = PressureSolver(comm)
+    solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+    solver.solve(w, fixed, rhs, np.zeros(n), near=near)
+    assert solver.pmat is not None and solver.near_radius == 1.15
+    a, pm = _csr(solver.mat), _csr(solver.pmat)
+    scale = np.abs(a.diagonal(comm.exscan(n) or 0)).max()
+    assert np.allclose(np.asarray(pm.sum(axis=1)).ravel(), np.asarray(a.sum(axis=1)).ravel(),
+                       rtol=0.0, atol=1e-12 * scale)
+    pairs, idx = mgr.pairs, mgr.petsc_index
+    free = (w != 0.0) & ~fixed[pairs.i] & ~fixed[pairs.j]  # the couplings the matrix holds
+    close = near(1.15)
+    assert np.any(free & close) and np.any(free & ~close)  # both kinds are there
+    rows, cols = pairs.i[free], idx[pairs.j[free]]
+    assert np.array_equal(np.asarray(pm[rows, cols]).ravel(),
+                          np.where(close[free], np.asarray(a[rows, cols]).ravel(), 0.0))
+    assert pm.nnz == n + np.count_nonzero(free & close) + np.count_nonzero(free & close & pairs.j_owned)
+    assert solver.pmat.isSymmetric(tol=0.0)
+
+
+@pytest.mark.skipif(not PETSc.Sys.hasExternalPackage("hypre"), reason="PETSc without hypre")
+def test_near_preconditioner_solves_the_same_system_and_is_built_at_setups(comm, ppe_options):
+    # CG solves the full system to its tolerance whichever matrix the AMG
+    # hierarchy was built on; the near operator is made only for the solves
+    # that set the preconditioner up (-ppe_pc_reuse); a system kept on request
+    # (the solver study's) gives the near operator of its own pairs.
+    ppe_options.setValue("ppe_pc_reuse", "3")
+    mgr, p, w, fixed, rhs, near = _near_problem(comm)
+    n = p.n_owned
+    solved, pmats = {}, []
+    for radius in ("0", "1.15"):
+        ppe_options.setValue("ppe_pc_near_radius", radius)
+        solver = PressureSolver(comm)
+        solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+        for _ in range(4):
+            solved[radius] = solver.solve(w, fixed, rhs, np.zeros(n), near=near)
+            assert solver.reason > 0
+            pmats.append(solver.pmat)
+    assert pmats[:4] == [None] * 4  # radius 0: on the matrix itself
+    assert pmats[4] is pmats[5] is pmats[6] and pmats[7] is not pmats[6]  # set-ups at solves 1 and 4
+    scale = comm.allreduce(float(np.abs(solved["0"]).max()), op=MPI.MAX)
+    assert np.abs(solved["1.15"] - solved["0"]).max() < 1e-7 * scale  # the same system, to the tolerance
+    assert solver.last_system is None  # not kept unless asked
+    solver.keep_last = True
+    solver.solve(w, fixed, rhs, np.zeros(n), near=near)  # solve 5: reuses the preconditioner of solve 4
+    assert solver.pmat is pmats[7]
+    kept = _csr(solver.near_operator(1.15))
+    built = _csr(solver.pmat)
+    assert np.array_equal(kept.indptr, built.indptr) and np.array_equal(kept.data, built.data)
+
+
+@pytest.mark.skipif(not PETSc.Sys.hasExternalPackage("hypre"), reason="PETSc without hypre")
+def test_a_failed_solve_on_the_near_operator_is_repeated_on_the_matrix(comm, ppe_options):
+    # A near operator that cuts every coupling (a diagonal matrix) makes CG
+    # fail within 40 iterations; the solve is repeated from the same guess with
+    # the preconditioner built on the matrix itself, and converges to the
+    # pressure of the run without a near operator.
+    ppe_options.setValue("ppe_ksp_max_it", "40")
+    ppe_options.setValue("ppe_pc_near_radius", "1.15")
+    mgr, p, w, fixed, rhs, near = _near_problem(comm)
+    n = p.n_owned
+    solver = PressureSolver(comm)
+    solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+    pressure = solver.solve(w, fixed, rhs, np.zeros(n), near=lambda c: np.zeros(len(w), dtype=bool))
+    assert solver.fallbacks == 1 and solver.reason > 0 and solver.pmat is None
+    assert solver.iterations > 40  # the failed attempt's iterations count too
+    ppe_options.setValue("ppe_pc_near_radius", "0")
+    reference = PressureSolver(comm)
+    reference.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+    expected = reference.solve(w, fixed, rhs, np.zeros(n))
+    scale = comm.allreduce(float(np.abs(expected).max()), op=MPI.MAX)
+    assert np.abs(pressure - expected).max() < 1e-8 * scale
