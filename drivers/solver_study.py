@@ -54,6 +54,7 @@ def frozen_system(args, petsc_args):
     PETSc = init_petsc(petsc_args)
     from mpi4py import MPI
 
+    from sphpetsc.ppe import NEAR_RADIUS
     from sphpetsc.simulation import study_simulation
 
     comm = MPI.COMM_WORLD
@@ -65,8 +66,6 @@ def frozen_system(args, petsc_args):
     for k in range(steps):
         solver.keep_last = k == steps - 1  # the last system, for its near operator
         sim.advance(dt)
-    from sphpetsc.ppe import NEAR_RADIUS
-
     radius = NEAR_RADIUS if args.near_radius is None else args.near_radius
     near = Near(solver.near_operator(radius), radius) if radius > 0 else Near(None, 0.0)
     return PETSc, comm, solver.mat, solver.b, sim.manager.n_global, near
@@ -98,9 +97,7 @@ class Near:
 def builtin_sets() -> list[str]:
     """The run's default PPE solver (sphpetsc.ppe.default_options, without
     its tolerance and set-up reuse) first, then the other built-in sets."""
-    from sphpetsc.ppe import PREFIX, default_options
-
-    from sphpetsc.ppe import NEAR_RADIUS
+    from sphpetsc.ppe import NEAR_RADIUS, PREFIX, default_options
 
     skip = {PREFIX + "ksp_rtol", PREFIX + "pc_reuse"}
     default = " ".join(f"-{k.removeprefix(PREFIX)} {v}" for k, v in default_options() if k not in skip)
@@ -231,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
         if comm.rank == 0:
             args.save.mkdir(parents=True, exist_ok=True)
         comm.Barrier()
-        objs = [(A, "ppe_A.bin"), (b, "ppe_b.bin")] + ([(near.mat, "ppe_P.bin")] if near.mat else [])
+        objs = [(A, "ppe_A.bin"), (b, "ppe_b.bin")] + ([(near.mat, "ppe_P.bin")] if near.mat is not None else [])
         for obj, name in objs:
             viewer = PETSc.Viewer().createBinary(str(args.save / name), "w", comm=comm)
             obj.view(viewer)

@@ -235,7 +235,7 @@ class PressureSolver:
             self.ksp.getPC().setUp()
             self.setups += 1
         self.solves_since_setup = 1  # the next solves reuse this preconditioner
-        self.x.array[:] = np.where(dirichlet[: self.n], 0.0, guess)
+        self._set_guess(guess, dirichlet)
         with event("PPE solve"):
             self.ksp.solve(self.b, self.x)
         self.iterations += self.ksp.getIterationNumber()
@@ -263,9 +263,12 @@ class PressureSolver:
             if old is not None and old is not new:
                 old.destroy()
         self.mat, self.pmat = mat, pmat
-        fixed = dirichlet[: self.n]
-        self.b.array[:] = np.where(fixed, 0.0, rhs)
-        self.x.array[:] = np.where(fixed, 0.0, guess)
+        self.b.array[:] = np.where(dirichlet[: self.n], 0.0, rhs)
+        self._set_guess(guess, dirichlet)
+
+    def _set_guess(self, guess: np.ndarray, dirichlet: np.ndarray) -> None:
+        """The initial guess: ``guess`` [Pa], 0 on the Dirichlet rows."""
+        self.x.array[:] = np.where(dirichlet[: self.n], 0.0, guess)
 
     def near_operator(self, radius: float) -> PETSc.Mat:
         """The near operator of radius ``radius`` [h_ab] of the last system
