@@ -256,9 +256,10 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"PPE of {source}: {n} rows, {comm.size} rank(s), "
                   f"relative residual {args.rtol:g}, zero initial guess")
-            print(f"{'options':<92} {'its':>7} {'setup s':>8} {'solve s':>8} {'true res':>9} {'speed-up':>8}")
+            width = max(len("options"), *(len(r["options"]) for r in results))  # whole sets: they differ at the end
+            print(f"{'options':<{width}} {'its':>7} {'setup s':>8} {'solve s':>8} {'true res':>9} {'speed-up':>8}")
             for r in results:
-                print(f"{r['options'][:92]:<92} {r['iterations']:7d} {r['setup_s']:8.3f} {r['solve_s']:8.3f} "
+                print(f"{r['options']:<{width}} {r['iterations']:7d} {r['setup_s']:8.3f} {r['solve_s']:8.3f} "
                       f"{r['true_relative_residual']:9.1e} {r['speedup_vs_point']:8.1f}")
     return 0
 

@@ -87,6 +87,9 @@ def test_solver_study_json(tmp_path):
     on_near = [r for r in builtin if "-pc_near_radius 1.15" in r["options"]]
     assert len(on_near) == 1 and on_near[0]["true_relative_residual"] <= 1.01e-8
     assert "-pc_near_radius" not in builtin[0]["options"]  # the run's default: on the matrix itself
+    # The printed table names every set in full (they differ at their ends).
+    table = driver("solver_study.py", "--load", str(tmp_path), nproc=1).stdout
+    assert all(r["options"] in table for r in builtin)
     # The option files shipped with the drivers hold valid sets: each one converges on the saved system.
     for shipped in sorted((REPO / "drivers").glob("solver_sets_*.txt")):
         study = json.loads(driver("solver_study.py", "--load", str(tmp_path), "--json", "--options-file",
