@@ -82,9 +82,7 @@ class Near:
     def operators(self, A, option_set: str):
         """(Amat, Pmat) for an option set: the near operator if the set asks for
         it with -pc_near_radius (the system's radius), else A twice."""
-        tokens = shlex.split(option_set)
-        flag = next((k for k, t in enumerate(tokens) if t.lstrip("-").removeprefix("ppe_") == "pc_near_radius"), None)
-        radius = float(tokens[flag + 1]) if flag is not None and flag + 1 < len(tokens) else 0.0
+        radius = float(options_of(option_set).get("pc_near_radius") or 0.0)
         if radius == 0.0:
             return A, A
         if self.mat is None or abs(radius - self.radius) > 1e-12 * radius:
@@ -92,6 +90,14 @@ class Near:
             raise SystemExit(f"solver_study: the set '{option_set}' asks for -pc_near_radius {radius:g}; "
                              f"the system has {have} (advance or --save it with -ppe_pc_near_radius {radius:g})")
         return A, self.mat
+
+
+def options_of(option_set: str) -> dict[str, str]:
+    """The (name, value) options of a set's flags, names without the ``ppe_``
+    prefix (the sets are written as the run's flags or without the prefix)."""
+    from sphpetsc.petsc_setup import option_pairs
+
+    return {name.removeprefix("ppe_"): value for name, value in option_pairs(shlex.split(option_set))}
 
 
 def builtin_sets() -> list[str]:
@@ -184,14 +190,9 @@ def solve_with(PETSc, comm, A, b, near: Near, option_set: str, rtol: float, max_
     prefix = "study_"
     clear_prefix(PETSc, prefix)
     opts = PETSc.Options()
-    tokens = shlex.split(option_set)
-    k = 0
-    while k < len(tokens):
-        name = tokens[k].lstrip("-").removeprefix("ppe_")
-        value = tokens[k + 1] if k + 1 < len(tokens) and not tokens[k + 1].startswith("-") else ""
+    for name, value in options_of(option_set).items():
         if name != "pc_near_radius":  # sphpetsc's, not the KSP's: it chose P above
             opts.setValue(prefix + name, value)
-        k += 2 if value else 1
     timed_solve(PETSc, comm, A, b, P, prefix, rtol, max_it)  # warm-up
     result = {"options": option_set, **timed_solve(PETSc, comm, A, b, P, prefix, rtol, max_it)}
     clear_prefix(PETSc, prefix)

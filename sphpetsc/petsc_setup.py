@@ -47,12 +47,12 @@ def init_petsc(argv: Sequence[str] = ()):
     from petsc4py import PETSc
 
     opts = PETSc.Options()
-    for name, value in _pairs(argv):
+    for name, value in option_pairs(argv):
         opts.setValue(name, value)
     return PETSc
 
 
-def _pairs(argv: Sequence[str]) -> Iterable[tuple[str, str]]:
+def option_pairs(argv: Sequence[str]) -> Iterable[tuple[str, str]]:
     """(name, value) pairs of a PETSc-style flag list; value '' for bare flags."""
     items = list(argv)
     i = 0

@@ -201,13 +201,8 @@ class PressureSolver:
         fresh = self.solves_since_setup % self.pc_reuse == 0
         with event("PPE assemble"):
             self.assemble(w, dirichlet, rhs, guess, pairs, on_full_list, near, fresh)
-        with event("PPE setup"):  # the preconditioner (AMG hierarchy) of the new values
-            self.ksp.getPC().setReusePreconditioner(not fresh)
-            self.ksp.setUp()
-            if fresh:
-                self.ksp.getPC().setUp()
-                self.setups += 1
-            self.solves_since_setup += 1
+        self._set_up(fresh)
+        self.solves_since_setup += 1
         with event("PPE solve"):
             self.ksp.solve(self.b, self.x)
         self.iterations = self.ksp.getIterationNumber()
@@ -220,6 +215,16 @@ class PressureSolver:
                 f"{self.iterations} iterations); try -ppe_ksp_monitor or a smaller dt")
         return self.x.array.copy()
 
+    def _set_up(self, fresh: bool) -> None:
+        """The KSP for the next solve; with ``fresh`` a new preconditioner (AMG
+        hierarchy) of the current operators, else the last one kept."""
+        with event("PPE setup"):
+            self.ksp.getPC().setReusePreconditioner(not fresh)
+            self.ksp.setUp()
+            if fresh:
+                self.ksp.getPC().setUp()
+                self.setups += 1
+
     def _solve_on_operator(self, guess: np.ndarray, dirichlet: np.ndarray) -> None:
         """The solve again from the same guess with a preconditioner built on
         the operator itself: the near operator can be singular where it cuts
@@ -229,11 +234,7 @@ class PressureSolver:
         self.pmat.destroy()
         self.pmat = None
         self.ksp.setOperators(self.mat, self.mat)
-        self.ksp.getPC().setReusePreconditioner(False)
-        with event("PPE setup"):
-            self.ksp.setUp()
-            self.ksp.getPC().setUp()
-            self.setups += 1
+        self._set_up(True)
         self.solves_since_setup = 1  # the next solves reuse this preconditioner
         self._set_guess(guess, dirichlet)
         with event("PPE solve"):
