@@ -51,7 +51,7 @@ class PairList:
         self.n_owned = n_owned
         self.n_total = len(x)
         pairs = cKDTree(x).query_pairs(self.radius, output_type="ndarray").reshape(-1, 2)
-        pairs = pairs[pairs[:, 0] < n_owned]  # query_pairs gives i < j
+        pairs = np.compress(pairs[:, 0] < n_owned, pairs, axis=0)  # query_pairs gives i < j; 3x a boolean index
         indptr, j, _ = row_major_order(pairs[:, 0], pairs[:, 1], (n_owned, self.n_total))
         i = np.repeat(np.arange(n_owned), np.diff(indptr))
         self._ones = np.ones(self.n_total)

@@ -92,3 +92,24 @@ def test_rows_kept_only_when_no_particle_changes_rank(comm):
             p.x[0] = deep
         p = mgr.rebuild(p, rebalance=False)
         assert not mgr.rows_kept
+
+
+def test_row_exchange_delivers_rows_grouped_by_source(comm):
+    """Rank s sends (d + 1) * (s + 1) rows to rank d (none to some), each row
+    tagged (source, destination, k); every rank gets them grouped by source,
+    in order, through a migration's one-off exchange and a halo's plan alike."""
+    from sphpetsc.parallel.exchange import RowExchange, exchange_rows
+
+    size, me = comm.size, comm.rank
+    sends = np.array([0 if (me + d) % 3 == 2 else (d + 1) * (me + 1) for d in range(size)])
+    block = np.concatenate([np.stack([np.full(c, me), np.full(c, d), np.arange(c)], axis=1)
+                            for d, c in enumerate(sends)]).astype(float)
+    want = np.concatenate([np.stack([np.full(c, s), np.full(c, me), np.arange(c)], axis=1)
+                           for s in range(size)
+                           for c in [0 if (s + me) % 3 == 2 else (me + 1) * (s + 1)]]).astype(float)
+    got = exchange_rows(comm, block, sends)
+    assert np.array_equal(got, want.reshape(-1, 3))
+    recv_counts = np.array(comm.alltoall(sends.tolist()))
+    plan = RowExchange(me, sends, recv_counts)
+    for _ in range(2):  # a plan serves every exchange of its layout
+        assert np.array_equal(plan.exchange(comm, block), want.reshape(-1, 3))

@@ -1,10 +1,12 @@
-"""Packing particle fields into one float64 buffer and Alltoallv between ranks."""
+"""Packing particle fields into one float64 buffer and sending its rows between ranks."""
 from __future__ import annotations
 
 from typing import Sequence
 
 import numpy as np
 from mpi4py import MPI
+
+_TAG = 17  # row messages (each exchange completes before the next starts)
 
 
 def columns(arrays: Sequence[np.ndarray]) -> list[int]:
@@ -17,9 +19,13 @@ def pack(arrays: Sequence[np.ndarray], index: np.ndarray) -> np.ndarray:
 
     Integer fields (ids up to 2**53) travel exactly as float64.
     """
-    parts = [np.asarray(a[index], dtype=np.float64).reshape(len(index), ncol)
-             for a, ncol in zip(arrays, columns(arrays))]
-    return np.hstack(parts) if parts else np.empty((len(index), 0))
+    ncols = columns(arrays)
+    block = np.empty((len(index), sum(ncols)))
+    col = 0
+    for a, ncol in zip(arrays, ncols):
+        block[:, col : col + ncol] = np.take(a, index, axis=0).reshape(len(index), ncol)
+        col += ncol
+    return block
 
 
 def unpack(block: np.ndarray, arrays: Sequence[np.ndarray], out_slice: slice) -> None:
@@ -31,18 +37,45 @@ def unpack(block: np.ndarray, arrays: Sequence[np.ndarray], out_slice: slice) ->
         col += ncol
 
 
-def alltoallv_rows(comm: MPI.Comm, block: np.ndarray, send_counts: np.ndarray,
-                   recv_counts: np.ndarray | None = None) -> np.ndarray:
+class RowExchange:
+    """Who sends how many rows to whom, fixed for a layout (a halo between
+    rebuilds): rows of a block grouped by destination rank (``send_counts``
+    rows each) go to their ranks, and rows from each rank (``recv_counts``)
+    arrive grouped by source. The offsets and partners are worked out once;
+    each :meth:`exchange` is point to point, only between the ranks that
+    exchange rows (a halo's few neighbours): per call on 2 ranks a fifth of
+    an Alltoallv's cost with its counts and displacements built anew
+    (docs/BENCHMARKS.md)."""
+
+    def __init__(self, rank: int, send_counts: np.ndarray, recv_counts: np.ndarray) -> None:
+        send_at = np.concatenate(([0], np.cumsum(send_counts))).tolist()
+        recv_at = np.concatenate(([0], np.cumsum(recv_counts))).tolist()
+        self.n_recv = recv_at[-1]
+        self.own = (send_at[rank], send_at[rank + 1], recv_at[rank])  # rows a rank keeps
+        self.sends = [(r, send_at[r], send_at[r + 1]) for r in range(len(send_counts))
+                      if r != rank and send_at[r + 1] > send_at[r]]
+        self.recvs = [(r, recv_at[r], recv_at[r + 1]) for r in range(len(recv_counts))
+                      if r != rank and recv_at[r + 1] > recv_at[r]]
+
+    def exchange(self, comm: MPI.Comm, block: np.ndarray) -> np.ndarray:
+        """The received rows of the float64 (rows, columns) ``block``. Collective
+        over the ranks that exchange rows with this one."""
+        block = np.ascontiguousarray(block, dtype=np.float64)
+        recv = np.empty((self.n_recv, block.shape[1]))
+        lo, hi, at = self.own
+        recv[at : at + hi - lo] = block[lo:hi]
+        requests = [comm.Irecv(recv[a:b], source=r, tag=_TAG) for r, a, b in self.recvs]
+        requests += [comm.Isend(block[a:b], dest=r, tag=_TAG) for r, a, b in self.sends]
+        MPI.Request.Waitall(requests)
+        return recv
+
+
+def exchange_rows(comm: MPI.Comm, block: np.ndarray, send_counts: np.ndarray) -> np.ndarray:
     """Send rows of ``block`` (grouped by destination rank, ``send_counts`` rows
-    each) and return the received rows grouped by source rank. Collective."""
-    ncol = block.shape[1]
+    each) and return the received rows grouped by source rank, for a layout
+    used once (a migration): an Alltoall of the counts, then a
+    :class:`RowExchange`. Collective."""
     send_counts = np.asarray(send_counts, dtype=np.int64)
-    if recv_counts is None:
-        recv_counts = np.empty_like(send_counts)
-        comm.Alltoall(send_counts, recv_counts)
-    recv = np.empty((int(recv_counts.sum()), ncol), dtype=np.float64)
-    sc, rc = send_counts * ncol, np.asarray(recv_counts, dtype=np.int64) * ncol
-    sd = np.concatenate(([0], np.cumsum(sc)[:-1]))
-    rd = np.concatenate(([0], np.cumsum(rc)[:-1]))
-    comm.Alltoallv([np.ascontiguousarray(block), (sc, sd), MPI.DOUBLE], [recv, (rc, rd), MPI.DOUBLE])
-    return recv
+    recv_counts = np.empty_like(send_counts)
+    comm.Alltoall(send_counts, recv_counts)
+    return RowExchange(comm.rank, send_counts, recv_counts).exchange(comm, block)

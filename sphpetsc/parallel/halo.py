@@ -9,7 +9,7 @@ from mpi4py import MPI
 
 from ..particles import Particles
 from .decomposition import Boxes
-from .exchange import alltoallv_rows, pack, unpack
+from .exchange import RowExchange, pack, unpack
 
 
 class Halo:
@@ -24,8 +24,8 @@ class Halo:
     def __init__(self, comm: MPI.Comm) -> None:
         self.comm = comm
         self.send_index = np.empty(0, dtype=np.intp)
-        self.send_counts = np.zeros(comm.size, dtype=np.int64)
-        self.recv_counts = np.zeros(comm.size, dtype=np.int64)
+        none = np.zeros(comm.size, dtype=np.int64)
+        self.rows = RowExchange(comm.rank, none, none)  # who sends how many rows to whom
         self.ghost_global = np.empty(0, dtype=np.int64)
         self.rstart = 0
 
@@ -45,13 +45,13 @@ class Halo:
             index.append(near)
             counts[rank] = len(near)
         self.send_index = np.concatenate(index) if index else np.empty(0, dtype=np.intp)
-        self.send_counts = counts
-        self.recv_counts = np.empty_like(counts)
-        comm.Alltoall(counts, self.recv_counts)
+        recv_counts = np.empty_like(counts)
+        comm.Alltoall(counts, recv_counts)
+        self.rows = RowExchange(comm.rank, counts, recv_counts)
         names = list(particles.arrays)
         owned = [particles.arrays[k][:n] for k in names]
         global_row = (self.rstart + np.arange(n)).astype(np.int64)
-        recv = alltoallv_rows(comm, pack([*owned, global_row], self.send_index), counts, self.recv_counts)
+        recv = self.rows.exchange(comm, pack([*owned, global_row], self.send_index))
         n_ghost = len(recv)
         arrays = {k: np.concatenate([a, np.empty((n_ghost, *a.shape[1:]), dtype=a.dtype)])
                   for k, a in zip(names, owned)}
@@ -63,5 +63,5 @@ class Halo:
         """Copy owned values to the ghost slots of each array (owner -> ghost)."""
         if self.comm.size == 1 or not len(arrays):
             return
-        recv = alltoallv_rows(self.comm, pack(arrays, self.send_index), self.send_counts, self.recv_counts)
+        recv = self.rows.exchange(self.comm, pack(arrays, self.send_index))
         unpack(recv, arrays, slice(n_owned, None))

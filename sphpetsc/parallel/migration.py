@@ -7,7 +7,7 @@ from mpi4py import MPI
 from ..errors import SimulationError
 from ..particles import Particles
 from .decomposition import Boxes
-from .exchange import alltoallv_rows, pack, unpack
+from .exchange import exchange_rows, pack, unpack
 
 
 def migrate(comm: MPI.Comm, particles: Particles, boxes: Boxes) -> Particles:
@@ -23,7 +23,7 @@ def migrate(comm: MPI.Comm, particles: Particles, boxes: Boxes) -> Particles:
         dest = boxes.owner(particles.arrays["x"][:n])
         order = np.argsort(dest, kind="stable")
         counts = np.bincount(dest, minlength=comm.size)
-        recv = alltoallv_rows(comm, pack(owned, order), counts)
+        recv = exchange_rows(comm, pack(owned, order), counts)
         arrays = {k: np.empty((len(recv), *a.shape[1:]), dtype=a.dtype) for k, a in zip(names, owned)}
         unpack(recv, [arrays[k] for k in names], slice(None))
     order = np.argsort(arrays["gid"], kind="stable")
