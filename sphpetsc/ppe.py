@@ -123,13 +123,14 @@ class PressureSolver:
             self.n, self.n_global = n, n_global
 
     def _set_structure(self, pairs: PairList, petsc_index: np.ndarray, n_global: int) -> None:
-        # Entry sources, in the concatenated (diagonal (n), entries (i, j) (one per
-        # pair), entries (j, i) (one per pair with an owned j)); every entry off the
-        # diagonal is zero or -w (Dirichlet rows and columns: zero).
+        # Entry sources, in the concatenated (diagonal (n), pair values (one per
+        # pair)): entries (i, j) and (j, i) of a pair (the latter for an owned j)
+        # take its one value; every entry off the diagonal is zero or -w
+        # (Dirichlet rows and columns: zero).
         jo = np.flatnonzero(pairs.j_owned)
         self.blocks = [self._local_block(pairs, jo),
                        self._ghost_block(pairs, np.flatnonzero(~pairs.j_owned), petsc_index, n_global)]
-        self.pairs, self.jo = pairs, jo
+        self.pairs = pairs
 
     @staticmethod
     def _local_block(pairs: PairList, jo: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -139,7 +140,7 @@ class PressureSolver:
         owned j (the pairs (a, b), b ascending; they come first among row a's
         pairs since ghosts are numbered after the owned particles)."""
         n, i, j = pairs.n_owned, pairs.i, pairs.j
-        n_pairs, n_jo = len(i), len(jo)
+        n_jo = len(jo)
         forward = np.bincount(i[jo], minlength=n)  # (i, j) entries per row
         # The owned-j pairs ordered by j, then i: a CSR-to-CSC conversion (stable counting sort).
         by_j = sp.csr_matrix((np.arange(n_jo), j[jo], np.concatenate([[0], np.cumsum(forward)])),
@@ -149,7 +150,7 @@ class PressureSolver:
         cols = np.empty(indptr[-1], dtype=PETSc.IntType)
         sources = np.empty(indptr[-1], dtype=np.intp)
         pos = np.arange(n_jo) + (indptr[:-1] - by_j.indptr[:-1])[np.repeat(np.arange(n), backward)]
-        cols[pos], sources[pos] = by_j.indices, n + n_pairs + by_j.data
+        cols[pos], sources[pos] = by_j.indices, n + jo[by_j.data]  # the pair's own value
         diag = indptr[:-1] + backward
         cols[diag], sources[diag] = np.arange(n), np.arange(n)
         pos = jo + (diag + 1 - pairs.row_start[:-1])[i[jo]]
@@ -299,8 +300,7 @@ class PressureSolver:
         off_i = -w * both
         if on_full_list is not None:
             off_i = on_full_list(off_i)  # zeros on the left-out pairs, dropped below
-        off_j = np.take(off_i, self.jo)  # entry (j, i)
-        sources = np.concatenate([diag, off_i, off_j])
+        sources = np.concatenate([diag, off_i])
         blocks = []
         for indptr, cols, source in self.blocks:
             vals = np.take(sources, source)

@@ -219,7 +219,8 @@ def test_an_empty_cut_list_assembles_the_diagonal(comm):
 def test_candidate_pattern_is_every_pair_entry_sorted_by_row_and_column(comm):
     # The pattern placed without a sort against a lexsort of every candidate
     # entry (diagonal, (i, j) and, for an owned j, (j, i)) by (row, global column),
-    # split into the diagonal block (local columns) and the off-diagonal one.
+    # split into the diagonal block (local columns) and the off-diagonal one;
+    # each entry's source is its row (diagonal) or n + its pair (both entries of a pair).
     dx = 2 * RADIUS / 24
     mgr, p = distribute(comm, lattice_block(24, dx, jitter=0.3, seed=7), 0.5 * dx)
     pairs, n = mgr.pairs, p.n_owned
@@ -228,6 +229,7 @@ def test_candidate_pattern_is_every_pair_entry_sorted_by_row_and_column(comm):
     jo = pairs.j < n
     rows = np.concatenate([np.arange(n), pairs.i, pairs.j[jo]])
     cols = mgr.petsc_index[np.concatenate([np.arange(n), pairs.j, pairs.i[jo]])]
+    source = np.concatenate([np.arange(n), n + np.arange(len(pairs)), n + np.flatnonzero(jo)])
     order = np.lexsort((cols, rows))
     rows, cols = rows[order], cols[order]
     rstart = comm.exscan(n) or 0
@@ -236,7 +238,7 @@ def test_candidate_pattern_is_every_pair_entry_sorted_by_row_and_column(comm):
     for (indptr, got_cols, sources), part, shift in zip(solver.blocks, (local, ~local), (rstart, 0)):
         assert np.array_equal(indptr, np.concatenate([[0], np.cumsum(np.bincount(rows[part], minlength=n))]))
         assert np.array_equal(got_cols, cols[part] - shift)
-        assert np.array_equal(sources, order[part])
+        assert np.array_equal(sources, source[order][part])
 
 
 def _csr(mat) -> "sp.csr_matrix":
