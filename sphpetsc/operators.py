@@ -11,6 +11,7 @@ array times a (pairs, 1) column) several times slower than it multiplies two
 from __future__ import annotations
 
 import copy
+from functools import cached_property
 
 import numpy as np
 
@@ -60,6 +61,7 @@ class PairGeometry:
         return out
 
     def _place(self, rx: np.ndarray, ry: np.ndarray) -> None:
+        self.__dict__.pop("rdotg", None)  # of the positions before (a moved copy)
         self.rx, self.ry = rx, ry
         self.r = np.sqrt(rx * rx + ry * ry)
         f = kernel.grad_factor(self.r, self.hij, self.dim, self.scale)
@@ -89,6 +91,12 @@ class PairGeometry:
     def sum_ends(self, a: np.ndarray) -> np.ndarray:
         """a_i + a_j of every pair for a per-particle scalar ``a`` (n,)."""
         return self.pairs.sum_ends(a)
+
+    @cached_property
+    def rdotg(self) -> np.ndarray:
+        """r_ab . grad_a W_ab [1/m^dim] (the free-surface test and the E12
+        weights of a step both use it)."""
+        return self.dot_grad(self.rx, self.ry)
 
     def dot_grad(self, vx: np.ndarray, vy: np.ndarray) -> np.ndarray:
         """v_ab . grad_a W_ab for per-pair components (vx, vy)."""
@@ -125,7 +133,7 @@ def continuity(g: PairGeometry, u: np.ndarray, rho: np.ndarray, vol: np.ndarray,
 def position_divergence(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     """div r = -sum_b V_b r_ab . grad_a W_ab: ``dim`` with full kernel support,
     smaller near a free surface (the free-surface criterion)."""
-    return g.weighted_sum(-g.dot_grad(g.rx, g.ry), vol)
+    return g.weighted_sum(-g.rdotg, vol)
 
 
 def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -204,10 +212,9 @@ def laplacian_weights(g: PairGeometry, m: np.ndarray, rho: np.ndarray, *,
     E12 row a is sum_b c_ab (A_a - A_b) with c_ab = -w_ab / m_a.
     """
     eta2 = 0.01 * g.hij * g.hij
-    rdotg = g.dot_grad(g.rx, g.ry)
     rs = g.sum_ends(rho) if rho_sum is None else rho_sum
     mi, mj = g.ends(m)
-    return -8.0 * mi * mj * rdotg / (rs * rs * (g.r * g.r + eta2))
+    return -8.0 * mi * mj * g.rdotg / (rs * rs * (g.r * g.r + eta2))
 
 
 def laplacian(g: PairGeometry, a: np.ndarray, m: np.ndarray, rho: np.ndarray) -> np.ndarray:

@@ -209,9 +209,10 @@ def test_moved_geometry_equals_geometry_at_moved_positions(comm):
     mgr.update_arrays([u], p.n_owned)  # ghosts carry their owners' velocities
     dt = 2e-8  # moves ~1e-5 m = 0.1 dx
     g0 = op.PairGeometry(mgr.pairs, p.x, p.h)
+    assert np.array_equal(g0.rdotg, g0.dot_grad(g0.rx, g0.ry))  # computed once, kept
     moved = g0.moved(g0.differences(u), dt)
     direct = op.PairGeometry(mgr.pairs, p.x + dt * u, p.h)
-    for name in ("rx", "ry", "r", "gx", "gy"):
+    for name in ("rx", "ry", "r", "gx", "gy", "rdotg"):  # rdotg at the moved positions, not g0's
         a, b = getattr(moved, name), getattr(direct, name)
         assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max()), name
     assert np.abs(moved.rx - g0.rx).max() > 1e-7  # the pairs did move
