@@ -66,10 +66,10 @@ def main(argv: list[str] | None = None) -> int:
     fixed = np.zeros(p.n_total, bool)
     fixed[::50] = True
     rhs = rng.random(p.n_owned)
-    # As in the step: the weights on the cut list, mapped onto the pattern's list.
+    # As in the step: the weights on the cut list, a subset of the pattern's list.
     w_cut = op.laplacian_weights(cut, p.m, p.rho)
     timed("PPE assembly", lambda: ppe.assemble(w_cut, fixed, rhs, np.zeros(p.n_owned),
-                                               cut.pairs, cut.on_full_list))
+                                               cut.pairs, cut.full_index))
     return 0
 
 

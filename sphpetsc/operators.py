@@ -51,15 +51,6 @@ class PairGeometry:
         self.scale = kernel.grad_scale(self.hij, dim)  # shared with the moved geometry (same h_ab)
         self._place(rx, ry)
 
-    def on_full_list(self, values: np.ndarray) -> np.ndarray:
-        """Per-pair ``values`` of this geometry as values on the full pair list
-        it was cut from (zeros on the pairs the margin left out)."""
-        if self.full_index is None:
-            return values
-        out = np.zeros(self.n_full)
-        out[self.full_index] = values
-        return out
-
     def _place(self, rx: np.ndarray, ry: np.ndarray) -> None:
         self.__dict__.pop("rdotg", None)  # of the positions before (a moved copy)
         self.rx, self.ry = rx, ry

@@ -131,6 +131,7 @@ class PressureSolver:
         self.blocks = [self._local_block(pairs, jo),
                        self._ghost_block(pairs, np.flatnonzero(~pairs.j_owned), petsc_index, n_global)]
         self.pairs = pairs
+        self._cut_blocks: tuple | None = None  # (subset, its blocks): see _blocks_of
 
     @staticmethod
     def _local_block(pairs: PairList, jo: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -185,14 +186,14 @@ class PressureSolver:
 
     def solve(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
               guess: np.ndarray, pairs: PairList | None = None,
-              on_full_list: Callable[[np.ndarray], np.ndarray] | None = None,
+              full_index: np.ndarray | None = None,
               near: Callable[[float], np.ndarray] | None = None) -> np.ndarray:
         """Pressure [Pa] of the owned particles.
 
         ``w`` the pair weights on ``pairs``: the pattern's pair list by default,
         or a subset of it (``PairGeometry`` cut to the support) whose left-out
-        pairs have w = 0, with ``on_full_list`` mapping per-pair values of the
-        subset onto the pattern's list. ``dirichlet`` (n_total,) bool (ghosts
+        pairs have w = 0, with ``full_index`` the positions of its pairs in the
+        pattern's list (increasing). ``dirichlet`` (n_total,) bool (ghosts
         included), ``rhs`` (n_owned,) the scaled right-hand side
         m_a (rho~ - rho0)/(rho0 dt^2), ``guess`` (n_owned,) the previous pressure.
         ``near(c)``: which of those pairs are closer than c h_ab (bool), for
@@ -201,7 +202,7 @@ class PressureSolver:
         """
         fresh = self.solves_since_setup % self.pc_reuse == 0
         with event("PPE assemble"):
-            self.assemble(w, dirichlet, rhs, guess, pairs, on_full_list, near, fresh)
+            self.assemble(w, dirichlet, rhs, guess, pairs, full_index, near, fresh)
         self._set_up(fresh)
         self.solves_since_setup += 1
         with event("PPE solve"):
@@ -245,7 +246,7 @@ class PressureSolver:
 
     def assemble(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
                  guess: np.ndarray, pairs: PairList | None = None,
-                 on_full_list: Callable[[np.ndarray], np.ndarray] | None = None,
+                 full_index: np.ndarray | None = None,
                  near: Callable[[float], np.ndarray] | None = None, fresh: bool = True) -> None:
         """The matrix, right-hand side and initial guess of one solve (the
         arguments of :meth:`solve`), without solving; with ``fresh`` (the
@@ -253,12 +254,12 @@ class PressureSolver:
         operator of ``-ppe_pc_near_radius`` (kept for the solves that reuse
         the preconditioner)."""
         pairs = self.pairs if pairs is None else pairs
-        self.last_system = (w, dirichlet, pairs, on_full_list, near) if self.keep_last else None
-        mat = self._matrix(w, dirichlet, pairs, on_full_list)
+        self.last_system = (w, dirichlet, pairs, full_index, near) if self.keep_last else None
+        mat = self._matrix(w, dirichlet, pairs, full_index)
         use_near = near is not None and self.near_radius > 0.0
         pmat = self.pmat if use_near else None  # (None after a fallback: see _solve_on_operator)
         if use_near and fresh:
-            pmat = self._matrix(w, dirichlet, pairs, on_full_list, near(self.near_radius))
+            pmat = self._matrix(w, dirichlet, pairs, full_index, near(self.near_radius))
         # A preconditioner kept for reuse (-ppe_pc_reuse) stays valid for the new matrix.
         self.ksp.setOperators(mat, mat if pmat is None else pmat)
         for old, new in ((self.mat, mat), (self.pmat, pmat)):
@@ -277,11 +278,11 @@ class PressureSolver:
         assembled with ``keep_last`` set (a new Mat)."""
         if self.last_system is None or self.last_system[-1] is None:
             raise ValueError("no system kept with its pair distances (set keep_last and pass near to solve)")
-        w, dirichlet, pairs, on_full_list, near = self.last_system
-        return self._matrix(w, dirichlet, pairs, on_full_list, near(radius))
+        w, dirichlet, pairs, full_index, near = self.last_system
+        return self._matrix(w, dirichlet, pairs, full_index, near(radius))
 
     def _matrix(self, w: np.ndarray, dirichlet: np.ndarray, pairs: PairList,
-                on_full_list: Callable[[np.ndarray], np.ndarray] | None,
+                full_index: np.ndarray | None,
                 near: np.ndarray | None = None) -> PETSc.Mat:
         """The PPE matrix of the weights ``w`` on ``pairs`` (the arguments of
         :meth:`solve`); with ``near`` (bool per pair) its near operator: the
@@ -297,12 +298,9 @@ class PressureSolver:
         # On the pairs given (the sums skip exact zeros: bitwise those over the full list).
         diag = pairs.pair_sum(w)  # sum_b w_ab
         diag = np.where(diag > 0, diag, 1.0)
-        off_i = -w * both
-        if on_full_list is not None:
-            off_i = on_full_list(off_i)  # zeros on the left-out pairs, dropped below
-        sources = np.concatenate([diag, off_i])
+        sources = np.concatenate([diag, -w * both])
         blocks = []
-        for indptr, cols, source in self.blocks:
+        for indptr, cols, source in self._blocks_of(full_index):
             vals = np.take(sources, source)
             kept = np.flatnonzero(vals != 0.0)  # every row keeps its (non-zero) diagonal
             # Kept entries before each candidate row start = the new row pointer.
@@ -313,6 +311,27 @@ class PressureSolver:
         csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
         return PETSc.Mat().createAIJWithArrays(((n, self.n_global), (n, self.n_global)), csr,
                                                comm=self.comm)
+
+    def _blocks_of(self, full_index: np.ndarray | None) -> list[tuple]:
+        """The pattern's blocks for pair values on the subset ``full_index`` of
+        its pair list (None: the whole list): the candidate entries of the
+        pairs left out (whose values would be zeros, dropped anyway) taken
+        out and the sources renumbered into (diagonal, subset's pairs). Made
+        once per subset: a step's support cut lasts for several steps."""
+        if full_index is None:
+            return self.blocks
+        if self._cut_blocks is None or self._cut_blocks[0] is not full_index:
+            n = self.n
+            at = np.full(n + len(self.pairs), -1, dtype=np.intp)  # source -> the subset's source
+            at[:n] = np.arange(n)
+            at[n + full_index] = n + np.arange(len(full_index))
+            blocks = []
+            for indptr, cols, source in self.blocks:
+                new = np.take(at, source)
+                kept = np.flatnonzero(new >= 0)
+                blocks.append((np.searchsorted(kept, indptr), np.take(cols, kept), np.take(new, kept)))
+            self._cut_blocks = (full_index, blocks)  # (the reference keeps the identity unique)
+        return self._cut_blocks[1]
 
     def _reason_name(self) -> str:
         names = {v: k for k, v in vars(PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}

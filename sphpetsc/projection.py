@@ -169,7 +169,7 @@ class ProjectionScheme:
             w = op.laplacian_weights(g1, m, rho1, rho_sum=rho_sum)  # E12 with rho~ in the weights
         rho0 = p.rho0[:n]
         rhs = prm.relaxation * m[:n] * (rho1[:n] - rho0) / (rho0 * dt * dt)  # E20, row a times -m_a
-        p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n], g1.pairs, g1.on_full_list,
+        p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n], g1.pairs, g1.full_index,
                                  near=lambda c: g1.r < c * g1.hij)  # the preconditioner's near operator
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):

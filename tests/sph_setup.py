@@ -41,6 +41,16 @@ def distribute(comm: MPI.Comm, lat: dict[str, np.ndarray], skin: float) -> tuple
     return manager, manager.rebuild(Particles.from_lattice(share))
 
 
+def on_full_list(g, values: np.ndarray) -> np.ndarray:
+    """Per-pair ``values`` of a PairGeometry ``g`` as values on the full pair
+    list it was cut from (zeros on the pairs its margin left out)."""
+    if g.full_index is None:
+        return values
+    out = np.zeros(g.n_full)
+    out[g.full_index] = values
+    return out
+
+
 def by_gid(p: Particles, values: np.ndarray, n_global: int) -> np.ndarray:
     """Owned ``values`` of every rank, placed at their global id (other slots NaN)."""
     out = np.full((n_global, *values.shape[1:]), np.nan)

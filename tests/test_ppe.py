@@ -8,7 +8,7 @@ from petsc4py import PETSc
 from sphpetsc import operators as op
 from sphpetsc.ppe import PressureSolver, default_options
 from sphpetsc.projection import free_surface
-from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, ppe_options
+from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, on_full_list, ppe_options
 
 P0 = 1e9  # Pa
 RADIUS = 1e-3  # m
@@ -189,7 +189,7 @@ def test_weights_on_the_support_assemble_the_full_lists_matrix(comm):
     assert len(g.pairs) < len(mgr.pairs)  # the skin pairs are left out
     w = op.laplacian_weights(g, p.m, p.rho)
     solved = []
-    for args in ((g.on_full_list(w),), (w, g.pairs, g.on_full_list)):
+    for args in ((on_full_list(g, w),), (w, g.pairs, g.full_index)):
         solver = PressureSolver(comm)
         solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
         pressure = solver.solve(args[0], fixed, rhs, np.zeros(p.n_owned), *args[1:])
@@ -197,6 +197,17 @@ def test_weights_on_the_support_assemble_the_full_lists_matrix(comm):
     (a, pa), (b, pb) = solved
     assert all(np.array_equal(x, y) for x, y in zip(a, b))
     assert np.array_equal(pa, pb)
+    # The subset's pattern is made once per subset: a second solve on the same
+    # cut reuses it, a new cut (a wider margin) makes its own, the same matrix again.
+    blocks = solver._blocks_of(g.full_index)
+    solver.solve(w, fixed, rhs, np.zeros(p.n_owned), g.pairs, g.full_index)
+    assert solver._blocks_of(g.full_index) is blocks
+    wide = op.PairGeometry(mgr.pairs, p.x, p.h, margin=0.25 * mgr.skin)
+    assert len(g.pairs) < len(wide.pairs) < len(mgr.pairs)
+    solver.solve(op.laplacian_weights(wide, p.m, p.rho), fixed, rhs, np.zeros(p.n_owned),
+                 wide.pairs, wide.full_index)
+    assert solver._blocks_of(wide.full_index) is not blocks
+    assert all(np.array_equal(x, y) for x, y in zip(solver.mat.getValuesCSR(), a))
 
 
 def test_an_empty_cut_list_assembles_the_diagonal(comm):
@@ -208,7 +219,7 @@ def test_an_empty_cut_list_assembles_the_diagonal(comm):
     solver = PressureSolver(comm)
     solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
     pressure = solver.solve(np.zeros(0), fixed, rhs, np.zeros(p.n_owned), empty,
-                            lambda values: np.zeros(len(mgr.pairs)))
+                            np.array([], dtype=np.intp))
     indptr, cols, vals = solver.mat.getValuesCSR()
     rstart = comm.exscan(p.n_owned) or 0
     assert np.array_equal(indptr, np.arange(p.n_owned + 1))
