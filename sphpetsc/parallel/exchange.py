@@ -43,9 +43,9 @@ class RowExchange:
     rows each) go to their ranks, and rows from each rank (``recv_counts``)
     arrive grouped by source. The offsets and partners are worked out once;
     each :meth:`exchange` is point to point, only between the ranks that
-    exchange rows (a halo's few neighbours): per call on 2 ranks a fifth of
-    an Alltoallv's cost with its counts and displacements built anew
-    (docs/BENCHMARKS.md)."""
+    exchange rows (a halo's few neighbours): on 2 ranks a third of the cost
+    of an Alltoallv with its counts and displacements built anew, half of it
+    within a step (docs/BENCHMARKS.md)."""
 
     def __init__(self, rank: int, send_counts: np.ndarray, recv_counts: np.ndarray) -> None:
         send_at = np.concatenate(([0], np.cumsum(send_counts))).tolist()
@@ -56,6 +56,15 @@ class RowExchange:
                       if r != rank and send_at[r + 1] > send_at[r]]
         self.recvs = [(r, recv_at[r], recv_at[r + 1]) for r in range(len(recv_counts))
                       if r != rank and recv_at[r + 1] > recv_at[r]]
+
+    @classmethod
+    def of_counts(cls, comm: MPI.Comm, send_counts: np.ndarray) -> RowExchange:
+        """The plan for ``send_counts`` rows to each rank, the rows to receive
+        found by one Alltoall of the counts. Collective."""
+        send_counts = np.asarray(send_counts, dtype=np.int64)
+        recv_counts = np.empty_like(send_counts)
+        comm.Alltoall(send_counts, recv_counts)
+        return cls(comm.rank, send_counts, recv_counts)
 
     def exchange(self, comm: MPI.Comm, block: np.ndarray) -> np.ndarray:
         """The received rows of the float64 (rows, columns) ``block``. Collective
@@ -73,9 +82,5 @@ class RowExchange:
 def exchange_rows(comm: MPI.Comm, block: np.ndarray, send_counts: np.ndarray) -> np.ndarray:
     """Send rows of ``block`` (grouped by destination rank, ``send_counts`` rows
     each) and return the received rows grouped by source rank, for a layout
-    used once (a migration): an Alltoall of the counts, then a
-    :class:`RowExchange`. Collective."""
-    send_counts = np.asarray(send_counts, dtype=np.int64)
-    recv_counts = np.empty_like(send_counts)
-    comm.Alltoall(send_counts, recv_counts)
-    return RowExchange(comm.rank, send_counts, recv_counts).exchange(comm, block)
+    used once (a migration). Collective."""
+    return RowExchange.of_counts(comm, send_counts).exchange(comm, block)

@@ -45,9 +45,7 @@ class Halo:
             index.append(near)
             counts[rank] = len(near)
         self.send_index = np.concatenate(index) if index else np.empty(0, dtype=np.intp)
-        recv_counts = np.empty_like(counts)
-        comm.Alltoall(counts, recv_counts)
-        self.rows = RowExchange(comm.rank, counts, recv_counts)
+        self.rows = RowExchange.of_counts(comm, counts)
         names = list(particles.arrays)
         owned = [particles.arrays[k][:n] for k in names]
         global_row = (self.rstart + np.arange(n)).astype(np.int64)
