@@ -35,7 +35,7 @@ class PairGeometry:
 
     def __init__(self, pairs: PairList, x: np.ndarray, h: np.ndarray, dim: int = 2,
                  margin: float | None = None, cut: SupportCut | None = None) -> None:
-        self.dim, self.n_full = dim, len(pairs)
+        self.dim = dim
         self.full_index: np.ndarray | None = None
         fresh = None
         if margin is not None:  # the cut before the kernel gradient, which the skin does not need

@@ -41,12 +41,12 @@ def distribute(comm: MPI.Comm, lat: dict[str, np.ndarray], skin: float) -> tuple
     return manager, manager.rebuild(Particles.from_lattice(share))
 
 
-def on_full_list(g, values: np.ndarray) -> np.ndarray:
+def on_full_list(g, values: np.ndarray, n_full: int) -> np.ndarray:
     """Per-pair ``values`` of a PairGeometry ``g`` as values on the full pair
-    list it was cut from (zeros on the pairs its margin left out)."""
+    list (``n_full`` pairs) it was cut from (zeros on the pairs its margin left out)."""
     if g.full_index is None:
         return values
-    out = np.zeros(g.n_full)
+    out = np.zeros(n_full)
     out[g.full_index] = values
     return out
 

@@ -290,7 +290,7 @@ def test_sums_within_the_support_are_bitwise_those_over_all_pairs(comm):
         pairs_of[name] = [op.velocity_gradient(g, u, vol), op.stress_divergence(g, s, p.rho, p.m),
                           op.continuity(moved, u, p.rho, vol), op.position_divergence(moved, vol),
                           op.pressure_velocity(moved, pressure, p.rho, p.m, dt),
-                          op.weighted_laplacian(moved, w, pressure, p.m), on_full_list(moved, w)]
+                          op.weighted_laplacian(moved, w, pressure, p.m), on_full_list(moved, w, len(mgr.pairs))]
     for a, b in zip(pairs_of["full"], pairs_of["part"]):
         assert np.array_equal(a, b)
     # The pair gathers the step shares between E12, E21 and the density update
@@ -298,7 +298,7 @@ def test_sums_within_the_support_are_bitwise_those_over_all_pairs(comm):
     rho_sum, p_ends = moved.sum_ends(p.rho), moved.ends(pressure)
     w = op.laplacian_weights(moved, p.m, p.rho, rho_sum=rho_sum)
     shared = [op.pressure_velocity(moved, pressure, p.rho, p.m, dt, rho_sum=rho_sum, p_ends=p_ends),
-              op.weighted_laplacian(moved, w, pressure, p.m, a_ends=p_ends), on_full_list(moved, w)]
+              op.weighted_laplacian(moved, w, pressure, p.m, a_ends=p_ends), on_full_list(moved, w, len(mgr.pairs))]
     for a, b in zip(pairs_of["part"][4:], shared):
         assert np.array_equal(a, b)
 

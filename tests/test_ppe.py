@@ -189,7 +189,7 @@ def test_weights_on_the_support_assemble_the_full_lists_matrix(comm):
     assert len(g.pairs) < len(mgr.pairs)  # the skin pairs are left out
     w = op.laplacian_weights(g, p.m, p.rho)
     solved = []
-    for args in ((on_full_list(g, w),), (w, g.pairs, g.full_index)):
+    for args in ((on_full_list(g, w, len(mgr.pairs)),), (w, g.pairs, g.full_index)):
         solver = PressureSolver(comm)
         solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
         pressure = solver.solve(args[0], fixed, rhs, np.zeros(p.n_owned), *args[1:])
