@@ -34,8 +34,15 @@ def row_major_order(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sort distinct entries (rows, cols) by row, then column: returns the CSR
     row pointer, the sorted columns and the permutation. A sparse conversion
-    (a counting sort by row, then short per-row sorts) is faster than lexsort."""
-    m = sp.coo_matrix((np.arange(len(rows)), (rows, cols)), shape=shape).tocsr()
+    (a counting sort by row, then short per-row sorts) is faster than lexsort;
+    with at most 2^16 columns (a rank's particles) the entries are first put
+    in column order by a radix sort (numpy's stable sort of 16-bit keys), which
+    the conversion keeps within each row, so no row needs a sort of its own."""
+    if shape[1] <= 1 << 16:
+        by_col = np.argsort(cols.astype(np.uint16), kind="stable")
+        m = sp.csr_matrix((by_col, (np.take(rows, by_col), np.take(cols, by_col))), shape=shape)
+    else:
+        m = sp.coo_matrix((np.arange(len(rows)), (rows, cols)), shape=shape).tocsr()
     return m.indptr, m.indices.astype(np.intp), m.data
 
 

@@ -353,3 +353,19 @@ def test_geometry_refuses_a_cut_of_another_pair_list(comm):
     other, _ = distribute(comm, lattice_block(10, DX), 0.5 * DX)
     with pytest.raises(ValueError, match="another pair list"):
         op.PairGeometry(mgr.pairs, p.x, p.h, margin=0.0, cut=SupportCut(other.pairs))
+
+
+def test_row_major_order_is_lexsort_for_narrow_and_wide_matrices():
+    # Distinct entries sorted by (row, column): the radix path (at most 2^16
+    # columns: a rank's particles) and the plain sparse conversion (a global
+    # numbering) against numpy's lexsort, with the permutation that sorts them.
+    from sphpetsc.neighbours import row_major_order
+
+    rng = np.random.default_rng(11)
+    for n_cols in (40_000, 1 << 16, 300_000):
+        flat = rng.choice(500 * n_cols, 20_000, replace=False)
+        rows, cols = flat // n_cols, flat % n_cols
+        order = np.lexsort((cols, rows))
+        indptr, got_cols, perm = row_major_order(rows, cols, (500, n_cols))
+        assert np.array_equal(perm, order) and np.array_equal(got_cols, cols[order])
+        assert np.array_equal(indptr, np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=500))]))
