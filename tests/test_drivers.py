@@ -122,3 +122,25 @@ def test_bench_operators_prints_every_operator():
     for name in ("pair geometry", "pair geometry, cut", "velocity gradient", "stress divergence", "continuity",
                  "pressure velocity", "PPE pattern", "PPE assembly"):
         assert name in proc.stdout
+
+
+def test_bench_compare_runs_both_commits_in_turn(tmp_path):
+    # HEAD against itself on a small case: both run, in turn, from worktrees
+    # that are removed afterwards; the same code makes the same PPE iterations.
+    if subprocess.run(["git", "rev-parse", "--verify", "HEAD"], cwd=REPO, capture_output=True).returncode:
+        pytest.skip("not a git checkout: no commits to compare")
+    trees = subprocess.run(["git", "worktree", "list"], cwd=REPO, capture_output=True, text=True).stdout
+    cmd = [sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--reps", "2",
+           "--ranks", "1", "--out", str(tmp_path), "--", str(COARSE), "--advance", "2", "--steps", "2", *SMALL]
+    proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    order = [line.split(",")[1].split()[0] for line in proc.stdout.splitlines() if line.startswith("run ")]
+    assert order == ["A", "B", "A", "B"]
+    runs = {k: [json.loads((tmp_path / f"{k}_{i}.json").read_text()) for i in (1, 2)] for k in "AB"}
+    assert {r["ppe_iterations_per_step"] for rs in runs.values() for r in rs} == {
+        runs["A"][0]["ppe_iterations_per_step"]}
+    assert "| wall per step |" in proc.stdout and "everything but the PPE: B - A =" in proc.stdout
+    assert subprocess.run(["git", "worktree", "list"], cwd=REPO, capture_output=True, text=True).stdout == trees
+    bad = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_compare.py"), "no-such-commit", "HEAD"],
+                         env=mpi_env(), capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert bad.returncode == 2 and "'no-such-commit' is not a commit" in bad.stderr

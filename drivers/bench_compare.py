@@ -1,0 +1,113 @@
+#!/usr/bin/env python3
+"""Two commits' steps timed in the same hour: the benchmark window of
+drivers/bench_step.py run in turn (A, B, A, B, ...) from a git worktree of
+each commit.
+
+    python drivers/bench_compare.py 3ee9270 HEAD [--reps 4] [--ranks 2] [--out DIR] [-- bench_step arguments]
+
+This machine's speed drifts by tens of per cent from hour to hour
+(docs/BENCHMARKS.md), so a change is only seen against the code before it
+run alternately with it. The bench_step arguments default to the paper
+Al-Al window of docs/BENCHMARKS.md (100 steps of 0.25 ns past contact, 80
+timed); relative paths in them are read from this checkout, the same case
+file for both commits. Prints the per-phase medians of each commit (the
+table of drivers/bench_summary.py) and their differences; the JSON of
+every run is kept in --out (A_1.json, B_1.json, ...).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "drivers"))
+from bench_summary import phase_table  # noqa: E402
+from sphpetsc.petsc_setup import ensure_petsc_dir  # noqa: E402
+
+WINDOW = ["cases/howell_ball_al_al.toml", "--dt", "2.5e-10", "--advance", "100", "--steps", "80",
+          "--set", "output.times=[]"]
+# OpenMPI as root, no CMA single-copy in containers, one BLAS/OpenMP thread (as drivers/run_benchmarks.sh)
+MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+           "OMPI_MCA_rmaps_base_oversubscribe": "1", "OMPI_MCA_btl_vader_single_copy_mechanism": "none",
+           "OMP_NUM_THREADS": "1"}
+
+
+def git(*args: str) -> str:
+    return subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True, check=True).stdout.strip()
+
+
+def revision(rev: str) -> str:
+    """The short hash of ``rev``; exit 2 with the reason if git does not know it."""
+    try:
+        return git("rev-parse", "--short", "--verify", f"{rev}^{{commit}}")
+    except (OSError, subprocess.CalledProcessError):
+        print(f"bench_compare: '{rev}' is not a commit of {REPO}; give a hash, a tag or HEAD", file=sys.stderr)
+        sys.exit(2)
+
+
+def bench(tree: Path, ranks: int, args: list[str]) -> dict:
+    """One bench_step run of the code in ``tree`` (its package first on the path)."""
+    env = {**os.environ, **{k: os.environ.get(k, v) for k, v in MPI_ENV.items()},
+           "PYTHONPATH": os.pathsep.join([str(tree), os.environ.get("PYTHONPATH", "")])}
+    cmd = [shutil.which("mpirun") or "mpirun", "-n", str(ranks), sys.executable,
+           str(tree / "drivers" / "bench_step.py"), *args, "--json"]
+    proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    if proc.returncode != 0:
+        print(proc.stderr[-3000:], file=sys.stderr)
+        raise SystemExit(f"bench_compare: bench_step.py of {tree.name} failed (exit {proc.returncode})")
+    return json.loads(proc.stdout)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ours, theirs = (argv[: argv.index("--")], argv[argv.index("--") + 1:]) if "--" in argv else (argv, [])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("rev_a")
+    ap.add_argument("rev_b")
+    ap.add_argument("--reps", type=int, default=4, help="runs of each commit (default 4)")
+    ap.add_argument("--ranks", type=int, default=2, help="MPI ranks per run (default 2)")
+    ap.add_argument("--out", type=Path, default=REPO / "runs" / "compare", help="directory for the runs' JSON")
+    args = ap.parse_args(ours)
+    for name in ("reps", "ranks"):
+        if getattr(args, name) < 1:
+            print(f"bench_compare: --{name} must be at least 1 (got {getattr(args, name)})", file=sys.stderr)
+            return 2
+    revs = {"A": revision(args.rev_a), "B": revision(args.rev_b)}
+    ensure_petsc_dir()  # the runs inherit PETSC_DIR
+    args.out.mkdir(parents=True, exist_ok=True)
+    runs: dict[str, list[dict]] = {"A": [], "B": []}
+    with tempfile.TemporaryDirectory(prefix="bench_compare_") as tmp:
+        trees = {label: Path(tmp) / f"{label}_{rev}" for label, rev in revs.items()}
+        try:
+            for label, tree in trees.items():
+                git("worktree", "add", "--detach", str(tree), revs[label])
+            for k in range(1, args.reps + 1):
+                for label, tree in trees.items():
+                    result = bench(tree, args.ranks, theirs or WINDOW)
+                    (args.out / f"{label}_{k}.json").write_text(json.dumps(result, indent=2))
+                    runs[label].append(result)
+                    print(f"run {k} of {args.reps}, {label} ({revs[label]}): "
+                          f"{result['wall_s_per_step'] * 1e3:.2f} ms/step", flush=True)
+        finally:
+            for tree in trees.values():
+                if tree.exists():
+                    git("worktree", "remove", "--force", str(tree))
+    table = {f"A {revs['A']}": runs["A"], f"B {revs['B']}": runs["B"]}
+    print("\n".join(phase_table(table)))
+    for key, label in (("wall_s_per_step", "wall"), ("other_s_per_step", "everything but the PPE"),
+                       ("ppe_s_per_step", "PPE setup + solve")):
+        a, b = (statistics.median(r[key] for r in runs[x]) for x in "AB")
+        print(f"{label}: B - A = {(b - a) * 1e3:+.2f} ms/step ({100 * (b / a - 1):+.1f} %)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
