@@ -73,6 +73,14 @@ def near_radius() -> float:
     return c
 
 
+def _entries(indptr: np.ndarray, cols: np.ndarray, values: np.ndarray, keep: np.ndarray) -> tuple:
+    """The CSR block (row pointer, columns, values) with only the entries
+    ``keep`` (bool per entry): the kept entries before each row's start are
+    its new row pointer."""
+    kept = np.flatnonzero(keep)
+    return np.searchsorted(kept, indptr).astype(PETSc.IntType), np.take(cols, kept), np.take(values, kept)
+
+
 class PressureSolver:
     """Assembles and solves the PPE on the current pair list. Collective.
 
@@ -302,10 +310,7 @@ class PressureSolver:
         blocks = []
         for indptr, cols, source in self._blocks_of(full_index):
             vals = np.take(sources, source)
-            kept = np.flatnonzero(vals != 0.0)  # every row keeps its (non-zero) diagonal
-            # Kept entries before each candidate row start = the new row pointer.
-            blocks.append((np.searchsorted(kept, indptr).astype(PETSc.IntType),
-                           np.take(cols, kept), np.take(vals, kept)))
+            blocks.append(_entries(indptr, cols, vals, vals != 0.0))  # every row keeps its (non-zero) diagonal
         # Serial: one SeqAIJ; parallel: the diagonal and off-diagonal (global
         # columns) blocks of an MPIAIJ. PETSc keeps these arrays without a copy.
         csr = blocks[0] if self.comm.size == 1 else tuple(blocks)
@@ -328,8 +333,7 @@ class PressureSolver:
             blocks = []
             for indptr, cols, source in self.blocks:
                 new = np.take(at, source)
-                kept = np.flatnonzero(new >= 0)
-                blocks.append((np.searchsorted(kept, indptr), np.take(cols, kept), np.take(new, kept)))
+                blocks.append(_entries(indptr, cols, new, new >= 0))
             self._cut_blocks = (full_index, blocks)  # (the reference keeps the identity unique)
         return self._cut_blocks[1]
 
