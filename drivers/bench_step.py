@@ -9,8 +9,8 @@ Phases are the PETSc.Log events of sphpetsc/profiling.py (``-log_view`` shows
 the same events) and the rest of the wall time, which no event covers, so the
 phases add up to the wall time per step and "everything else" is all of the
 step but the PPE set-up and solve. Times are the maximum over ranks, in
-seconds per step; the JSON also has each rank's own phases, owned particles
-and pairs (``per_rank``).
+seconds per step; the JSON also has each rank's own phases, wall time, owned
+particles and pairs (``per_rank``).
 """
 from __future__ import annotations
 
@@ -105,11 +105,16 @@ def main(argv: list[str] | None = None) -> int:
     cuts = comm.allreduce(sim.scheme.support_cuts - cuts, op=MPI.MAX)
     sim.snapshot()  # one output, so the output phase is measured (per step: / steps)
     comm.Barrier()
-    wall = time.perf_counter() - start
-    local = per_step(before, event_times(), args.steps, wall)
+    own_wall = time.perf_counter() - start
+    local = per_step(before, event_times(), args.steps, own_wall)
     phases = rank_max(comm, local)
-    # Load balance: each rank's own phases, owned particles and pairs.
-    per_rank = comm.gather({"phases": local, "n_owned": sim.particles.n_owned, "pairs": len(sim.manager.pairs)})
+    # Each rank leaves the barriers at its own moment (by milliseconds, on an
+    # oversubscribed machine), so its phases add up to its own wall time; the
+    # run's wall time is the longest.
+    wall = comm.allreduce(own_wall, op=MPI.MAX)
+    # Load balance: each rank's own phases, wall time, owned particles and pairs.
+    per_rank = comm.gather({"phases": local, "wall_s_per_step": own_wall / args.steps,
+                            "n_owned": sim.particles.n_owned, "pairs": len(sim.manager.pairs)})
     ppe_s = phases["PPE setup"] + phases["PPE solve"]
     rss = comm.gather(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
     n = sim.manager.n_global

@@ -42,9 +42,10 @@ def test_bench_step_json(tmp_path):
     assert len(ranks) == 2 and sum(r["n_owned"] for r in ranks) == out["n_particles"]
     for name, worst in out["phases"].items():  # the table is the per-phase maximum
         assert worst == pytest.approx(max(r["phases"][name] for r in ranks))
-    for r in ranks:  # each rank's phases, with the rest no event covers, make up the wall time
+    for r in ranks:  # each rank's phases, with the rest no event covers, make up its own wall time
         # (to 0.1 %: the events run on PETSc's clock, the wall on perf_counter)
-        assert sum(r["phases"].values()) == pytest.approx(out["wall_s_per_step"], rel=1e-3)
+        assert sum(r["phases"].values()) == pytest.approx(r["wall_s_per_step"], rel=1e-3)
+    assert out["wall_s_per_step"] == max(r["wall_s_per_step"] for r in ranks)  # the run's is the longest
     (tmp_path / "paper_1rank_1.json").write_text(json.dumps(out))
     (tmp_path / "paper_2rank_1.json").write_text(json.dumps(out))
     (tmp_path / "concurrent_1rank_1a.json").write_text(json.dumps(out))
