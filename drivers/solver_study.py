@@ -151,35 +151,43 @@ def clear_prefix(PETSc, prefix: str) -> None:
 
 def timed_solve(PETSc, comm, A, b, P, prefix: str, rtol: float, max_it: int) -> dict:
     """Set-up and solve of A x = b with a fresh KSP of options ``prefix`` from
-    a zero guess, its preconditioner built on ``P``."""
+    a zero guess, its preconditioner built on ``P``. The KSP is destroyed even
+    when PETSc or hypre fails (the error propagates), and hypre's error flag
+    is then cleared, so a failing set cannot fail the sets after it."""
+    from sphpetsc.petsc_setup import clear_hypre_errors
+
     ksp = PETSc.KSP().create(comm=comm)
-    ksp.setOptionsPrefix(prefix)
-    ksp.setOperators(A, P)
-    ksp.setTolerances(rtol=rtol, atol=0.0, max_it=max_it)
-    ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
-    ksp.setFromOptions()
-    if ksp.getType() == "preonly":
-        ksp.setNormType(PETSc.KSP.NormType.NONE)
-    x = b.duplicate()
-    x.set(0.0)  # the same zero initial guess for every set
-    comm.Barrier()
-    t0 = time.perf_counter()
-    ksp.setUp()
-    ksp.getPC().setUp()
-    comm.Barrier()
-    t1 = time.perf_counter()
-    ksp.solve(b, x)
-    comm.Barrier()
-    t2 = time.perf_counter()
-    r = b.duplicate()
-    A.mult(x, r)
-    r.aypx(-1.0, b)
-    result = {"ksp": ksp.getType(), "pc": ksp.getPC().getType(),
-              "iterations": ksp.getIterationNumber(), "reason": int(ksp.getConvergedReason()),
-              "setup_s": t1 - t0, "solve_s": t2 - t1, "total_s": t2 - t0,
-              "true_relative_residual": r.norm() / b.norm()}
-    ksp.destroy()
-    return result
+    try:
+        ksp.setOptionsPrefix(prefix)
+        ksp.setOperators(A, P)
+        ksp.setTolerances(rtol=rtol, atol=0.0, max_it=max_it)
+        ksp.setNormType(PETSc.KSP.NormType.UNPRECONDITIONED)
+        ksp.setFromOptions()
+        if ksp.getType() == "preonly":
+            ksp.setNormType(PETSc.KSP.NormType.NONE)
+        x = b.duplicate()
+        x.set(0.0)  # the same zero initial guess for every set
+        comm.Barrier()
+        t0 = time.perf_counter()
+        ksp.setUp()
+        ksp.getPC().setUp()
+        comm.Barrier()
+        t1 = time.perf_counter()
+        ksp.solve(b, x)
+        comm.Barrier()
+        t2 = time.perf_counter()
+        r = b.duplicate()
+        A.mult(x, r)
+        r.aypx(-1.0, b)
+        return {"ksp": ksp.getType(), "pc": ksp.getPC().getType(),
+                "iterations": ksp.getIterationNumber(), "reason": int(ksp.getConvergedReason()),
+                "setup_s": t1 - t0, "solve_s": t2 - t1, "total_s": t2 - t0,
+                "true_relative_residual": r.norm() / b.norm()}
+    except PETSc.Error:
+        clear_hypre_errors()  # before the destroy: hypre would report the old error again
+        raise
+    finally:
+        ksp.destroy()
 
 
 def solve_with(PETSc, comm, A, b, near: Near, option_set: str, rtol: float, max_it: int) -> dict:
@@ -214,6 +222,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--load", type=Path, help="solve the system a --save wrote there (no case run)")
     ap.add_argument("--json", action="store_true")
     args, petsc_args = ap.parse_known_args(argv)
+    from sphpetsc.petsc_setup import error_message
+
     sets = None
     if args.options_file:
         lines = [l.split("#")[0].strip() for l in args.options_file.read_text().splitlines()]
@@ -240,8 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     for option_set in sets:
         try:
             results.append(solve_with(PETSc, comm, A, b, near, option_set, args.rtol, args.max_it))
-        except PETSc.Error as exc:  # an option set this build cannot run: report it, go on
-            results.append({"options": option_set, "error": str(exc).splitlines()[0], "iterations": 0,
+        except PETSc.Error as exc:  # an option set this build or system cannot run: report it, go on
+            results.append({"options": option_set, "error": error_message(exc), "iterations": 0,
                             "setup_s": float("nan"), "solve_s": float("nan"), "total_s": float("nan"),
                             "true_relative_residual": float("nan")})
     point = next(r for r in results if r["options"] == POINT)
@@ -260,6 +270,9 @@ def main(argv: list[str] | None = None) -> int:
             width = max(len("options"), *(len(r["options"]) for r in results))  # whole sets: they differ at the end
             print(f"{'options':<{width}} {'its':>7} {'setup s':>8} {'solve s':>8} {'true res':>9} {'speed-up':>8}")
             for r in results:
+                if "error" in r:
+                    print(f"{r['options']:<{width}} failed: {r['error']}")
+                    continue
                 print(f"{r['options']:<{width}} {r['iterations']:7d} {r['setup_s']:8.3f} {r['solve_s']:8.3f} "
                       f"{r['true_relative_residual']:9.1e} {r['speedup_vs_point']:8.1f}")
     return 0

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from .errors import CaseError, SimulationError
+from .errors import CaseError, LibraryError, SimulationError
 
 # Files a run writes into its directory; a new run into the same directory removes them first.
 RUN_OUTPUTS = ("snap_*.h5", "snap_*.vtu", "particles.xdmf", "metrics.json", "probe.csv", "*.png", "*.tmp")
@@ -108,7 +108,7 @@ def _resolve_case(args: argparse.Namespace):
 
 
 def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> int:
-    from .mpiutil import install_abort_hook, root_print
+    from .mpiutil import abort, install_abort_hook, root_print
     from .petsc_setup import apply_defaults, init_petsc
 
     install_abort_hook()
@@ -133,7 +133,7 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
     apply_defaults(list(case.petsc))
     apply_defaults(ppe.default_options())
     try:
-        ppe.near_radius()  # a bad value stops the run before its directory is touched
+        ppe.check_options(comm)  # a bad solver flag stops the run before its directory is touched
     except CaseError as exc:
         _fail(str(exc), 2, comm.rank)
     apply_defaults([("options_left", "true")])
@@ -150,6 +150,8 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
         metrics = sim.run()
     except CaseError as exc:
         _fail(str(exc), 2, comm.rank)
+    except LibraryError as exc:  # maybe on this rank only: the others may wait inside the library
+        abort(f"sphpetsc: error: run stopped: {exc}; earlier snapshots in {outdir} are kept", 3)
     except SimulationError as exc:
         _fail(f"run stopped: {exc}; earlier snapshots in {outdir} are kept", 3, comm.rank)
     keys = (*diagnostics.LENGTHS, "p_center_1us_GPa", "steps", "wall_s")

@@ -12,3 +12,10 @@ class CaseError(Exception):
 class SimulationError(Exception):
     """A run that cannot go on (NaN, a particle leaving the domain, a failed
     PPE solve); the message names the reason, step and time."""
+
+
+class LibraryError(SimulationError):
+    """A run stopped by an error inside PETSc or hypre (a preconditioner
+    whose set-up fails, an operation the matrix type lacks). It may be raised
+    on one rank only while the others wait inside the library, so the CLI
+    prints it on the rank that raised it and aborts the communicator."""

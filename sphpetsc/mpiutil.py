@@ -13,7 +13,7 @@ import traceback
 from types import TracebackType
 from typing import Any, Optional
 
-__all__ = ["install_abort_hook", "root_print"]
+__all__ = ["abort", "install_abort_hook", "root_print"]
 
 _HOOK_ATTR = "_sphpetsc_abort_hook"
 
@@ -34,9 +34,19 @@ def _abort_excepthook(
     if not usable:
         sys.__excepthook__(exc_type, exc, tb)
         return
+    _write_and_abort("".join(traceback.format_exception(exc_type, exc, tb)), 1)
+    # One rank: exit 1 the normal way (Python does so after the hook returns;
+    # SystemExit/KeyboardInterrupt keep their usual status handling).
+
+
+def _write_and_abort(text: str, status: int) -> None:
+    """Write ``text`` to stderr (each line prefixed ``[rank r/size]`` when the
+    job has more than one rank), flush, and abort the job with ``status``
+    when it has more than one rank; on one rank return."""
+    from mpi4py import MPI
+
     comm = MPI.COMM_WORLD
     size = comm.Get_size()
-    text = "".join(traceback.format_exception(exc_type, exc, tb))
     if size > 1:
         prefix = f"[rank {comm.Get_rank()}/{size}] "
         text = "".join(prefix + line for line in text.splitlines(keepends=True))
@@ -49,9 +59,16 @@ def _abort_excepthook(
     except Exception:  # a closed stream must not stop the abort
         pass
     if size > 1:
-        comm.Abort(1)
-    # One rank: exit 1 the normal way (Python does so after the hook returns;
-    # SystemExit/KeyboardInterrupt keep their usual status handling).
+        comm.Abort(status)
+
+
+def abort(message: str, status: int) -> None:
+    """End the job from one rank with a one-line ``message`` and ``status``
+    (for an error the other ranks may not share: they may be waiting in a
+    collective): ``MPI.COMM_WORLD.Abort(status)`` on several ranks, else
+    SystemExit(status)."""
+    _write_and_abort(message, status)
+    raise SystemExit(status)
 
 
 setattr(_abort_excepthook, _HOOK_ATTR, True)

@@ -6,8 +6,10 @@ petsc4py is initialised by the driver (never at package import): call
 """
 from __future__ import annotations
 
+import ctypes
 import glob
 import os
+import re
 import sys
 from typing import Iterable, Sequence
 
@@ -85,3 +87,37 @@ def apply_defaults(defaults: Iterable[tuple[str, str]]) -> None:
     for name, value in defaults:
         if not opts.hasName(name):
             opts.setValue(name, value)
+
+
+# A frame of petsc4py's record of PETSc's traceback ("KSPSetUp() at file.c:406"),
+# as opposed to the lines of the error itself.
+_FRAME = re.compile(r"\(\) at \S+:\d+$")
+
+
+def error_message(exc: Exception) -> str:
+    """PETSc's own words for a ``PETSc.Error``: its code, the kind of error and
+    the message of the routine that raised it (the non-frame lines of the
+    traceback petsc4py keeps with the exception), e.g. "PETSc error 63:
+    Argument out of range: Number of levels 1 must be at least two"."""
+    lines = [line.strip() for line in getattr(exc, "_traceback_", None) or [] if not _FRAME.search(line)]
+    code = getattr(exc, "ierr", None)
+    return f"PETSc error {code}" + "".join(f": {line}" for line in lines if line)
+
+
+def clear_hypre_errors() -> None:
+    """Reset hypre's error flag after a failed hypre call. hypre keeps one
+    process-wide flag and every later hypre call reports it again, so one
+    failed BoomerAMG set-up would fail every later one (and the destruction of
+    its objects); PETSc clears it only for convergence errors. No-op when
+    hypre is not loaded (Linux: found among the process's mapped libraries)."""
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = {line.split()[-1] for line in maps if "libHYPRE" in line and "/" in line}
+    except OSError:
+        return
+    for path in sorted(paths):
+        try:
+            ctypes.CDLL(path).HYPRE_ClearAllErrors()
+        except (OSError, AttributeError):
+            continue
+        return

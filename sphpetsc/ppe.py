@@ -23,14 +23,16 @@ iterations, and a whole impact run was no faster (docs/BENCHMARKS.md).
 """
 from __future__ import annotations
 
+import re
 from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
 from petsc4py import PETSc
 
-from .errors import CaseError, SimulationError
+from .errors import CaseError, LibraryError, SimulationError
 from .neighbours import PairList, row_major_order
+from .petsc_setup import error_message
 from .profiling import event
 
 PREFIX = "ppe_"
@@ -71,6 +73,35 @@ def near_radius() -> float:
     if not c >= 0.0:
         raise CaseError(f"-{name} {c!r}: {fix}")
     return c
+
+
+def check_options(comm) -> None:
+    """CaseError unless PETSc accepts the PPE solver's options: the
+    ``-ppe_pc_near_radius`` of :func:`near_radius`, and every ``-ppe_*`` flag
+    a KSP reads (an unknown type, a value out of range), read by a throwaway
+    KSP so that a bad flag stops a run before its output directory is
+    touched. Collective (the same options, so the same verdict, on every rank)."""
+    near_radius()
+    ksp = PETSc.KSP().create(comm=comm)
+    try:
+        ksp.setOptionsPrefix(PREFIX)
+        ksp.setFromOptions()
+    except PETSc.Error as exc:
+        message = error_message(exc)
+        raise CaseError(f"the PPE solver's options were refused ({_flag_in(message)}): {message}; "
+                        "correct or remove the flag (command line or the case's [petsc] table)") from None
+    finally:
+        ksp.destroy()
+
+
+def _flag_in(message: str) -> str:
+    """The ``-ppe_*`` flag whose value PETSc's ``message`` quotes, when exactly
+    one does (PETSc's messages give the value, not the option's name), else
+    ``-ppe_*``."""
+    opts = {k: v for k, v in PETSc.Options().getAll().items() if k.startswith(PREFIX) and v}
+    quoted = [f"-{k} {v}" for k, v in opts.items()
+              if re.search(rf"(?<![\w.+-]){re.escape(v)}(?![\w.+-])", message)]
+    return quoted[0] if len(quoted) == 1 else f"-{PREFIX}*"
 
 
 def _entries(indptr: np.ndarray, cols: np.ndarray, values: np.ndarray, keep: np.ndarray) -> tuple:
@@ -211,14 +242,18 @@ class PressureSolver:
         fresh = self.solves_since_setup % self.pc_reuse == 0
         with event("PPE assemble"):
             self.assemble(w, dirichlet, rhs, guess, pairs, full_index, near, fresh)
-        self._set_up(fresh)
-        self.solves_since_setup += 1
-        with event("PPE solve"):
-            self.ksp.solve(self.b, self.x)
-        self.iterations = self.ksp.getIterationNumber()
-        self.reason = self.ksp.getConvergedReason()
-        if self.reason < 0 and self.pmat is not None:
-            self._solve_on_operator(guess, dirichlet)
+        try:
+            self._set_up(fresh)
+            self.solves_since_setup += 1
+            with event("PPE solve"):
+                self.ksp.solve(self.b, self.x)
+            self.iterations = self.ksp.getIterationNumber()
+            self.reason = self.ksp.getConvergedReason()
+            if self.reason < 0 and self.pmat is not None:
+                self._solve_on_operator(guess, dirichlet)
+        except PETSc.Error as exc:  # inside PETSc or hypre, maybe on this rank only
+            raise LibraryError(f"the PPE solver failed inside PETSc ({error_message(exc)}); "
+                               f"try other -{PREFIX}ksp_*/-{PREFIX}pc_* options") from None
         if self.reason < 0:
             raise SimulationError(
                 f"PPE solve did not converge (KSP reason {self._reason_name()}, "

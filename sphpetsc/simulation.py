@@ -220,7 +220,10 @@ class Simulation:
             rebuild = self.manager.needs_rebuild(self.particles)
         if rebuild:
             self.relayout(self.particles)
-        info = self.scheme.step(self.particles, dt)
+        try:
+            info = self.scheme.step(self.particles, dt)
+        except SimulationError as exc:  # a failed PPE solve: say where
+            raise type(exc)(f"at step {self.step_count + 1}, t = {self.t + dt:.6e} s: {exc}") from None
         self.t = self.t + dt if t_new is None else t_new
         self.step_count += 1
         self.last_rate = info.max_stress_rate

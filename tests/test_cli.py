@@ -228,3 +228,32 @@ def test_bad_near_radius_exits_2_before_writing(where, tmp_path):
     assert len(lines) == 1 and "-ppe_pc_near_radius" in lines[0] and ">= 0" in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("flag, says", [
+    (["-ppe_ksp_type", "nosuch"], "Unable to find requested KSP type nosuch"),
+    (["-ppe_pc_hypre_boomeramg_max_levels", "1"], "Number of levels 1 must be at least two"),
+])
+def test_solver_flag_petsc_refuses_exits_2_before_writing(flag, says, tmp_path):
+    # PETSc's own checks of the -ppe_* flags run before the output directory
+    # is made: one line, with the flag and PETSc's reason, exit status 2.
+    out = tmp_path / "out"
+    proc = sphpetsc("run", str(COARSE), "--out", str(out), *flag)
+    assert proc.returncode == 2, proc.stderr
+    lines = [l for l in proc.stderr.splitlines() if l.startswith("sphpetsc: error:")]
+    assert len(lines) == 1 and " ".join(flag) in lines[0] and says in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+
+
+def test_solver_failing_inside_petsc_stops_the_run_with_status_3(tmp_path):
+    # ICC has no parallel factorisation: PETSc fails in the first PPE set-up on
+    # 2 ranks. The run stops with the reason and where, status 3, no hang,
+    # and keeps the snapshot written before.
+    out = tmp_path / "out"
+    proc = sphpetsc("run", *_short(out, "--set", "numerics.t_end=2e-9"), "-ppe_pc_type", "icc")
+    assert proc.returncode == 3, proc.stderr
+    lines = [l for l in proc.stderr.splitlines() if "sphpetsc: error: run stopped:" in l]
+    assert lines and all("at step 1, t = " in l and "failed inside PETSc (PETSc error" in l for l in lines), proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert (out / "snap_00000.h5").is_file() and (out / "particles.xdmf").is_file()

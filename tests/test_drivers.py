@@ -98,6 +98,53 @@ def test_solver_study_json(tmp_path):
         assert len(study["results"]) > 5 and all(r["reason"] > 0 for r in study["results"]), shipped.name
 
 
+# A saved system whose near operator has an empty row, on which hypre's
+# set-up with the l1-Jacobi smoother fails inside hypre.
+FAILING_SYSTEM = """
+import json, sys
+from sphpetsc.petsc_setup import init_petsc
+PETSc = init_petsc([])
+n, out = 60, sys.argv[1]
+def laplacian(empty_row=None):
+    A = PETSc.Mat().createAIJ([n, n], nnz=3, comm=PETSc.COMM_SELF)
+    for i in range(n):
+        if i != empty_row:
+            A[i, i] = 2.0
+            for j in (i - 1, i + 1):
+                if 0 <= j < n and j != empty_row:
+                    A[i, j] = -1.0
+    A.assemble()
+    return A
+b = PETSc.Vec().createSeq(n)
+b.set(1.0)
+for obj, name in ((laplacian(), "ppe_A.bin"), (b, "ppe_b.bin"), (laplacian(10), "ppe_P.bin")):
+    viewer = PETSc.Viewer().createBinary(f"{out}/{name}", "w", comm=PETSc.COMM_SELF)
+    obj.view(viewer)
+    viewer.destroy()
+open(f"{out}/ppe_near.json", "w").write(json.dumps({"near_radius": 1.15}))
+"""
+
+
+def test_solver_study_goes_on_after_a_failing_set(tmp_path):
+    # hypre keeps one process-wide error flag: unless the study clears it, the
+    # set after a failed BoomerAMG set-up fails too, and so does PETSc's
+    # clean-up of the failed KSP at exit.
+    made = subprocess.run([sys.executable, "-c", FAILING_SYSTEM, str(tmp_path)], env=mpi_env(),
+                          capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert made.returncode == 0, made.stderr[-2000:]
+    sets = tmp_path / "sets.txt"
+    sets.write_text("-ksp_type cg -pc_type hypre -pc_hypre_boomeramg_relax_type_all l1scaled-Jacobi "
+                    "-pc_near_radius 1.15\n-ksp_type cg -pc_type hypre\n")
+    proc = driver("solver_study.py", "--load", str(tmp_path), "--json", "--options-file", str(sets), nproc=1)
+    failed, after, point = json.loads(proc.stdout)["results"]
+    assert failed["error"].startswith("PETSc error 76: Error in external library"), failed
+    assert after["reason"] > 0 and after["true_relative_residual"] <= 1.01e-8  # not poisoned by the failure
+    assert point["reason"] > 0
+    assert "Exception ignored" not in proc.stderr and "PETSC ERROR" not in proc.stderr
+    table = driver("solver_study.py", "--load", str(tmp_path), "--options-file", str(sets), nproc=1).stdout
+    assert "-pc_near_radius 1.15 failed: PETSc error 76" in table
+
+
 def test_kick_study_replays_both_forms():
     # A low limit (just above the impact speed) makes the first jetting step the "kick".
     proc = driver("kick_study.py", str(COARSE), "--dt", "1e-9", "--limit", "3200", "--until", "2e-7", *SMALL)
