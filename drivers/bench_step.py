@@ -147,4 +147,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from sphpetsc.cli import run_driver
+
+    sys.exit(run_driver(main))

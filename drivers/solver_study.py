@@ -30,6 +30,8 @@ import sys
 import time
 from pathlib import Path
 
+from sphpetsc.errors import CaseError
+
 POINT = "-ksp_type richardson -pc_type jacobi"
 OTHERS = [
     "-ksp_type cg -pc_type hypre -pc_hypre_type boomeramg",  # hypre's own smoother (hybrid Gauss-Seidel)
@@ -87,7 +89,7 @@ class Near:
             return A, A
         if self.mat is None or abs(radius - self.radius) > 1e-12 * radius:
             have = f"the near operator of radius {self.radius:g} only" if self.mat is not None else "no near operator"
-            raise SystemExit(f"solver_study: the set '{option_set}' asks for -pc_near_radius {radius:g}; "
+            raise CaseError(f"the set '{option_set}' asks for -pc_near_radius {radius:g}; "
                              f"the system has {have} (advance or --save it with -ppe_pc_near_radius {radius:g})")
         return A, self.mat
 
@@ -130,7 +132,7 @@ def saved_system(directory: Path, petsc_args):
     for name, kind in names:
         path = directory / name
         if not path.is_file():
-            raise SystemExit(f"solver_study: --load {directory}: no {name} (write it with --save)")
+            raise CaseError(f"--load {directory}: no {name} (write it with --save)")
         viewer = PETSc.Viewer().createBinary(str(path), "r", comm=comm)
         obj = kind().create(comm=comm)
         if kind is PETSc.Mat:
@@ -279,4 +281,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from sphpetsc.cli import run_driver
+
+    sys.exit(run_driver(main))

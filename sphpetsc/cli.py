@@ -14,7 +14,7 @@ import os
 import shlex
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from .errors import CaseError, LibraryError, SimulationError
 
@@ -43,10 +43,36 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _fail(message: str, status: int, rank: int = 0) -> None:
+def _fail(message: str, status: int, rank: int = 0, prog: str = "sphpetsc") -> None:
     if rank == 0:
-        print(f"sphpetsc: error: {message}", file=sys.stderr, flush=True)
+        print(f"{prog}: error: {message}", file=sys.stderr, flush=True)
     raise SystemExit(status)
+
+
+def run_driver(main: Callable[[], int | None]) -> int:
+    """A study driver's ``main`` with the exits of ``sphpetsc run``: bad input
+    (``CaseError``, raised on every rank) one line on rank 0 and status 2; a
+    run that cannot go on status 3, a ``LibraryError`` (maybe one rank's
+    alone) by aborting the communicator; any other exception aborts it too."""
+    from .mpiutil import abort, install_abort_hook
+
+    install_abort_hook()
+    prog = Path(sys.argv[0]).name
+    try:
+        return main() or 0
+    except CaseError as exc:
+        _fail(str(exc), 2, _world_rank(), prog)
+    except LibraryError as exc:
+        abort(f"{prog}: error: stopped: {exc}", 3)
+    except SimulationError as exc:
+        _fail(f"stopped: {exc}", 3, _world_rank(), prog)
+    return 1  # not reached: every branch above exits
+
+
+def _world_rank() -> int:
+    from mpi4py import MPI
+
+    return MPI.COMM_WORLD.Get_rank()
 
 
 def main(argv: Sequence[str] | None = None) -> int:

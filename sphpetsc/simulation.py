@@ -46,8 +46,9 @@ PROBE_COLUMNS = ["step", "time_s", "p_center_Pa", "kinetic_J_per_m", "elastic_J_
 
 def study_simulation(comm: MPI.Comm, case_path: str, overrides: list[str], prefix: str) -> "Simulation":
     """A Simulation of a case file in a fresh temporary directory, with the PPE
-    option defaults applied (code < case [petsc] < command line): for drivers
-    that time or freeze steps. Call after ``petsc_setup.init_petsc``. Collective."""
+    option defaults applied (code < case [petsc] < command line) and checked
+    (``CaseError``): for drivers that time or freeze steps. Call after
+    ``petsc_setup.init_petsc``. Collective."""
     import tempfile
 
     from . import ppe
@@ -57,6 +58,7 @@ def study_simulation(comm: MPI.Comm, case_path: str, overrides: list[str], prefi
     case = load_case(case_path, overrides)
     apply_defaults(list(case.petsc))
     apply_defaults(ppe.default_options())
+    ppe.check_options(comm)
     outdir = comm.bcast(tempfile.mkdtemp(prefix=prefix) if comm.rank == 0 else None)
     return Simulation(comm, case, outdir)
 

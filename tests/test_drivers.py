@@ -192,3 +192,17 @@ def test_bench_compare_runs_both_commits_in_turn(tmp_path):
     bad = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_compare.py"), "no-such-commit", "HEAD"],
                          env=mpi_env(), capture_output=True, text=True, timeout=60, cwd=REPO)
     assert bad.returncode == 2 and "'no-such-commit' is not a commit" in bad.stderr
+
+
+@pytest.mark.parametrize("name, args, says", [
+    ("bench_step.py", [str(COARSE), "--set", "numerics.dt=-1e-9"], "numerics.dt"),
+    ("bench_step.py", [str(COARSE), "-ppe_ksp_type", "nosuch"], "-ppe_ksp_type nosuch"),
+    ("solver_study.py", ["--load", "no/such/dir"], "no ppe_A.bin"),
+])
+def test_drivers_refuse_bad_input_with_one_line(name, args, says):
+    # As `sphpetsc run` does: one line on rank 0, exit status 2, no traceback.
+    proc = driver(name, *args, check=False)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = [l for l in proc.stderr.splitlines() if l.startswith(f"{name}: error:")]
+    assert len(lines) == 1 and says in lines[0], proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
