@@ -8,9 +8,10 @@
 Advances the case to ``--time`` (default 1 us), keeps that step's pressure
 Poisson system (matrix and right-hand side, and its near operator of radius
 ``--near-radius`` for the sets that build their preconditioner on it,
-``-ppe_pc_near_radius``, sphpetsc.ppe);
-written as PETSc binary to ``DIR/ppe_A.bin``, ``DIR/ppe_b.bin``,
-``DIR/ppe_P.bin``, its radius in ``DIR/ppe_near.json``), then solves it with each option set
+``-ppe_pc_near_radius``, sphpetsc.ppe), writes it as PETSc binary to
+``DIR/ppe_A.bin``, ``DIR/ppe_b.bin``, ``DIR/ppe_P.bin`` and its radius to
+``DIR/ppe_near.json`` (``--save DIR``, default
+``runs/<case file's stem>_ppe_<time>s``), then solves it with each option set
 (one per line of ``--options-file``, or the built-in list), all from a zero
 initial guess to the same relative residual ||b - A x|| / ||b|| <= --rtol in
 the unpreconditioned norm, each timed on its second solve (the first warms up
@@ -220,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--near-radius", type=float,
                     help="radius [h_ab] of the near operator kept with the system (default sphpetsc.ppe.NEAR_RADIUS; 0: none)")
     ap.add_argument("--max-it", type=int, default=1000000)
-    ap.add_argument("--save", type=Path, help="directory for ppe_A.bin, ppe_b.bin (and the near operator)")
+    ap.add_argument("--save", type=Path, help="directory for ppe_A.bin, ppe_b.bin (and the near operator); "
+                    "default runs/<case file's stem>_ppe_<time>s (not with --load)")
     ap.add_argument("--load", type=Path, help="solve the system a --save wrote there (no case run)")
     ap.add_argument("--json", action="store_true")
     args, petsc_args = ap.parse_known_args(argv)
@@ -228,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
 
     sets = None
     if args.options_file:
+        if not args.options_file.is_file():
+            raise CaseError(f"--options-file {args.options_file}: no such file; give one option set per line")
         lines = [l.split("#")[0].strip() for l in args.options_file.read_text().splitlines()]
         sets = [l for l in lines if l]
         if POINT not in sets:
@@ -236,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         PETSc, comm, A, b, n, near = saved_system(args.load, petsc_args)
     else:
         PETSc, comm, A, b, n, near = frozen_system(args, petsc_args)
+        args.save = args.save or Path("runs") / f"{Path(args.case).stem}_ppe_{args.time:g}s"
     sets = sets or builtin_sets()
     if args.save:
         if comm.rank == 0:
@@ -261,14 +266,15 @@ def main(argv: list[str] | None = None) -> int:
         r["speedup_vs_point"] = point["total_s"] / r["total_s"] if r["total_s"] > 0 else float("nan")
     source = f"the system saved in {args.load}" if args.load else f"{args.case} at t = {args.time:g} s"
     out = {"case": str(args.load) if args.load else args.case, "time_s": None if args.load else args.time,
-           "n_rows": n, "ranks": comm.size, "rtol": args.rtol,
+           "n_rows": n, "ranks": comm.size, "rtol": args.rtol, "saved_to": str(args.save) if args.save else None,
            "results": results, "speedup_default_vs_point": results[0]["speedup_vs_point"]}
     if comm.rank == 0:
         if args.json:
             print(json.dumps(out, indent=2))
         else:
             print(f"PPE of {source}: {n} rows, {comm.size} rank(s), "
-                  f"relative residual {args.rtol:g}, zero initial guess")
+                  f"relative residual {args.rtol:g}, zero initial guess"
+                  + (f"; matrix and right-hand side written to {args.save}" if args.save else ""))
             width = max(len("options"), *(len(r["options"]) for r in results))  # whole sets: they differ at the end
             print(f"{'options':<{width}} {'its':>7} {'setup s':>8} {'solve s':>8} {'true res':>9} {'speed-up':>8}")
             for r in results:

@@ -16,11 +16,11 @@ SMALL = ["--set", "numerics.dx=5e-4", "--set", "output.times=[]"]
 pytestmark = pytest.mark.skip_in_parallel  # each test launches its own mpirun
 
 
-def driver(name: str, *args: str, nproc: int = 2, check: bool = True) -> subprocess.CompletedProcess:
+def driver(name: str, *args: str, nproc: int = 2, check: bool = True, cwd=REPO) -> subprocess.CompletedProcess:
     cmd = [shutil.which("mpirun"), "-n", str(nproc), "--oversubscribe", sys.executable,
            str(REPO / "drivers" / name), *args]
     proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=180,
-                          stdin=subprocess.DEVNULL, cwd=REPO)
+                          stdin=subprocess.DEVNULL, cwd=cwd)
     assert proc.returncode == 0 or not check, proc.stderr[-2000:]
     return proc
 
@@ -125,6 +125,21 @@ open(f"{out}/ppe_near.json", "w").write(json.dumps({"near_radius": 1.15}))
 """
 
 
+def test_solver_study_writes_its_system_by_default(tmp_path):
+    # Without --save the advanced system still goes to disk (runs/<case stem>_ppe_<time>s).
+    sets = tmp_path / "sets.txt"
+    sets.write_text("-ksp_type cg -pc_type jacobi\n")
+    out = json.loads(driver("solver_study.py", str(COARSE), "--time", "3e-9", "--dt", "1e-9", "--json",
+                            "--options-file", str(sets), *SMALL, cwd=tmp_path).stdout)
+    saved = tmp_path / "runs" / "howell_ball_al_al_coarse_ppe_3e-09s"
+    assert out["saved_to"] == str(saved.relative_to(tmp_path))
+    assert all((saved / f).stat().st_size > 0 for f in ("ppe_A.bin", "ppe_b.bin", "ppe_near.json"))
+    again = json.loads(driver("solver_study.py", "--load", str(saved), "--json", "--options-file", str(sets),
+                              cwd=tmp_path).stdout)
+    assert again["saved_to"] is None  # --load writes nothing
+    assert again["results"][0]["iterations"] == out["results"][0]["iterations"]  # the same system
+
+
 def test_solver_study_goes_on_after_a_failing_set(tmp_path):
     # hypre keeps one process-wide error flag: unless the study clears it, the
     # set after a failed BoomerAMG set-up fails too, and so does PETSc's
@@ -198,6 +213,7 @@ def test_bench_compare_runs_both_commits_in_turn(tmp_path):
     ("bench_step.py", [str(COARSE), "--set", "numerics.dt=-1e-9"], "numerics.dt"),
     ("bench_step.py", [str(COARSE), "-ppe_ksp_type", "nosuch"], "-ppe_ksp_type nosuch"),
     ("solver_study.py", ["--load", "no/such/dir"], "no ppe_A.bin"),
+    ("solver_study.py", ["--load", "no/such/dir", "--options-file", "no/such/sets.txt"], "--options-file"),
 ])
 def test_drivers_refuse_bad_input_with_one_line(name, args, says):
     # As `sphpetsc run` does: one line on rank 0, exit status 2, no traceback.
