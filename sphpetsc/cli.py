@@ -50,29 +50,33 @@ def _fail(message: str, status: int, rank: int = 0, prog: str = "sphpetsc") -> N
 
 
 def run_driver(main: Callable[[], int | None]) -> int:
-    """A study driver's ``main`` with the exits of ``sphpetsc run``: bad input
-    (``CaseError``, raised on every rank) one line on rank 0 and status 2; a
-    run that cannot go on status 3, a ``LibraryError`` (maybe one rank's
-    alone) by aborting the communicator; any other exception aborts it too."""
-    from .mpiutil import abort, install_abort_hook
+    """A study driver's ``main`` with the exits of ``sphpetsc run``
+    (:func:`_stop`); any other exception aborts the communicator."""
+    from .mpiutil import install_abort_hook
 
     install_abort_hook()
-    prog = Path(sys.argv[0]).name
     try:
         return main() or 0
-    except CaseError as exc:
-        _fail(str(exc), 2, _world_rank(), prog)
-    except LibraryError as exc:
-        abort(f"{prog}: error: stopped: {exc}", 3)
-    except SimulationError as exc:
-        _fail(f"stopped: {exc}", 3, _world_rank(), prog)
-    return 1  # not reached: every branch above exits
+    except (CaseError, SimulationError) as exc:
+        _stop(exc, Path(sys.argv[0]).name)
+    return 1  # not reached: _stop exits
 
 
-def _world_rank() -> int:
+def _stop(exc: CaseError | SimulationError, prog: str = "sphpetsc", kept: str = "") -> None:
+    """Exit for bad input (``CaseError``, raised on every rank: one line on
+    rank 0, status 2) or a run that cannot go on (status 3; a
+    ``LibraryError``, maybe one rank's alone, from that rank by aborting the
+    communicator); ``kept`` ends the message (what the run leaves)."""
     from mpi4py import MPI
 
-    return MPI.COMM_WORLD.Get_rank()
+    from .mpiutil import abort
+
+    rank = MPI.COMM_WORLD.Get_rank()
+    if isinstance(exc, CaseError):
+        _fail(str(exc), 2, rank, prog)
+    if isinstance(exc, LibraryError):
+        abort(f"{prog}: error: run stopped: {exc}{kept}", 3)
+    _fail(f"run stopped: {exc}{kept}", 3, rank, prog)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -134,7 +138,7 @@ def _resolve_case(args: argparse.Namespace):
 
 
 def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> int:
-    from .mpiutil import abort, install_abort_hook, root_print
+    from .mpiutil import install_abort_hook, root_print
     from .petsc_setup import apply_defaults, init_petsc
 
     install_abort_hook()
@@ -174,12 +178,8 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
                    f"dt {case.numerics.dt:.3e} s{' (adaptive)' if case.numerics.adaptive_dt else ''}, "
                    f"t_end {case.numerics.t_end:.3e} s -> {outdir}", comm=comm)
         metrics = sim.run()
-    except CaseError as exc:
-        _fail(str(exc), 2, comm.rank)
-    except LibraryError as exc:  # maybe on this rank only: the others may wait inside the library
-        abort(f"sphpetsc: error: run stopped: {exc}; earlier snapshots in {outdir} are kept", 3)
-    except SimulationError as exc:
-        _fail(f"run stopped: {exc}; earlier snapshots in {outdir} are kept", 3, comm.rank)
+    except (CaseError, SimulationError) as exc:
+        _stop(exc, kept=f"; earlier snapshots in {outdir} are kept")
     keys = (*diagnostics.LENGTHS, "p_center_1us_GPa", "steps", "wall_s")
     root_print("metrics: " + ", ".join(f"{k} = {metrics.get(k)}" for k in keys), comm=comm)
     if metrics.get("not_measured"):
