@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from .errors import CaseError, LibraryError, SimulationError
+from .petsc_setup import is_flag
 
 # Files a run writes into its directory; a new run into the same directory removes them first.
 RUN_OUTPUTS = ("snap_*.h5", "snap_*.vtu", "particles.xdmf", "metrics.json", "probe.csv", "*.png", "*.tmp")
@@ -86,7 +87,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(var, "1")
     argv = list(sys.argv[1:] if argv is None else argv)
-    args, petsc_args = _parser().parse_known_args(argv)
+    ours, flags = split_petsc_flags(argv)
+    args, extra = _parser().parse_known_args(ours)
+    petsc_args = extra + flags  # a stray argument (in extra) first, to be reported
     if args.command == "run":
         return _run(args, petsc_args, argv)
     if petsc_args:
@@ -96,6 +99,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CaseError as exc:
         _fail(str(exc), 2)
     return 0
+
+
+def split_petsc_flags(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """(the rest, the PETSc flags) of a command line: a PETSc flag is a token
+    with one dash and a letter (``-ppe_ksp_type``; sphpetsc's own options have
+    two dashes, but for ``-h``), with the value that follows it unless that
+    is another flag or a case file (``*.toml``). Split off before argparse,
+    which would take a flag's value for the optional case file
+    (``run --restart CK -ppe_pc_reuse 10``)."""
+    rest, flags = [], []
+    tokens = list(argv)
+    k = 0
+    while k < len(tokens):
+        token = tokens[k]
+        if token.startswith("-") and token[1:2].isalpha() and token != "-h":
+            flags.append(token)
+            after = tokens[k + 1] if k + 1 < len(tokens) else None
+            if after is not None and not is_flag(after) and not after.endswith(".toml"):
+                flags.append(after)
+                k += 1
+        else:
+            rest.append(token)
+        k += 1
+    return rest, flags
 
 
 def _check_outdir(path: Path) -> None:

@@ -60,7 +60,7 @@ def option_pairs(argv: Sequence[str]) -> Iterable[tuple[str, str]]:
     i = 0
     while i < len(items):
         name = items[i].lstrip("-")
-        if i + 1 < len(items) and not _is_flag(items[i + 1]):
+        if i + 1 < len(items) and not is_flag(items[i + 1]):
             yield name, items[i + 1]
             i += 2
         else:
@@ -68,7 +68,9 @@ def option_pairs(argv: Sequence[str]) -> Iterable[tuple[str, str]]:
             i += 1
 
 
-def _is_flag(token: str) -> bool:
+def is_flag(token: str) -> bool:
+    """Whether a command-line token is a flag (``-name``), not a value (a
+    negative number such as ``-1e-3`` is a value)."""
     if not token.startswith("-"):
         return False
     try:

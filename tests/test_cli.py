@@ -146,10 +146,13 @@ def test_restart_errors_and_restart(tmp_path):
     proc = sphpetsc("run", str(steel), "--restart", str(ckpt[0]), "--set", "numerics.dx=5e-4")
     assert proc.returncode == 2 and "different case" in proc.stderr, proc.stderr
     assert sorted(p.name for p in out.iterdir()) == before
-    # The checkpoint's own case, with a later end time: continues the run.
+    # The checkpoint's own case, with a later end time and a PETSc flag with a
+    # value (not to be taken for the optional case file): continues the run.
     proc = sphpetsc("run", "--restart", str(ckpt[-1]), "--set", "numerics.t_end=3e-8",
-                    "--set", "output.times=[1e-8, 2e-8, 3e-8]")
+                    "--set", "output.times=[1e-8, 2e-8, 3e-8]", "-ppe_pc_reuse", "3")
     assert proc.returncode == 0, proc.stderr
+    assert "-ppe_pc_reuse 3" in proc.stdout  # PETSc's table of the options set
+    assert "Option left: name:-ppe_pc_reuse" not in proc.stdout + proc.stderr  # and it was used
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["steps"] == 30 and abs(metrics["t_end_s"] - 3e-8) < 1e-20
 
@@ -257,3 +260,16 @@ def test_solver_failing_inside_petsc_stops_the_run_with_status_3(tmp_path):
     assert lines and all("at step 1, t = " in l and "failed inside PETSc (PETSc error" in l for l in lines), proc.stderr
     assert "Traceback" not in proc.stderr
     assert (out / "snap_00000.h5").is_file() and (out / "particles.xdmf").is_file()
+
+
+def test_petsc_flags_are_split_from_the_command_line():
+    from sphpetsc.cli import split_petsc_flags
+
+    # A flag's value is its own, even where a case file could stand.
+    assert split_petsc_flags(["run", "--restart", "c.h5", "-ppe_pc_reuse", "10"]) == (
+        ["run", "--restart", "c.h5"], ["-ppe_pc_reuse", "10"])
+    # A case file after a bare flag is the case; negative numbers are values.
+    assert split_petsc_flags(["run", "-log_view", "case.toml", "--set", "numerics.dt=-1e-9",
+                              "-ppe_ksp_atol", "-1e-3", "-ppe_ksp_monitor"]) == (
+        ["run", "case.toml", "--set", "numerics.dt=-1e-9"], ["-log_view", "-ppe_ksp_atol", "-1e-3", "-ppe_ksp_monitor"])
+    assert split_petsc_flags(["run", "case.toml", "stray", "-h"]) == (["run", "case.toml", "stray", "-h"], [])
