@@ -64,24 +64,41 @@ def default_options() -> list[tuple[str, str]]:
 def near_radius() -> float:
     """``-ppe_pc_near_radius`` [h_ab] (0: the preconditioner is built on the
     operator itself); CaseError unless a number >= 0."""
-    name = PREFIX + "pc_near_radius"
-    fix = f"give a number >= 0 (0, the default, builds the preconditioner on the whole operator; try {NEAR_RADIUS})"
+    return _own_option("pc_near_radius", PETSc.Options().getReal, 0.0, lambda c: c >= 0.0,
+                       "a number >= 0 (0, the default, builds the preconditioner on the whole "
+                       f"operator; try {NEAR_RADIUS})")
+
+
+def pc_reuse() -> int:
+    """``-ppe_pc_reuse`` N: the preconditioner (AMG hierarchy) is rebuilt
+    every N solves only (the matrix changes little from step to step; 1 =
+    every solve); CaseError unless an integer >= 1."""
+    return _own_option("pc_reuse", PETSc.Options().getInt, 1, lambda n: n >= 1,
+                       "an integer >= 1 (solves per preconditioner set-up; 1 rebuilds it every solve)")
+
+
+def _own_option(name: str, get: Callable, default, valid: Callable[[float], bool], what: str):
+    """The value of sphpetsc's own PETSc option ``-ppe_<name>`` (read with
+    ``get``, ``default`` if unset); CaseError naming the option and ``what``
+    it takes unless it parses and is ``valid``."""
+    key = PREFIX + name
     try:
-        c = PETSc.Options().getReal(name, 0.0)
+        value = get(key, default)
     except PETSc.Error:
-        raise CaseError(f"-{name} {PETSc.Options().getString(name)!r} is not a number; {fix}") from None
-    if not c >= 0.0:
-        raise CaseError(f"-{name} {c!r}: {fix}")
-    return c
+        raise CaseError(f"-{key} {PETSc.Options().getString(key)}: give {what}") from None
+    if not valid(value):
+        raise CaseError(f"-{key} {value}: give {what}")
+    return value
 
 
 def check_options(comm) -> None:
-    """CaseError unless PETSc accepts the PPE solver's options: the
-    ``-ppe_pc_near_radius`` of :func:`near_radius`, and every ``-ppe_*`` flag
+    """CaseError unless PETSc accepts the PPE solver's options: sphpetsc's own
+    (:func:`near_radius`, :func:`pc_reuse`), and every ``-ppe_*`` flag
     a KSP reads (an unknown type, a value out of range), read by a throwaway
     KSP so that a bad flag stops a run before its output directory is
     touched. Collective (the same options, so the same verdict, on every rank)."""
     near_radius()
+    pc_reuse()
     ksp = PETSc.KSP().create(comm=comm)
     try:
         ksp.setOptionsPrefix(PREFIX)
@@ -217,9 +234,7 @@ class PressureSolver:
         self.x = PETSc.Vec().createMPI((n, n_global), comm=self.comm)
         self.b = self.x.duplicate()
         self.ksp.setFromOptions()  # always last: every -ppe_* flag applies
-        # -ppe_pc_reuse N: rebuild the preconditioner (AMG hierarchy) every N solves
-        # only (the matrix changes little from step to step); 1 = every solve.
-        self.pc_reuse = max(1, PETSc.Options().getInt(PREFIX + "pc_reuse", 1))
+        self.pc_reuse = pc_reuse()
         self.near_radius = near_radius()
         self.solves_since_setup = 0
 

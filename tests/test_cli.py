@@ -236,6 +236,8 @@ def test_bad_near_radius_exits_2_before_writing(where, tmp_path):
 @pytest.mark.parametrize("flag, says", [
     (["-ppe_ksp_type", "nosuch"], "Unable to find requested KSP type nosuch"),
     (["-ppe_pc_hypre_boomeramg_max_levels", "1"], "Number of levels 1 must be at least two"),
+    (["-ppe_pc_reuse", "0"], "give an integer >= 1"),  # sphpetsc's own option
+    (["-ppe_pc_reuse", "2.5"], "give an integer >= 1"),
 ])
 def test_solver_flag_petsc_refuses_exits_2_before_writing(flag, says, tmp_path):
     # PETSc's own checks of the -ppe_* flags run before the output directory
