@@ -1,16 +1,18 @@
 #!/usr/bin/env python3
-"""Two commits' steps timed in the same hour: the benchmark window of
-drivers/bench_step.py run in turn (A, B, A, B, ...) from a git worktree of
-each commit.
+"""Two commits' steps (or two sets of PETSc flags) timed in the same hour:
+the benchmark window of drivers/bench_step.py run in turn (A, B, A, B, ...)
+from a git worktree of each commit.
 
     python drivers/bench_compare.py 3ee9270 HEAD [--reps 4] [--ranks 2] [--out DIR] [-- bench_step arguments]
+    python drivers/bench_compare.py HEAD HEAD --flags-b "-ppe_pc_reuse 10"     # a solver option, same code
 
 This machine's speed drifts by tens of per cent from hour to hour
 (docs/BENCHMARKS.md), so a change is only seen against the code before it
 run alternately with it. The bench_step arguments default to the paper
 Al-Al window of docs/BENCHMARKS.md (100 steps of 0.25 ns past contact, 80
 timed); relative paths in them are read from this checkout, the same case
-file for both commits. Prints the per-phase medians of each commit (the
+file for both commits; ``--flags-a``/``--flags-b`` add PETSc flags to one
+side's runs only. Prints the per-phase medians of each commit (the
 table of drivers/bench_summary.py) and their differences; the JSON of
 every run is kept in --out (A_1.json, B_1.json, ...).
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import shutil
 import statistics
 import subprocess
@@ -75,7 +78,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reps", type=int, default=4, help="runs of each commit (default 4)")
     ap.add_argument("--ranks", type=int, default=2, help="MPI ranks per run (default 2)")
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "compare", help="directory for the runs' JSON")
+    ap.add_argument("--flags-a", default="", help="PETSc flags for A's runs only, e.g. \"-ppe_pc_reuse 10\"")
+    ap.add_argument("--flags-b", default="", help="PETSc flags for B's runs only")
     args = ap.parse_args(ours)
+    flags = {"A": shlex.split(args.flags_a), "B": shlex.split(args.flags_b)}
     for name in ("reps", "ranks"):
         if getattr(args, name) < 1:
             print(f"bench_compare: --{name} must be at least 1 (got {getattr(args, name)})", file=sys.stderr)
@@ -91,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
                 git("worktree", "add", "--detach", str(tree), revs[label])
             for k in range(1, args.reps + 1):
                 for label, tree in trees.items():
-                    result = bench(tree, args.ranks, theirs or WINDOW)
+                    result = bench(tree, args.ranks, [*(theirs or WINDOW), *flags[label]])
                     (args.out / f"{label}_{k}.json").write_text(json.dumps(result, indent=2))
                     runs[label].append(result)
                     print(f"run {k} of {args.reps}, {label} ({revs[label]}): "
@@ -100,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
             for tree in trees.values():
                 if tree.exists():
                     git("worktree", "remove", "--force", str(tree))
-    table = {f"A {revs['A']}": runs["A"], f"B {revs['B']}": runs["B"]}
+    table = {f"{x} {revs[x]} {' '.join(flags[x])}".strip(): runs[x] for x in "AB"}
     print("\n".join(phase_table(table)))
     for key, label in (("wall_s_per_step", "wall"), ("other_s_per_step", "everything but the PPE"),
                        ("ppe_s_per_step", "PPE setup + solve")):

@@ -209,6 +209,22 @@ def test_bench_compare_runs_both_commits_in_turn(tmp_path):
     assert bad.returncode == 2 and "'no-such-commit' is not a commit" in bad.stderr
 
 
+def test_bench_compare_flags_go_to_one_side_only(tmp_path):
+    # The same code with a solver flag on B only: B sets the AMG up on every
+    # solve, A (the default -ppe_pc_reuse 5) on fewer; the table names the flags.
+    if subprocess.run(["git", "rev-parse", "--verify", "HEAD"], cwd=REPO, capture_output=True).returncode:
+        pytest.skip("not a git checkout: no commits to compare")
+    cmd = [sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--reps", "1",
+           "--ranks", "1", "--out", str(tmp_path), "--flags-b", "-ppe_pc_reuse 1",
+           "--", str(COARSE), "--advance", "2", "--steps", "3", *SMALL]
+    proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    a, b = (json.loads((tmp_path / f"{k}_1.json").read_text()) for k in "AB")
+    assert b["ppe_setups_per_step"] == 1.0 and a["ppe_setups_per_step"] < 1.0
+    assert b["ppe_options"]["ppe_pc_reuse"] == "1" and a["ppe_options"]["ppe_pc_reuse"] == "5"
+    assert "-ppe_pc_reuse 1" in proc.stdout
+
+
 @pytest.mark.parametrize("name, args, says", [
     ("bench_step.py", [str(COARSE), "--set", "numerics.dt=-1e-9"], "numerics.dt"),
     ("bench_step.py", [str(COARSE), "-ppe_ksp_type", "nosuch"], "-ppe_ksp_type nosuch"),
