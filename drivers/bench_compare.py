@@ -69,6 +69,18 @@ def bench(tree: Path, ranks: int, args: list[str]) -> dict:
     return json.loads(proc.stdout)
 
 
+def _flags_joined(argv: list[str]) -> list[str]:
+    """``--flags-b -ppe_x`` as ``--flags-b=-ppe_x``: argparse takes a value
+    that starts with a dash (every PETSc flag) for an option of its own."""
+    out = []
+    for token in argv:
+        if out and out[-1] in ("--flags-a", "--flags-b"):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ours, theirs = (argv[: argv.index("--")], argv[argv.index("--") + 1:]) if "--" in argv else (argv, [])
@@ -80,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "compare", help="directory for the runs' JSON")
     ap.add_argument("--flags-a", default="", help="PETSc flags for A's runs only, e.g. \"-ppe_pc_reuse 10\"")
     ap.add_argument("--flags-b", default="", help="PETSc flags for B's runs only")
-    args = ap.parse_args(ours)
+    args = ap.parse_args(_flags_joined(ours))
     flags = {"A": shlex.split(args.flags_a), "B": shlex.split(args.flags_b)}
     for name in ("reps", "ranks"):
         if getattr(args, name) < 1:

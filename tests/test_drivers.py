@@ -216,12 +216,14 @@ def test_bench_compare_flags_go_to_one_side_only(tmp_path):
         pytest.skip("not a git checkout: no commits to compare")
     cmd = [sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--reps", "1",
            "--ranks", "1", "--out", str(tmp_path), "--flags-b", "-ppe_pc_reuse 1",
+           "--flags-a", "-ppe_ksp_initial_guess_nonzero",  # one bare flag: a value with a leading dash
            "--", str(COARSE), "--advance", "2", "--steps", "3", *SMALL]
     proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=300, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-2000:]
     a, b = (json.loads((tmp_path / f"{k}_1.json").read_text()) for k in "AB")
     assert b["ppe_setups_per_step"] == 1.0 and a["ppe_setups_per_step"] < 1.0
     assert b["ppe_options"]["ppe_pc_reuse"] == "1" and a["ppe_options"]["ppe_pc_reuse"] == "5"
+    assert "ppe_ksp_initial_guess_nonzero" in a["ppe_options"] and "ppe_ksp_initial_guess_nonzero" not in b["ppe_options"]
     assert "-ppe_pc_reuse 1" in proc.stdout
 
 
