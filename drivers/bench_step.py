@@ -4,7 +4,9 @@
     mpirun -n 2 python drivers/bench_step.py cases/howell_ball_al_al.toml --steps 50 [--json] [PETSc flags]
 
 The case is first advanced ``--advance`` steps past first contact (so the PPE
-is a real impact system, default 100), then ``--steps`` steps are timed.
+is a real impact system, default 100), then ``--steps`` steps are timed;
+``--restart CHECKPOINT`` starts from a checkpoint of a run instead (its own
+case, e.g. ``--advance 0`` at 6 us of the paper run).
 Phases are the PETSc.Log events of sphpetsc/profiling.py (``-log_view`` shows
 the same events) and the rest of the wall time, which no event covers, so the
 phases add up to the wall time per step and "everything else" is all of the
@@ -19,6 +21,7 @@ import json
 import resource
 import sys
 import time
+from pathlib import Path
 
 # Table rows: phase name -> the PETSc.Log events it sums.
 PHASES = {
@@ -70,9 +73,12 @@ def rank_max(comm, phases: dict[str, float]) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("case", nargs="?", default="cases/howell_ball_al_al.toml")
+    ap.add_argument("case", nargs="?", help="case file (default cases/howell_ball_al_al.toml, or with "
+                    "--restart the checkpoint's own case)")
     ap.add_argument("--steps", type=int, default=50, help="timed steps (default 50)")
     ap.add_argument("--advance", type=int, default=100, help="untimed steps first (default 100)")
+    ap.add_argument("--restart", type=Path, metavar="CHECKPOINT",
+                    help="start from a checkpoint of a run (its case; no case file needed), e.g. late in an impact")
     ap.add_argument("--dt", type=float, help="override numerics.dt")
     ap.add_argument("--set", action="append", default=[], help="case override section.key=value")
     ap.add_argument("--json", action="store_true", help="one JSON object instead of the table")
@@ -88,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
 
     comm = MPI.COMM_WORLD
     sets = list(args.set) + ([f"numerics.dt={args.dt!r}"] if args.dt else [])
-    sim = study_simulation(comm, args.case, sets, "bench_")
+    case_path = args.case or (None if args.restart else "cases/howell_ball_al_al.toml")
+    sim = study_simulation(comm, case_path, sets, "bench_", restart=args.restart)
     case, dt = sim.case, sim.case.numerics.dt
 
     def run(steps: int) -> None:
@@ -96,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
             sim.advance(dt)
 
     run(args.advance)
+    t_start = sim.t
     before, setups, cuts = event_times(), sim.scheme.ppe.setups, sim.scheme.support_cuts
     comm.Barrier()
     start = time.perf_counter()
@@ -118,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     ppe_s = phases["PPE setup"] + phases["PPE solve"]
     rss = comm.gather(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
     n = sim.manager.n_global
-    result = {"case": case.name, "phases": phases, "ppe_s_per_step": ppe_s,
+    result = {"case": case.name, "restart": str(args.restart) if args.restart else None, "t_start_s": t_start,
+              "phases": phases, "ppe_s_per_step": ppe_s,
               "other_s_per_step": sum(phases.values()) - ppe_s,
               "wall_s_per_step": wall / args.steps, "particle_steps_per_s": n * args.steps / wall,
               "peak_rss_mb_per_rank": rss, "n_particles": n, "ranks": comm.size,

@@ -118,3 +118,21 @@ def check_same_case(saved: dict, case: dict, path: Path) -> None:
         elif a != b:
             raise CaseError(f"--restart {path}: the checkpoint is of a different case ({section} differs); "
                             "restart with the case it was written by")
+
+
+def case_of_run(case_path: str | None, restart: Path | str | None, overrides: list[str]):
+    """The case of a run: the case file, or with ``restart`` the checkpoint's
+    own case (a case file given as well must be that case), with the
+    ``--set`` ``overrides``. CaseError on bad input."""
+    from .config import case_from_dict, load_case
+
+    if restart is None:
+        if case_path is None:
+            raise CaseError("run: give a case file (TOML), or --restart CHECKPOINT")
+        return load_case(case_path, overrides)
+    _, _, meta = checkpoint_info(restart)
+    if case_path is None:
+        return case_from_dict(meta["case"], source=str(restart), overrides=overrides)
+    case = load_case(case_path, overrides)
+    check_same_case(meta["case"], case.to_dict(), Path(restart))
+    return case

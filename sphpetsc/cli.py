@@ -146,24 +146,6 @@ def _prepare_outdir(path: Path, keep_outputs: bool = False) -> None:
             old.unlink()
 
 
-def _resolve_case(args: argparse.Namespace):
-    """The case of ``sphpetsc run``: the file, or the checkpoint's own case (with
-    --restart and no file), with the --set overrides. CaseError on bad input."""
-    from . import checkpoint
-    from .config import case_from_dict, load_case
-
-    if args.restart is None:
-        if args.case is None:
-            raise CaseError("run: give a case file (TOML), or --restart CHECKPOINT")
-        return load_case(args.case, args.set)
-    _, _, meta = checkpoint.checkpoint_info(args.restart)
-    if args.case is None:
-        return case_from_dict(meta["case"], source=str(args.restart), overrides=args.set)
-    case = load_case(args.case, args.set)
-    checkpoint.check_same_case(meta["case"], case.to_dict(), args.restart)
-    return case
-
-
 def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> int:
     from .mpiutil import install_abort_hook, root_print
     from .petsc_setup import apply_defaults, init_petsc
@@ -172,12 +154,14 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
     init_petsc(petsc_args)
     from mpi4py import MPI
 
+    from . import checkpoint
+
     comm = MPI.COMM_WORLD
     try:
         if petsc_args and not petsc_args[0].startswith("-"):
             raise CaseError(f"unexpected argument {petsc_args[0]!r}; PETSc flags start with '-', "
                             "case overrides use --set section.key=value")
-        case = _resolve_case(args)
+        case = checkpoint.case_of_run(args.case, args.restart, args.set)
         outdir = Path(args.out or (args.restart.parent if args.restart else case.output.directory))
         _check_outdir(outdir)
     except CaseError as exc:

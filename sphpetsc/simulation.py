@@ -44,23 +44,24 @@ PROBE_COLUMNS = ["step", "time_s", "p_center_Pa", "kinetic_J_per_m", "elastic_J_
                  "plastic_work_J_per_m", "max_speed_m_s"]
 
 
-def study_simulation(comm: MPI.Comm, case_path: str, overrides: list[str], prefix: str) -> "Simulation":
-    """A Simulation of a case file in a fresh temporary directory, with the PPE
-    option defaults applied (code < case [petsc] < command line) and checked
-    (``CaseError``): for drivers that time or freeze steps. Call after
-    ``petsc_setup.init_petsc``. Collective."""
+def study_simulation(comm: MPI.Comm, case_path: str | None, overrides: list[str], prefix: str,
+                     restart: Path | None = None) -> "Simulation":
+    """A Simulation of a case file, or continued from the checkpoint
+    ``restart`` (checkpoint.case_of_run), in a fresh temporary directory,
+    with the PPE option defaults applied (code < case [petsc] < command line)
+    and checked (``CaseError``): for drivers that time or freeze steps. Call
+    after ``petsc_setup.init_petsc``. Collective."""
     import tempfile
 
     from . import ppe
-    from .config import load_case
     from .petsc_setup import apply_defaults
 
-    case = load_case(case_path, overrides)
+    case = checkpoint.case_of_run(case_path, restart, overrides)
     apply_defaults(list(case.petsc))
     apply_defaults(ppe.default_options())
     ppe.check_options(comm)
     outdir = comm.bcast(tempfile.mkdtemp(prefix=prefix) if comm.rank == 0 else None)
-    return Simulation(comm, case, outdir)
+    return Simulation(comm, case, outdir, restart=restart)
 
 
 class Simulation:

@@ -56,6 +56,24 @@ def test_bench_step_json(tmp_path):
     assert "| PPE iterations per step |" in summary.stdout
 
 
+def test_bench_step_from_a_checkpoint(tmp_path):
+    # A window late in a run: bench_step continues a checkpoint (its own case,
+    # no case file) and times the steps after it.
+    run = tmp_path / "run"
+    made = subprocess.run([shutil.which("mpirun"), "-n", "2", "--oversubscribe", sys.executable, "-m", "sphpetsc",
+                           "run", str(COARSE), "--out", str(run), "--set", "numerics.dx=5e-4", "--set",
+                           "numerics.dt=1e-9", "--set", "numerics.t_end=6e-9", "--set", "output.every=0.0",
+                           "--set", "output.checkpoint_every=4"],
+                          env=mpi_env(), capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert made.returncode == 0, made.stderr[-2000:]
+    ckpt = run / "checkpoint_000000004.h5"
+    out = json.loads(driver("bench_step.py", "--restart", str(ckpt), "--advance", "0", "--steps", "2",
+                            "--json").stdout)
+    assert out["restart"] == str(ckpt) and out["t_start_s"] == pytest.approx(4e-9, rel=1e-12)
+    assert out["n_particles"] == json.loads((run / "metrics.json").read_text())["n_particles"]
+    assert out["steps"] == 2 and out["phases"]["PPE solve"] > 0
+
+
 def test_solver_study_json(tmp_path):
     sets = tmp_path / "sets.txt"
     sets.write_text("-ksp_type cg -pc_type hypre  # BoomerAMG on the matrix\n-ksp_type cg -pc_type jacobi\n"
