@@ -14,7 +14,7 @@ import os
 import shlex
 import sys
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, NoReturn, Sequence
 
 from .errors import CaseError, LibraryError, SimulationError
 from .petsc_setup import is_flag
@@ -44,7 +44,7 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _fail(message: str, status: int, rank: int = 0, prog: str = "sphpetsc") -> None:
+def _fail(message: str, status: int, rank: int = 0, prog: str = "sphpetsc") -> NoReturn:
     if rank == 0:
         print(f"{prog}: error: {message}", file=sys.stderr, flush=True)
     raise SystemExit(status)
@@ -60,10 +60,9 @@ def run_driver(main: Callable[[], int | None]) -> int:
         return main() or 0
     except (CaseError, SimulationError) as exc:
         _stop(exc, Path(sys.argv[0]).name)
-    return 1  # not reached: _stop exits
 
 
-def _stop(exc: CaseError | SimulationError, prog: str = "sphpetsc", kept: str = "") -> None:
+def _stop(exc: CaseError | SimulationError, prog: str = "sphpetsc", kept: str = "") -> NoReturn:
     """Exit for bad input (``CaseError``, raised on every rank: one line on
     rank 0, status 2) or a run that cannot go on (status 3; a
     ``LibraryError``, maybe one rank's alone, from that rank by aborting the
@@ -171,10 +170,8 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
 
     # Report misspelt or unused options (case [petsc] table and command line)
     # when PETSc finalises; -options_left 0 silences it.
-    apply_defaults(list(case.petsc))
-    apply_defaults(ppe.default_options())
     try:
-        ppe.check_options(comm)  # a bad solver flag stops the run before its directory is touched
+        ppe.apply_options(comm, case.petsc)  # a bad solver flag stops the run before its directory is touched
     except CaseError as exc:
         _fail(str(exc), 2, comm.rank)
     apply_defaults([("options_left", "true")])

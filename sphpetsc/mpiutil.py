@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 import traceback
 from types import TracebackType
-from typing import Any, Optional
+from typing import Any, NoReturn, Optional
 
 __all__ = ["abort", "install_abort_hook", "root_print"]
 
@@ -62,7 +62,7 @@ def _write_and_abort(text: str, status: int) -> None:
         comm.Abort(status)
 
 
-def abort(message: str, status: int) -> None:
+def abort(message: str, status: int) -> NoReturn:
     """End the job from one rank with a one-line ``message`` and ``status``
     (for an error the other ranks may not share: they may be waiting in a
     collective): ``MPI.COMM_WORLD.Abort(status)`` on several ranks, else

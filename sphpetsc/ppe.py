@@ -24,7 +24,7 @@ iterations, and a whole impact run was no faster (docs/BENCHMARKS.md).
 from __future__ import annotations
 
 import re
-from typing import Callable
+from typing import Callable, Iterable
 
 import numpy as np
 import scipy.sparse as sp
@@ -89,6 +89,17 @@ def _own_option(name: str, get: Callable, default, valid: Callable[[float], bool
     if not valid(value):
         raise CaseError(f"-{key} {value}: give {what}")
     return value
+
+
+def apply_options(comm, case_petsc: Iterable[tuple[str, str]]) -> None:
+    """Put the PPE solver's options in PETSc's database, the command line over
+    the case's ``[petsc]`` table over the code defaults, and check them
+    (:func:`check_options`: CaseError on a bad one). Collective."""
+    from .petsc_setup import apply_defaults
+
+    apply_defaults(list(case_petsc))
+    apply_defaults(default_options())
+    check_options(comm)
 
 
 def check_options(comm) -> None:

@@ -54,12 +54,9 @@ def study_simulation(comm: MPI.Comm, case_path: str | None, overrides: list[str]
     import tempfile
 
     from . import ppe
-    from .petsc_setup import apply_defaults
 
     case = checkpoint.case_of_run(case_path, restart, overrides)
-    apply_defaults(list(case.petsc))
-    apply_defaults(ppe.default_options())
-    ppe.check_options(comm)
+    ppe.apply_options(comm, case.petsc)
     outdir = comm.bcast(tempfile.mkdtemp(prefix=prefix) if comm.rank == 0 else None)
     return Simulation(comm, case, outdir, restart=restart)
 
