@@ -7,7 +7,10 @@
 
 Each dt is one `sphpetsc run` of the case (same code path) into OUT/dt_<dt>;
 the table compares d_cra, L_exten, L_proj (cm) and the centre pressure at
-1 us with the smallest dt's run, and marks the dt within --tolerance (cm).
+1 us with the smallest fixed dt's run, and marks the dt within --tolerance
+(cm). Runs whose step changes during the run (``numerics.dt_from``) are
+tabulated with their changes and compared too, but only fixed-dt runs
+count for the largest matching dt.
 """
 from __future__ import annotations
 
@@ -20,19 +23,22 @@ LENGTHS = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
 
 
 def table(runs: list[Path], tolerance: float) -> dict:
-    """Rows per run, sorted by dt, compared with the smallest dt's lengths."""
+    """Rows per run, sorted by dt (a fixed-dt run before one with the same
+    first dt that changes it), compared with the smallest fixed dt's lengths."""
     rows = []
     for run in runs:
         m = json.loads((run / "metrics.json").read_text())
-        rows.append({"run": str(run), "dt_s": m["case"]["numerics"]["dt"], "steps": m["steps"],
-                     "wall_s": m["wall_s"], "p_center_1us_GPa": m.get("p_center_1us_GPa"),
-                     **{k: m[k] for k in LENGTHS}})
-    rows.sort(key=lambda r: r["dt_s"])
+        num = m["case"]["numerics"]
+        rows.append({"run": str(run), "dt_s": num["dt"], "dt_from": num.get("dt_from", []),
+                     "steps": m["steps"], "wall_s": m["wall_s"],
+                     "p_center_1us_GPa": m.get("p_center_1us_GPa"), **{k: m[k] for k in LENGTHS}})
+    rows.sort(key=lambda r: (r["dt_s"], len(r["dt_from"])))
     ref = rows[0]
     for r in rows:
         r["max_diff_cm"] = max(abs(r[k] - ref[k]) for k in LENGTHS)
         r["matches_reference"] = r["max_diff_cm"] <= tolerance
-    largest = max((r["dt_s"] for r in rows if r["matches_reference"]), default=ref["dt_s"])
+    largest = max((r["dt_s"] for r in rows if r["matches_reference"] and not r["dt_from"]),
+                  default=ref["dt_s"])
     return {"reference_dt_s": ref["dt_s"], "tolerance_cm": tolerance, "rows": rows,
             "largest_matching_dt_s": largest}
 
@@ -40,12 +46,13 @@ def table(runs: list[Path], tolerance: float) -> dict:
 def print_table(result: dict) -> None:
     print(f"reference dt {result['reference_dt_s']:.3g} s, tolerance {result['tolerance_cm']} cm")
     print(f"{'dt (s)':>10} {'steps':>7} {'wall (s)':>9} {'d_cra':>7} {'L_exten':>8} {'L_proj':>7} "
-          f"{'p_c(1us) GPa':>13} {'max diff':>9}  same?")
+          f"{'p_c(1us) GPa':>13} {'max diff':>9}  same?  dt changes")
     for r in result["rows"]:
         p = r["p_center_1us_GPa"]
         print(f"{r['dt_s']:10.3g} {r['steps']:7d} {r['wall_s']:9.1f} {r['d_cra_cm']:7.3f} "
               f"{r['L_exten_cm']:8.3f} {r['L_proj_cm']:7.3f} {p if p is None else round(p, 2)!s:>13} "
-              f"{r['max_diff_cm']:9.3f}  {'yes' if r['matches_reference'] else 'no'}")
+              f"{r['max_diff_cm']:9.3f}  {'yes' if r['matches_reference'] else 'no ':5s}"
+              + ", ".join(f"{dtk:.3g} s from {tk:.3g} s" for tk, dtk in r["dt_from"]))
     print(f"largest dt matching the reference: {result['largest_matching_dt_s']:.3g} s")
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
+from .config import Case, case_from_dict, load_case
 from .errors import CaseError
 from .io import _fsync_path, _replace, _tmp, gather_fields, to_json
 from .parallel.decomposition import Boxes
@@ -120,12 +121,10 @@ def check_same_case(saved: dict, case: dict, path: Path) -> None:
                             "restart with the case it was written by")
 
 
-def case_of_run(case_path: str | None, restart: Path | str | None, overrides: list[str]):
+def case_of_run(case_path: str | None, restart: Path | str | None, overrides: list[str]) -> Case:
     """The case of a run: the case file, or with ``restart`` the checkpoint's
     own case (a case file given as well must be that case), with the
     ``--set`` ``overrides``. CaseError on bad input."""
-    from .config import case_from_dict, load_case
-
     if restart is None:
         if case_path is None:
             raise CaseError("run: give a case file (TOML), or --restart CHECKPOINT")

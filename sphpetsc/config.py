@@ -9,7 +9,7 @@ SI units throughout (m, s, kg, Pa).
 TOML layout::
 
     [case]            name                                   (default: file stem)
-    [numerics]        dim dx h_over_dx dt t_end adaptive_dt cfl dt_max
+    [numerics]        dim dx h_over_dx dt dt_from t_end adaptive_dt cfl dt_max
                       free_surface_threshold skin_over_dx szz_in_yield gravity
                       pressure_gradient projection_relaxation
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
@@ -56,7 +56,7 @@ SECTIONS: tuple[str, ...] = ("case", "numerics", "materials", "bodies", "domain"
 SHAPES: tuple[str, ...] = ("disk", "rectangle")
 
 CASE_KEYS = ("name",)
-NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "t_end", "adaptive_dt", "cfl", "dt_max",
+NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_dt", "cfl", "dt_max",
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
                  "pressure_gradient", "projection_relaxation")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity")
@@ -83,11 +83,14 @@ _REQUIRED = object()
 
 @dataclass(frozen=True, kw_only=True)
 class Numerics:
-    """Discretisation. dx (m), dt/t_end/dt_max (s), gravity (m/s^2)."""
+    """Discretisation. dx (m), dt/t_end/dt_max (s), gravity (m/s^2);
+    ``dt_from``: ((t_k, dt_k), ...) [s], the fixed step is dt_k from t_k on
+    (t_k ascending; before t_1 it is ``dt``)."""
 
     dx: float
     dt: float
     t_end: float
+    dt_from: tuple[tuple[float, float], ...] = ()
     dim: int = 2
     h_over_dx: float = 1.5
     adaptive_dt: bool = False
@@ -105,9 +108,14 @@ class Numerics:
         """Initial smoothing length h_over_dx * dx (m)."""
         return self.h_over_dx * self.dx
 
+    def dt_at(self, t: float) -> float:
+        """The fixed time step [s] at time ``t`` [s]: ``dt``, or the last
+        ``dt_from`` step whose start time is <= t."""
+        return next((dtk for tk, dtk in reversed(self.dt_from) if tk <= t), self.dt)
+
     def to_dict(self) -> dict[str, Any]:
-        return {k: (list(getattr(self, k)) if k == "gravity" else getattr(self, k))
-                for k in NUMERICS_KEYS}
+        lists = {"gravity": list(self.gravity), "dt_from": [list(c) for c in self.dt_from]}
+        return {k: lists.get(k, getattr(self, k)) for k in NUMERICS_KEYS}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -358,6 +366,9 @@ def _parse_numerics(raw: Any) -> Numerics:
         raise fail(f"{p}.t_end", f"must be >= numerics.dt (got t_end={t_end!r} < dt={dt!r}); "
                                  f"increase t_end or decrease dt")
     adaptive_dt = _bool(t, "adaptive_dt", p, "true to adapt dt to the CFL limit", False)
+    dt_from = _dt_changes(t, p, t_end)
+    if dt_from and adaptive_dt:
+        raise fail(f"{p}.dt_from", "a fixed-step schedule does not go with adaptive_dt = true; remove one")
     cfl = _float(t, "cfl", p, "the CFL number, e.g. 0.2", 0.2)
     if not 0 < cfl <= 1:
         raise fail(f"{p}.cfl", f"must be in (0, 1] (got {cfl!r}); 0.2 is a safe value")
@@ -383,10 +394,34 @@ def _parse_numerics(raw: Any) -> Numerics:
     if not 0 < relax <= 1:
         raise fail(f"{p}.projection_relaxation", f"must be in (0, 1] (got {relax!r}); "
                                                  f"0.5 is the default, 1 restores rho0 in every step as E20 is written")
-    return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, t_end=t_end,
+    return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, dt_from=dt_from, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
                     gravity=gravity, pressure_gradient=grad, projection_relaxation=relax)
+
+
+def _dt_changes(t: Mapping, p: str, t_end: float) -> tuple[tuple[float, float], ...]:
+    """``numerics.dt_from``: [[t_k, dt_k], ...], t_k ascending in (0, t_end), dt_k > 0."""
+    hint = "give [[time, dt], ...] in seconds, e.g. [[6e-6, 5e-10]] (dt = 0.5 ns from 6 us on)"
+    raw = _get(t, "dt_from", [], p, hint)
+    path = f"{p}.dt_from"
+    if not isinstance(raw, (list, tuple)):
+        raise fail(path, f"expected an array of [time, dt] pairs, got {describe(raw)}; {hint}")
+    changes = []
+    for k, pair in enumerate(raw):
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise fail(f"{path}[{k}]", f"expected a [time, dt] pair, got {describe(pair)}; {hint}")
+        tk, dtk = (as_float(v, f"{path}[{k}][{c}]") for c, v in enumerate(pair))
+        if not 0 < tk < t_end:
+            raise fail(f"{path}[{k}]", f"time {tk!r} is not in (0, numerics.t_end = {t_end!r}); "
+                                       "give a change within the run")
+        if changes and not tk > changes[-1][0]:
+            raise fail(f"{path}[{k}]", f"times must be strictly ascending (got {tk!r} after "
+                                       f"{changes[-1][0]!r}); sort the changes and drop duplicates")
+        if not dtk > 0:
+            raise fail(f"{path}[{k}]", f"dt must be > 0 (got {dtk!r}); {hint}")
+        changes.append((tk, dtk))
+    return tuple(changes)
 
 
 def _parse_bodies(raw: Any, materials: Mapping[str, Material], dx: float) -> tuple[Body, ...]:

@@ -30,12 +30,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
 from .errors import CaseError
 from .stress import j2_norm2
+
+if TYPE_CHECKING:
+    from mpi4py import MPI
 
 CM = 100.0  # m -> cm
 
@@ -351,7 +354,7 @@ def pressure_probe_gid(
     projectile_centre: Sequence[float],
     projectile_body_id: int,
     gid: np.ndarray | None = None,
-    comm=None,
+    comm: MPI.Comm | None = None,
 ) -> int:
     """Global id of the projectile particle nearest the projectile's initial centre.
 
@@ -381,7 +384,7 @@ def pressure_probe_gid(
     return best
 
 
-def totals(comm, m: np.ndarray, u: np.ndarray, rho: np.ndarray | None = None,
+def totals(comm: MPI.Comm | None, m: np.ndarray, u: np.ndarray, rho: np.ndarray | None = None,
            stress: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None) -> dict:
     """Mass (kg/m), momentum (2,) (kg/s per m) and kinetic energy (J/m) of owned particles.
 

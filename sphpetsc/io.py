@@ -44,9 +44,12 @@ import json
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Sequence
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from mpi4py import MPI
 
 FORMAT = "sphpetsc-snapshot-1"
 XDMF_NAME = "particles.xdmf"
@@ -167,6 +170,7 @@ class ProbeWriter:
             self._f.flush()
 
     def close(self) -> None:
+        """Flush the file to disk (rank 0)."""
         if self._f is not None:
             self._f.flush()
             os.fsync(self._f.fileno())
@@ -268,7 +272,7 @@ def _agree(comm, fields: dict[str, np.ndarray]) -> tuple[list[int], dict[str, tu
     return counts, spec
 
 
-def gather_fields(comm, fields: dict[str, np.ndarray], root: int = 0, sort: bool = True) -> dict[str, np.ndarray] | None:
+def gather_fields(comm: MPI.Comm, fields: dict[str, np.ndarray], root: int = 0, sort: bool = True) -> dict[str, np.ndarray] | None:
     """Gather owned-particle arrays to ``root``, sorted by ``gid``. Collective over comm.
 
     Every rank passes the same keys with the same trailing shapes (a rank may
@@ -420,6 +424,7 @@ class SnapshotWriter:
 
     @property
     def xdmf_path(self) -> Path:
+        """The run's XDMF index of the snapshots (what ParaView opens)."""
         return self.outdir / XDMF_NAME
 
     def write(self, step: int, time: float, fields: dict[str, np.ndarray]) -> Path:

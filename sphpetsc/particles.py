@@ -62,6 +62,7 @@ class Particles:
 
     @property
     def n_total(self) -> int:
+        """Owned particles + ghosts on this rank."""
         return len(self.arrays["gid"])
 
     @classmethod

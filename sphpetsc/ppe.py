@@ -24,7 +24,7 @@ iterations, and a whole impact run was no faster (docs/BENCHMARKS.md).
 from __future__ import annotations
 
 import re
-from typing import Callable, Iterable
+from typing import TYPE_CHECKING, Callable, Iterable
 
 import numpy as np
 import scipy.sparse as sp
@@ -34,6 +34,9 @@ from .errors import CaseError, LibraryError, SimulationError
 from .neighbours import PairList, row_major_order
 from .petsc_setup import error_message
 from .profiling import event
+
+if TYPE_CHECKING:
+    from mpi4py import MPI
 
 PREFIX = "ppe_"
 NEAR_RADIUS = 1.15  # a -ppe_pc_near_radius between the lattice's sqrt(2) dx and 2 dx shells [h_ab]
@@ -91,7 +94,7 @@ def _own_option(name: str, get: Callable, default, valid: Callable[[float], bool
     return value
 
 
-def apply_options(comm, case_petsc: Iterable[tuple[str, str]]) -> None:
+def apply_options(comm: MPI.Comm, case_petsc: Iterable[tuple[str, str]]) -> None:
     """Put the PPE solver's options in PETSc's database, the command line over
     the case's ``[petsc]`` table over the code defaults, and check them
     (:func:`check_options`: CaseError on a bad one). Collective."""
@@ -102,7 +105,7 @@ def apply_options(comm, case_petsc: Iterable[tuple[str, str]]) -> None:
     check_options(comm)
 
 
-def check_options(comm) -> None:
+def check_options(comm: MPI.Comm) -> None:
     """CaseError unless PETSc accepts the PPE solver's options: sphpetsc's own
     (:func:`near_radius`, :func:`pc_reuse`), and every ``-ppe_*`` flag
     a KSP reads (an unknown type, a value out of range), read by a throwaway

@@ -124,6 +124,7 @@ class Simulation:
         return out
 
     def snapshot(self) -> None:
+        """Write the owned particles' fields at the current time (XDMF + HDF5). Collective."""
         with event("SPH output"):
             self.writer.write(self.step_count, self.t, self.fields())
 
@@ -137,6 +138,7 @@ class Simulation:
                                            state, self.meta)
 
     def probe_pressure(self) -> float:
+        """The pressure [Pa] of the projectile-centre particle (0 without one). Collective."""
         p, n = self.particles, self.particles.n_owned
         hit = p.gid[:n] == self.probe_gid
         return self.comm.allreduce(float(p.P[:n][hit].sum()), op=MPI.SUM)
@@ -195,9 +197,11 @@ class Simulation:
 
     # -- stepping -------------------------------------------------------------
     def next_dt(self) -> float:
+        """The next time step [s]: the case's fixed dt at the current time
+        (``numerics.dt_from``), or the adaptive one (timestep.adaptive_dt). Collective."""
         num = self.case.numerics
         if not num.adaptive_dt:
-            return num.dt
+            return num.dt_at(self.t)
         p, n = self.particles, self.particles.n_owned
         mat = p.mat[:n]
         rho0 = np.array([m.rho0 for m in self.case.materials])
@@ -233,6 +237,7 @@ class Simulation:
         return info
 
     def output_times(self) -> list[float]:
+        """The snapshot times [s]: the case's list, or every ``output.every``, and always t_end."""
         out, num = self.case.output, self.case.numerics
         if out.times:
             times = list(out.times)
@@ -263,13 +268,16 @@ class Simulation:
         start = last_print = wallclock.perf_counter()
         t_start = self.t
         n_global = self.manager.n_global
+        changes = [tk for tk, _ in num.dt_from]
         for target in targets:
             while self.t < target:
                 dt = self.next_dt()
-                remaining = target - self.t
+                # Land on the output time, or on a change of the fixed step, exactly.
+                stop = min([target] + [tk for tk in changes if tk > self.t])
+                remaining = stop - self.t
                 hit = remaining <= dt * (1.0 + 1e-6)
                 dt = remaining if hit else dt
-                info = self.advance(dt, target if hit else None)
+                info = self.advance(dt, stop if hit else None)
                 with event("SPH checks"):
                     row = self.probe_row()
                 probe.write(*row)

@@ -370,6 +370,28 @@ def test_other_numerics_ranges():
     assert case_from_dict(with_("numerics.projection_relaxation", 1)).numerics.projection_relaxation == 1.0
 
 
+def test_fixed_step_changes():
+    changes = [[4e-7, 2e-9], [8e-7, 5e-9]]
+    num = case_from_dict(with_("numerics.dt_from", changes)).numerics
+    assert num.dt_from == ((4e-7, 2e-9), (8e-7, 5e-9))
+    assert [num.dt_at(t) for t in (0.0, 3.9e-7, 4e-7, 7.9e-7, 8e-7, 9.9e-7)] == [1e-9, 1e-9, 2e-9, 2e-9, 5e-9, 5e-9]
+    assert case_from_dict(minimal()).numerics.dt_at(5e-7) == 1e-9  # no changes: dt throughout
+    assert case_from_dict({**minimal(), "numerics": num.to_dict()}).numerics == num  # the round trip of a checkpoint
+    assert bad(with_("numerics.dt_from", 1e-7)).startswith("numerics.dt_from: expected an array of [time, dt] pairs")
+    assert bad(with_("numerics.dt_from", [1e-7, 2e-9])).startswith("numerics.dt_from[0]: expected a [time, dt] pair")
+    assert bad(with_("numerics.dt_from", [[1e-7, 2e-9, 3e-9]])).startswith("numerics.dt_from[0]: expected a [time, dt] pair")
+    assert bad(with_("numerics.dt_from", [[1e-7, "fast"]])).startswith("numerics.dt_from[0][1]: expected a number")
+    assert bad(with_("numerics.dt_from", [[1e-6, 2e-9]])).startswith("numerics.dt_from[0]: time 1e-06 is not in (0,")
+    assert bad(with_("numerics.dt_from", [[0.0, 2e-9]])).startswith("numerics.dt_from[0]: time 0.0 is not in (0,")
+    msg = bad(with_("numerics.dt_from", [[5e-7, 2e-9], [5e-7, 3e-9]]))
+    assert msg.startswith("numerics.dt_from[1]: times must be strictly ascending")
+    assert bad(with_("numerics.dt_from", [[5e-7, -2e-9]])).startswith("numerics.dt_from[0]: dt must be > 0")
+    d = with_("numerics.dt_from", [[5e-7, 2e-9]], with_("numerics.adaptive_dt", True))
+    assert bad(d).startswith("numerics.dt_from: a fixed-step schedule does not go with adaptive_dt = true")
+    case = case_from_dict(minimal(), overrides=["numerics.dt_from=[[5e-7, 2e-9]]"])
+    assert case.numerics.dt_from == ((5e-7, 2e-9),)
+
+
 def test_snapshot_times():
     assert "strictly ascending" in bad(with_("output.times", [2e-7, 1e-7]))
     assert "strictly ascending" in bad(with_("output.times", [2e-7, 2e-7]))

@@ -6,6 +6,7 @@ import json
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -194,6 +195,30 @@ def test_relaxation_study_continues_one_state():
     # Both continue from the same state: the same starting energy.
     starts = {l.split("E/E0 ")[1].split(" ")[0] for l in lines}
     assert len(starts) == 1
+
+
+def test_dt_study_table_compares_with_the_smallest_fixed_dt(tmp_path):
+    """The table of finished runs (synthetic metrics.json files): the smallest
+    fixed dt is the reference, a run that changes its step is compared but
+    never counts as the largest matching dt."""
+    runs = {"fine": (1e-10, [], 1.94), "mid": (2.5e-10, [], 1.98), "coarse": (5e-10, [], 1.69),
+            "changed": (1e-9, [[6e-6, 2e-9]], 1.95)}
+    for name, (dt, changes, d_cra) in runs.items():
+        (tmp_path / name).mkdir()
+        metrics = {"case": {"numerics": {"dt": dt, "dt_from": changes}}, "steps": 1, "wall_s": 1.0,
+                   "p_center_1us_GPa": 1.0, "d_cra_cm": d_cra, "L_exten_cm": 0.7, "L_proj_cm": 2.0}
+        (tmp_path / name / "metrics.json").write_text(json.dumps(metrics))
+    proc = subprocess.run([sys.executable, str(REPO / "drivers" / "dt_study.py"), "--json", "--table",
+                           *(str(tmp_path / n) for n in runs)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["reference_dt_s"] == 1e-10
+    same = {Path(r["run"]).name: r["matches_reference"] for r in result["rows"]}
+    assert same == {"fine": True, "mid": True, "coarse": False, "changed": True}
+    assert result["largest_matching_dt_s"] == 2.5e-10  # the changed run matches at 1 ns, but is no fixed dt
+    text = subprocess.run([sys.executable, str(REPO / "drivers" / "dt_study.py"), "--table",
+                           *(str(tmp_path / n) for n in runs)], capture_output=True, text=True, timeout=60).stdout
+    assert "2e-09 s from 6e-06 s" in text and "largest dt matching the reference: 2.5e-10 s" in text
 
 
 def test_bench_operators_prints_every_operator():

@@ -23,9 +23,9 @@ def _ppe_defaults():
         yield
 
 
-def impact_case(outdir):
+def impact_case(outdir, **numerics):
     return case_from_dict({
-        "numerics": {"dx": 5e-4, "dt": 1e-9, "t_end": STEPS * 1e-9},
+        "numerics": {"dx": 5e-4, "dt": 1e-9, "t_end": STEPS * 1e-9, **numerics},
         "bodies": [
             {"name": "plate", "shape": "rectangle", "material": "aluminium",
              "lower": [-0.01, -0.002], "upper": [0.01, 0.0]},
@@ -40,10 +40,20 @@ def final(outdir):
     return read_snapshot(list_snapshots(outdir)[-1])[1]
 
 
-def run(comm, outdir, restart=None):
-    sim = Simulation(comm, impact_case(outdir), outdir, restart=restart)
+def run(comm, outdir, restart=None, **numerics):
+    sim = Simulation(comm, impact_case(outdir, **numerics), outdir, restart=restart)
     sim.run()
     return sim
+
+
+def interrupted_copy(comm, full, part, checkpoint, snapshots):
+    """``part``: the directory of run ``full`` as it was when it wrote
+    ``checkpoint`` (its first ``snapshots`` snapshots and its probe file)."""
+    if comm.rank == 0:
+        part.mkdir()
+        for p in list_snapshots(full)[:snapshots] + [checkpoint, full / "probe.csv"]:
+            shutil.copy(p, part / p.name)
+    comm.Barrier()
 
 
 def test_restart_same_ranks_is_bitwise(comm, mpi_tmp_path):
@@ -54,12 +64,7 @@ def test_restart_same_ranks_is_bitwise(comm, mpi_tmp_path):
     run(comm, full)
     ckpt = sorted(full.glob("checkpoint_*.h5"))
     assert [p.name for p in ckpt] == [f"checkpoint_{STEPS // 2:09d}.h5", f"checkpoint_{STEPS:09d}.h5"]
-    # The interrupted run: its directory as it was at the first checkpoint.
-    if comm.rank == 0:
-        part.mkdir()
-        for p in list_snapshots(full)[:2] + [ckpt[0], full / "probe.csv"]:
-            shutil.copy(p, part / p.name)
-    comm.Barrier()
+    interrupted_copy(comm, full, part, ckpt[0], 2)  # as it was at the first checkpoint
     run(comm, part, restart=part / ckpt[0].name)
     a, b = final(full), final(part)
     for name in FIELDS:
@@ -116,5 +121,29 @@ def test_same_case_same_ranks_is_bitwise_run_to_run(comm, mpi_tmp_path):
     run(comm, one)
     run(comm, two)
     a, b = final(one), final(two)
+    for name in FIELDS:
+        assert np.array_equal(a[name], b[name]), name
+
+
+def test_fixed_step_changes_land_exactly_and_hold_across_a_restart(comm, mpi_tmp_path):
+    """numerics.dt_from: 1 ns steps to 25 ns, then 2 ns ones, the last one
+    shortened to land on t_end; a restart from the checkpoint at 20 ns (before
+    the change) takes the same steps to the same fields, bitwise."""
+    full, part = mpi_tmp_path / "full", mpi_tmp_path / "part"
+    if comm.rank == 0:
+        full.mkdir()
+    comm.Barrier()
+    change = {"dt_from": [[25e-9, 2e-9]]}
+    sim = run(comm, full, **change)
+    time = read_csv(full / "probe.csv")["time_s"]
+    assert time[25] == 25e-9 and time[-1] == STEPS * 1e-9  # landed exactly on the change and on t_end
+    expected = [1e-9] * 25 + [2e-9] * 7 + [1e-9]
+    assert np.allclose(np.diff(time), expected, rtol=1e-9, atol=0.0)
+    assert sim.step_count == len(expected)
+    checkpoint = full / f"checkpoint_{STEPS // 2:09d}.h5"
+    interrupted_copy(comm, full, part, checkpoint, 2)
+    run(comm, part, restart=part / checkpoint.name, **change)
+    assert np.array_equal(read_csv(part / "probe.csv")["time_s"], time)
+    a, b = final(full), final(part)
     for name in FIELDS:
         assert np.array_equal(a[name], b[name]), name
