@@ -113,6 +113,12 @@ class Numerics:
         ``dt_from`` step whose start time is <= t."""
         return next((dtk for tk, dtk in reversed(self.dt_from) if tk <= t), self.dt)
 
+    def steps_between(self, t0: float, t1: float) -> float:
+        """How many fixed steps (a fraction included) take the run from ``t0``
+        to ``t1`` [s] at the scheduled dt (:meth:`dt_at`)."""
+        edges = [t0] + [tk for tk, _ in self.dt_from if t0 < tk < t1] + [t1]
+        return sum((b - a) / self.dt_at(a) for a, b in zip(edges, edges[1:]))
+
     def to_dict(self) -> dict[str, Any]:
         lists = {"gravity": list(self.gravity), "dt_from": [list(c) for c in self.dt_from]}
         return {k: lists.get(k, getattr(self, k)) for k in NUMERICS_KEYS}

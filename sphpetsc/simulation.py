@@ -287,8 +287,9 @@ class Simulation:
                 now = wallclock.perf_counter()
                 if root and (now - last_print > case.output.progress_every or hit and self.t >= num.t_end):
                     last_print = now
-                    frac = (self.t - t_start) / (num.t_end - t_start)
-                    eta = (now - start) * (1 - frac) / max(frac, 1e-300)
+                    # The wall time per step so far times the steps left (at the scheduled dt).
+                    done = num.steps_between(t_start, self.t)
+                    eta = (now - start) * num.steps_between(self.t, num.t_end) / max(done, 1e-300)
                     ratio = self.over_start(sum(row[3:6]))
                     print(f"step {self.step_count:7d}  t {self.t:.4e} s  dt {dt:.3e} s  "
                           f"PPE its {info.ppe_iterations:3d}  free surface {info.n_free_surface:6d}  "

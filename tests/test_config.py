@@ -376,6 +376,10 @@ def test_fixed_step_changes():
     assert num.dt_from == ((4e-7, 2e-9), (8e-7, 5e-9))
     assert [num.dt_at(t) for t in (0.0, 3.9e-7, 4e-7, 7.9e-7, 8e-7, 9.9e-7)] == [1e-9, 1e-9, 2e-9, 2e-9, 5e-9, 5e-9]
     assert case_from_dict(minimal()).numerics.dt_at(5e-7) == 1e-9  # no changes: dt throughout
+    # Steps (for the ETA): 400 of 1 ns, 200 of 2 ns, 40 of 5 ns; from inside a piece on.
+    assert num.steps_between(0.0, 1e-6) == pytest.approx(640.0, rel=1e-12)
+    assert num.steps_between(5e-7, 9e-7) == pytest.approx(150.0 + 20.0, rel=1e-12)
+    assert num.steps_between(9e-7, 9e-7) == 0.0
     assert case_from_dict({**minimal(), "numerics": num.to_dict()}).numerics == num  # the round trip of a checkpoint
     assert bad(with_("numerics.dt_from", 1e-7)).startswith("numerics.dt_from: expected an array of [time, dt] pairs")
     assert bad(with_("numerics.dt_from", [1e-7, 2e-9])).startswith("numerics.dt_from[0]: expected a [time, dt] pair")

@@ -127,12 +127,15 @@ def test_same_case_same_ranks_is_bitwise_run_to_run(comm, mpi_tmp_path):
 
 def test_fixed_step_changes_land_exactly_and_hold_across_a_restart(comm, mpi_tmp_path):
     """numerics.dt_from: 1 ns steps to 25 ns, then 2 ns ones, the last one
-    shortened to land on t_end; a restart from the checkpoint at 20 ns (before
-    the change) takes the same steps to the same fields, bitwise."""
-    full, part = mpi_tmp_path / "full", mpi_tmp_path / "part"
+    shortened to land on t_end; bitwise the fixed-dt run before the change
+    (the snapshot at 20 ns); a restart from the checkpoint at 20 ns takes
+    the same steps to the same fields, bitwise."""
+    full, part, fixed = mpi_tmp_path / "full", mpi_tmp_path / "part", mpi_tmp_path / "fixed"
     if comm.rank == 0:
         full.mkdir()
+        fixed.mkdir()
     comm.Barrier()
+    run(comm, fixed)
     change = {"dt_from": [[25e-9, 2e-9]]}
     sim = run(comm, full, **change)
     time = read_csv(full / "probe.csv")["time_s"]
@@ -140,6 +143,10 @@ def test_fixed_step_changes_land_exactly_and_hold_across_a_restart(comm, mpi_tmp
     expected = [1e-9] * 25 + [2e-9] * 7 + [1e-9]
     assert np.allclose(np.diff(time), expected, rtol=1e-9, atol=0.0)
     assert sim.step_count == len(expected)
+    before = [read_snapshot(list_snapshots(d)[1]) for d in (full, fixed)]  # both at 20 ns
+    assert before[0][0] == before[1][0] == 20e-9
+    for name in FIELDS:
+        assert np.array_equal(before[0][1][name], before[1][1][name]), name
     checkpoint = full / f"checkpoint_{STEPS // 2:09d}.h5"
     interrupted_copy(comm, full, part, checkpoint, 2)
     run(comm, part, restart=part / checkpoint.name, **change)
