@@ -170,7 +170,7 @@ class ProbeWriter:
             self._f.flush()
 
     def close(self) -> None:
-        """Flush the file to disk (rank 0)."""
+        """Flush the file to disk and close it (rank 0)."""
         if self._f is not None:
             self._f.flush()
             os.fsync(self._f.fileno())
