@@ -113,6 +113,10 @@ class Numerics:
         ``dt_from`` step whose start time is <= t."""
         return next((dtk for tk, dtk in reversed(self.dt_from) if tk <= t), self.dt)
 
+    def next_change(self, t: float) -> float:
+        """The first ``dt_from`` time after ``t`` [s] (inf if none): the run lands on it."""
+        return next((tk for tk, _ in self.dt_from if tk > t), math.inf)
+
     def steps_between(self, t0: float, t1: float) -> float:
         """How many fixed steps (a fraction included) take the run from ``t0``
         to ``t1`` [s] at the scheduled dt (:meth:`dt_at`)."""

@@ -32,7 +32,7 @@ from petsc4py import PETSc
 
 from .errors import CaseError, LibraryError, SimulationError
 from .neighbours import PairList, row_major_order
-from .petsc_setup import error_message
+from .petsc_setup import apply_defaults, error_message
 from .profiling import event
 
 if TYPE_CHECKING:
@@ -98,8 +98,6 @@ def apply_options(comm: MPI.Comm, case_petsc: Iterable[tuple[str, str]]) -> None
     """Put the PPE solver's options in PETSc's database, the command line over
     the case's ``[petsc]`` table over the code defaults, and check them
     (:func:`check_options`: CaseError on a bad one). Collective."""
-    from .petsc_setup import apply_defaults
-
     apply_defaults(list(case_petsc))
     apply_defaults(default_options())
     check_options(comm)

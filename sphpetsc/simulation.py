@@ -268,12 +268,11 @@ class Simulation:
         start = last_print = wallclock.perf_counter()
         t_start = self.t
         n_global = self.manager.n_global
-        changes = [tk for tk, _ in num.dt_from]
         for target in targets:
             while self.t < target:
                 dt = self.next_dt()
                 # Land on the output time, or on a change of the fixed step, exactly.
-                stop = min([target] + [tk for tk in changes if tk > self.t])
+                stop = min(target, num.next_change(self.t))
                 remaining = stop - self.t
                 hit = remaining <= dt * (1.0 + 1e-6)
                 dt = remaining if hit else dt
