@@ -24,9 +24,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from mpi4py import MPI
 
 from . import operators as op
 from . import stress
+from .errors import SimulationError
 from .neighbours import SupportCut
 from .parallel.manager import ParticleManager
 from .particles import Particles, largest_norm
@@ -62,6 +64,18 @@ class StepInfo:
 # neighbours (sqrt(10) dx, 0.16 dx beyond the support) out of the cut, which
 # 1/4 lets in (docs/BENCHMARKS.md).
 CUT_RESERVE = 1.0 / 5.0
+
+# Each end of a pair moves by dt |u~~| on the way to x~ (E19); the bound of
+# that move takes 1.1 times the fastest |u~| (E16), allowing for E17's change.
+REACH_OVER_SPEED_DT = 2.2
+
+
+def step_reach(u1: np.ndarray, dt: float) -> float:
+    """How much closer [m] two of these particles can come on the way to x~
+    in a step of ``dt`` [s] from the velocities ``u1`` = u~ [m/s] (E16, E19),
+    with the allowance for E17 (checked in the step)."""
+    return REACH_OVER_SPEED_DT * dt * largest_norm(u1)
+
 
 # A surface particle compressed by more than this (relative) is projected, not
 # held at P = 0; the margin keeps round-off from flipping surfaces at rest.
@@ -116,6 +130,11 @@ class ProjectionScheme:
         self.ppe.set_structure(m.pairs, m.petsc_index, m.n_global,
                                rows_kept=m.rows_kept and not fresh_solver)
 
+    def reach(self, p: Particles, dt: float) -> float:
+        """:func:`step_reach` of the step of ``dt`` [s] from ``p`` (this rank's
+        particles, ghosts included): the pair list must hold at x~ too."""
+        return step_reach(p.u + np.asarray(self.params.gravity) * dt, dt)
+
     def step(self, p: Particles, dt: float) -> StepInfo:
         """Advance ``p`` in place from t - dt to t. Collective."""
         mgr, n, prm = self.manager, p.n_owned, self.params
@@ -131,9 +150,8 @@ class ProjectionScheme:
         # Step 2: velocity gradient, Hooke + Jaumann (E4), radial return (E5-E6).
         with event("SPH pair geometry"):
             # The pairs within the kernel support, with a margin for the move to
-            # x~ (each end moves by dt |u~~|; 1.1 times the fastest |u~| allows for
-            # E17, and a larger reach is checked below).
-            margin = 2.2 * dt * largest_norm(u1)
+            # x~ (a larger reach is checked below).
+            margin = step_reach(u1, dt)
             g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut)
         with event("SPH velocity gradient"):
             grad_u = op.velocity_gradient(g0, u1, vol)
@@ -153,6 +171,7 @@ class ProjectionScheme:
         # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection.
         with event("SPH pair geometry"):
             reach = 2.0 * dt * largest_norm(u2)  # the largest change of a pair distance
+            short = not mgr.holds(reach)  # the pair list may miss pairs at x~ (stops the run below)
             if reach > margin:  # the margin was too small: take a wider one
                 g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach, self.cut)
             du2 = g0.differences(u2)
@@ -189,5 +208,10 @@ class ProjectionScheme:
         # E23 and E13 on owned particles and ghosts alike (bitwise-equal copies).
         x += 0.5 * dt * (u + u_old)  # E23
         h[:] = p.h0 * (p.rho0 / rho) ** (1.0 / prm.dim)  # E13
-        n_free = self.comm.allreduce(int(np.count_nonzero(dirichlet[:n])))
-        return StepInfo(self.ppe.iterations, n_free, float(np.max(np.abs(rate), initial=0.0)))
+        counts = np.array([np.count_nonzero(dirichlet[:n]), short], dtype=np.int64)
+        self.comm.Allreduce(MPI.IN_PLACE, counts, op=MPI.SUM)
+        if counts[1]:
+            raise SimulationError("the step brought particles closer than the pair list allows (its skin "
+                                  "plus the reach of a step): decrease numerics.dt or increase "
+                                  "numerics.skin_over_dx")
+        return StepInfo(self.ppe.iterations, int(counts[0]), float(np.max(np.abs(rate), initial=0.0)))

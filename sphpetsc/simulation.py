@@ -79,6 +79,7 @@ class Simulation:
             fields, boxes, ranks, state, _ = checkpoint.read_checkpoint(restart)
             if ranks == comm.size:  # the same layout as when it was written: bitwise restart
                 self.manager.boxes = boxes
+            self.manager.room = state.get("pair_room", 0.0)  # the written list's search radius
             self.particles = self.manager.rebuild(checkpoint.share(comm, fields), rebalance=False)
         params = StepParams(gravity=tuple(num.gravity),
                             free_surface_threshold=num.free_surface_threshold,
@@ -133,7 +134,7 @@ class Simulation:
         PPE solver (as a restart starts), then checkpoint."""
         self.relayout(self.particles, fresh_solver=True)
         state = {"t": self.t, "step": self.step_count, "last_rate": self.last_rate,
-                 "probe_gid": self.probe_gid, "energy0": self.energy0}
+                 "probe_gid": self.probe_gid, "energy0": self.energy0, "pair_room": self.manager.room}
         return checkpoint.write_checkpoint(self.comm, self.outdir, self.particles, self.manager.boxes,
                                            state, self.meta)
 
@@ -209,21 +210,24 @@ class Simulation:
         return adaptive_dt(self.comm, p.h[:n], p.u[:n], c_shear, self.y0[mat], self.last_rate,
                            num.cfl, num.dt_max or num.dt * 1e3)
 
-    def relayout(self, particles: Particles, fresh_solver: bool = False) -> None:
+    def relayout(self, particles: Particles, fresh_solver: bool = False,
+                 reach: float | None = None) -> None:
         """Make ``particles`` (owned first; ghosts are rebuilt) the run's state:
         decomposition, ghosts, pair list and PPE pattern (``fresh_solver``: a
         new PPE preconditioner even if the owned particles did not move
-        between ranks). Collective."""
-        self.particles = self.manager.rebuild(particles)
+        between ranks; ``reach`` [m]: this rank's reach of the coming step,
+        :meth:`ProjectionScheme.reach`, None keeps the pair list's room). Collective."""
+        self.particles = self.manager.rebuild(particles, reach=reach)
         self.scheme.structure_changed(fresh_solver)
 
     def advance(self, dt: float, t_new: float | None = None) -> StepInfo:
         """One step of ``dt`` [s] (rebuilding the layout first if needed), then the
         health check; ``t_new`` sets the new time exactly (an output time). Collective."""
         with event("SPH checks"):
-            rebuild = self.manager.needs_rebuild(self.particles)
+            reach = self.scheme.reach(self.particles, dt)
+            rebuild = self.manager.needs_rebuild(self.particles, reach)
         if rebuild:
-            self.relayout(self.particles)
+            self.relayout(self.particles, reach=reach)
         try:
             info = self.scheme.step(self.particles, dt)
         except SimulationError as exc:  # a failed PPE solve: say where

@@ -19,8 +19,12 @@ from .migration import migrate
 class ParticleManager:
     """Decomposition + halo + Verlet pair list with skin ``skin`` [m]. Collective.
 
-    A pair list built with search radius 2 h_max + skin stays complete while
-    2 * (largest displacement) + 2 * (growth of h_max) <= skin.
+    A pair list built with search radius 2 h_max + skin + room holds every
+    pair within the kernel support while 2 * (largest displacement) + 2 *
+    (growth of h_max) <= skin + room; ``room`` [m] is the reach of a step
+    (how much closer two particles come on the way to the step's provisional
+    positions, ``projection.step_reach``) when the list was built, so that the
+    list also holds at those positions however long the step.
     """
 
     def __init__(self, comm: MPI.Comm, skin: float, imbalance: float = 1.1) -> None:
@@ -31,13 +35,20 @@ class ParticleManager:
         self.boxes: Boxes | None = None
         self.pairs: PairList | None = None
         self.rows_kept = False  # the last rebuild left every rank's owned particles as they were
+        self.room = 0.0  # [m] the search radius beyond 2 h_max + skin (a step's reach)
+        self.excursion = 0.0  # [m] the largest excursion since the last rebuild, at the last check
         self.rebuilds = 0
         self.rebalances = 0
 
-    def rebuild(self, particles: Particles, rebalance: bool = True) -> Particles:
+    def rebuild(self, particles: Particles, rebalance: bool = True,
+                reach: float | None = None) -> Particles:
         """Rebalance (if allowed and needed), migrate, rebuild ghosts and pairs;
-        returns the new set."""
+        returns the new set. ``reach`` [m]: this rank's bound on how much
+        closer two particles come in the coming step (the list's ``room`` is
+        its largest over the ranks; None keeps the last room)."""
         comm = self.comm
+        if reach is not None:
+            self.room = comm.allreduce(float(reach), op=MPI.MAX)
         x = particles.arrays["x"][: particles.n_owned]
         counts = comm.allgather(particles.n_owned)
         if self.boxes is None or rebalance and max(counts) > self.imbalance * np.mean(counts):
@@ -51,7 +62,7 @@ class ParticleManager:
             same = np.array_equal(before, owned.arrays["gid"][: owned.n_owned])
             self.rows_kept = bool(comm.allreduce(int(same), op=MPI.MIN))
             self.h_max = comm.allreduce(float(owned.arrays["h"].max(initial=0.0)), op=MPI.MAX)
-            radius = 2.0 * self.h_max + self.skin
+            radius = 2.0 * self.h_max + self.skin + self.room
             full = self.halo.build(owned, self.boxes, radius)
         with event("SPH pair search"):
             self.pairs = PairList(full.arrays["x"], full.n_owned, radius)
@@ -59,14 +70,27 @@ class ParticleManager:
         self.n_global = comm.allreduce(full.n_owned, op=MPI.SUM)
         self.petsc_index = np.concatenate([self.halo.rstart + np.arange(full.n_owned),
                                            self.halo.ghost_global]).astype(np.int64)
+        self.excursion = 0.0
         self.rebuilds += 1
         return full
 
-    def needs_rebuild(self, particles: Particles) -> bool:
-        """True on every rank when some particle moved too far for the pair list."""
+    def needs_rebuild(self, particles: Particles, reach: float = 0.0) -> bool:
+        """True on every rank when the pair list may miss a pair within the
+        kernel support now or after pairs came closer by ``reach`` [m] (this
+        rank's bound for the coming step)."""
         n = particles.n_owned
-        local = excursion(particles.arrays["x"][:n], self.x_ref, particles.arrays["h"][:n], self.h_max)
-        return self.comm.allreduce(local, op=MPI.MAX) > self.skin
+        local = np.array([excursion(particles.arrays["x"][:n], self.x_ref, particles.arrays["h"][:n],
+                                    self.h_max), float(reach)])
+        worst = np.empty_like(local)
+        self.comm.Allreduce(local, worst, op=MPI.MAX)
+        self.excursion = float(worst[0])
+        return float(worst.sum()) > self.skin + self.room
+
+    def holds(self, reach: float) -> bool:
+        """Whether the pair list has every pair that can come within the kernel
+        support when pairs come closer by ``reach`` [m] than at the last check
+        (:meth:`needs_rebuild`). Local: no communication."""
+        return self.excursion + reach <= self.skin + self.room
 
     def update_ghosts(self, particles: Particles, names: Sequence[str]) -> None:
         """Owner -> ghost copy of the named particle fields."""
