@@ -113,3 +113,30 @@ def test_row_exchange_delivers_rows_grouped_by_source(comm):
     plan = RowExchange(me, sends, recv_counts)
     for _ in range(2):  # a plan serves every exchange of its layout
         assert np.array_equal(plan.exchange(comm, block), want.reshape(-1, 3))
+
+
+def test_pair_list_built_for_a_step_reach_holds_pairs_that_close_by_it(comm):
+    # A list built with a step's reach (the largest over the ranks) has room for
+    # it beyond the skin: after every particle moved by up to reach / 2 (pairs
+    # closer by up to reach) it still holds every pair within the support 2 h.
+    dx, skin, reach = 1e-4, 0.5e-4, 0.8e-4
+    lat = lattice_block(20, dx, jitter=0.2, seed=3)
+    mgr, p = distribute(comm, lat, skin)
+    last = comm.rank == comm.size - 1
+    assert not mgr.needs_rebuild(p, 0.4 * dx)
+    assert mgr.needs_rebuild(p, reach if last else 0.0)  # one rank's reach makes every rank rebuild
+    p = mgr.rebuild(p, reach=reach if last else 0.0)
+    assert mgr.room == reach and not mgr.needs_rebuild(p, reach)
+    assert mgr.holds(reach) and not mgr.holds(skin + 1.01 * reach)
+    n_all = len(lat["gid"])
+    angle = np.random.default_rng(5).uniform(0.0, 2 * np.pi, n_all)
+    move = 0.5 * reach * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    x = lat["x"] + move  # every particle's new position, by global id
+    support = 2.0 * lat["h0"].max()
+    want = [set() for _ in range(n_all)]
+    for a, b in cKDTree(x).query_pairs(support, output_type="ndarray"):
+        want[a].add(b)
+        want[b].add(a)
+    gid = p.gid
+    for local, nbrs in enumerate(mgr.pairs.neighbour_sets()):
+        assert want[int(gid[local])] <= {int(gid[b]) for b in nbrs}

@@ -327,3 +327,39 @@ def test_impact_steps_reusing_the_support_cut_are_bitwise_the_steps_on_all_pairs
     for name in ("x", "u", "P", "S", "rho", "eps_p"):
         assert np.array_equal(reused[name], fresh[name]), name
         assert np.array_equal(reused[name], whole[name]), name
+
+
+def test_pair_list_holds_at_x_tilde_of_a_step_longer_than_its_skin(comm, mpi_tmp_path):
+    # At dt = 20 ns the projectile comes 62 um closer to the plate on the way
+    # to x~ (E19), more than a skin of 0.05 dx (25 um) covers: the pair list,
+    # built with the step's reach (ParticleManager.room), must hold every pair
+    # within the support there, as a list with a skin of 2 dx (room for every
+    # move of these steps) does. The steps must be bitwise the same (measured:
+    # without the reach in the list, P differed by 17 % after 30 steps).
+    def run(outdir, skin):
+        sim = make_sim(comm, outdir, _impact_case(outdir, 1e-6), dt=2e-8, dx=5e-4, skin_over_dx=skin)
+        advance(sim, 30)
+        return _gathered(comm, sim), sim.manager.rebuilds
+
+    tight, rebuilds = run(mpi_tmp_path / "tight", 0.05)
+    wide, wide_rebuilds = run(mpi_tmp_path / "wide", 2.0)
+    assert rebuilds > 4 * wide_rebuilds  # the tight list was rebuilt nearly every step
+    assert np.abs(tight["P"]).max() > 0.0  # the bodies are in contact
+    for name in ("x", "u", "P", "S", "rho"):
+        assert np.array_equal(tight[name], wide[name]), name
+
+
+def test_a_step_that_outruns_its_pair_list_stops_every_rank(comm, mpi_tmp_path):
+    # A stressed disk at rest: the step's reach, 2.2 dt |u~| = 0, cannot foresee
+    # E17's acceleration, and with a skin of 1e-6 dx its pairs come closer on
+    # the way to x~ than the list allows. The run stops on every rank, naming
+    # the fix, instead of stepping on a list that may miss pairs.
+    from sphpetsc.errors import SimulationError
+
+    sim = make_sim(comm, mpi_tmp_path, [disk("a", (0.0, 0.0), 4e-3)], dx=5e-4, dt=1e-8,
+                   skin_over_dx=1e-6)
+    p = sim.particles
+    p.S[: p.n_owned] = np.random.default_rng(11).normal(0.0, 5e8, (p.n_owned, 3))
+    sim.manager.update_ghosts(p, ["S"])
+    with pytest.raises(SimulationError, match="at step 1, .*decrease numerics.dt or increase numerics.skin_over_dx"):
+        sim.advance(sim.case.numerics.dt)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from sphpetsc.checkpoint import checkpoint_info
 from sphpetsc.config import case_from_dict
 from sphpetsc.io import list_snapshots, read_csv, read_snapshot
 from sphpetsc.simulation import Simulation
@@ -61,11 +62,18 @@ def test_restart_same_ranks_is_bitwise(comm, mpi_tmp_path):
     if comm.rank == 0:
         full.mkdir()
     comm.Barrier()
-    run(comm, full)
+    skin = {"skin_over_dx": 0.05}  # the pair list rebuilt every few steps
+    run(comm, full, **skin)
     ckpt = sorted(full.glob("checkpoint_*.h5"))
     assert [p.name for p in ckpt] == [f"checkpoint_{STEPS // 2:09d}.h5", f"checkpoint_{STEPS:09d}.h5"]
     interrupted_copy(comm, full, part, ckpt[0], 2)  # as it was at the first checkpoint
-    run(comm, part, restart=part / ckpt[0].name)
+    # The pair list's room for a step's reach (its search radius) is kept:
+    # the restart rebuilds the list the run had, as its rebuild test assumes.
+    room = checkpoint_info(ckpt[0])[1]["pair_room"]
+    assert room > 0.0
+    restarted = Simulation(comm, impact_case(part, **skin), part, restart=part / ckpt[0].name)
+    assert restarted.manager.room == room
+    restarted.run()
     a, b = final(full), final(part)
     for name in FIELDS:
         assert np.array_equal(a[name], b[name]), name
