@@ -412,7 +412,7 @@ def _parse_numerics(raw: Any) -> Numerics:
 
 def _dt_changes(t: Mapping, p: str, t_end: float) -> tuple[tuple[float, float], ...]:
     """``numerics.dt_from``: [[t_k, dt_k], ...], t_k ascending in (0, t_end), dt_k > 0."""
-    hint = "give [[time, dt], ...] in seconds, e.g. [[5e-6, 1e-9]] (dt = 1 ns from 5 us on)"
+    hint = "give [[time, dt], ...] in seconds, e.g. [[5e-6, 4e-9]] (dt = 4 ns from 5 us on, the validated schedule)"
     raw = _get(t, "dt_from", [], p, hint)
     path = f"{p}.dt_from"
     if not isinstance(raw, (list, tuple)):
