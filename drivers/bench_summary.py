@@ -12,6 +12,10 @@ import sys
 from pathlib import Path
 
 
+T_END = 8e-6  # s, the benchmark's measuring time
+SCHEDULE_SWITCH = (5e-6, 4e-9)  # s: numerics.dt_from of the validated schedule (docs/VALIDATION.md)
+
+
 def load(out: Path, stem: str) -> list[dict]:
     return [json.loads(f.read_text()) for f in sorted(out.glob(f"{stem}_*.json"))]
 
@@ -70,9 +74,12 @@ def main(argv: list[str]) -> int:
         print(f"c2. 2 ranks on 2N {d * 1e3:.1f} vs 1 rank on N {one * 1e3:.1f} ms/step: {100 * (d / one - 1):+.0f} % "
               f"(target within 15 %)")
     dt = runs["paper, 2 ranks"][0]["dt_s"]
-    steps = round(8e-6 / dt)
+    steps, early = round(T_END / dt), round(SCHEDULE_SWITCH[0] / dt)
+    late = round((T_END - SCHEDULE_SWITCH[0]) / SCHEDULE_SWITCH[1])
     print(f"e. 8 us at dt {dt:g} s: {steps} steps x {two * 1e3:.1f} ms = {steps * two / 60:.1f} min on 2 ranks "
-          f"(target 15 min; the step cost varies through a run: see the full run)")
+          f"(target 15 min; the step cost varies through a run: see the full run); the validated schedule "
+          f"({SCHEDULE_SWITCH[1]:g} s from {SCHEDULE_SWITCH[0]:g} s): {early} steps x {two * 1e3:.1f} ms = "
+          f"{early * two / 60:.1f} min, plus {late} longer steps that this window does not time")
     mem = {k: json.loads((out / f"{k}.json").read_text()) for k in ("mem_N", "mem_4N", "mem_16N")
            if (out / f"{k}.json").exists()}
     if len(mem) == 3:

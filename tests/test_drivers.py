@@ -55,6 +55,8 @@ def test_bench_step_json(tmp_path):
     assert summary.returncode == 0 and "c1. strong scaling 1.00x" in summary.stdout
     assert "perfect scaling on this machine would be 2.00x" in summary.stdout
     assert "| PPE iterations per step |" in summary.stdout
+    # e: the validated schedule times its 0.25 ns part to 5 us from the window, the 4 ns rest not
+    assert f"{round(5e-6 / out['dt_s'])} steps x" in summary.stdout and "750 longer steps" in summary.stdout
 
 
 def test_bench_step_from_a_checkpoint(tmp_path):
