@@ -11,9 +11,10 @@ import statistics
 import sys
 from pathlib import Path
 
+from sphpetsc.config import VALIDATED_DT_FROM
 
 T_END = 8e-6  # s, the benchmark's measuring time
-SCHEDULE_SWITCH = (5e-6, 4e-9)  # s: numerics.dt_from of the validated schedule (docs/VALIDATION.md)
+SCHEDULE_SWITCH = VALIDATED_DT_FROM[0]  # s: (time, dt) of the validated schedule's longer step
 
 
 def load(out: Path, stem: str) -> list[dict]:

@@ -410,9 +410,15 @@ def _parse_numerics(raw: Any) -> Numerics:
                     gravity=gravity, pressure_gradient=grad, projection_relaxation=relax)
 
 
+# The benchmark's validated schedule after 0.25 ns (docs/VALIDATION.md): dt = 4 ns from 5 us on.
+VALIDATED_DT_FROM = ((5e-6, 4e-9),)
+
+
 def _dt_changes(t: Mapping, p: str, t_end: float) -> tuple[tuple[float, float], ...]:
     """``numerics.dt_from``: [[t_k, dt_k], ...], t_k ascending in (0, t_end), dt_k > 0."""
-    hint = "give [[time, dt], ...] in seconds, e.g. [[5e-6, 4e-9]] (dt = 4 ns from 5 us on, the validated schedule)"
+    (t_v, dt_v), = VALIDATED_DT_FROM
+    hint = (f"give [[time, dt], ...] in seconds, e.g. [[{t_v:g}, {dt_v:g}]] (dt = {dt_v * 1e9:g} ns from "
+            f"{t_v * 1e6:g} us on, the validated schedule)")
     raw = _get(t, "dt_from", [], p, hint)
     path = f"{p}.dt_from"
     if not isinstance(raw, (list, tuple)):
