@@ -14,7 +14,7 @@ from pathlib import Path
 from sphpetsc.config import VALIDATED_DT_FROM
 
 T_END = 8e-6  # s, the benchmark's measuring time
-SCHEDULE_SWITCH = VALIDATED_DT_FROM[0]  # s: (time, dt) of the validated schedule's longer step
+(T_SWITCH, DT_LATE), = VALIDATED_DT_FROM  # s: the validated schedule's longer step dt from t
 
 
 def load(out: Path, stem: str) -> list[dict]:
@@ -75,11 +75,10 @@ def main(argv: list[str]) -> int:
         print(f"c2. 2 ranks on 2N {d * 1e3:.1f} vs 1 rank on N {one * 1e3:.1f} ms/step: {100 * (d / one - 1):+.0f} % "
               f"(target within 15 %)")
     dt = runs["paper, 2 ranks"][0]["dt_s"]
-    steps, early = round(T_END / dt), round(SCHEDULE_SWITCH[0] / dt)
-    late = round((T_END - SCHEDULE_SWITCH[0]) / SCHEDULE_SWITCH[1])
+    steps, early, late = round(T_END / dt), round(T_SWITCH / dt), round((T_END - T_SWITCH) / DT_LATE)
     print(f"e. 8 us at dt {dt:g} s: {steps} steps x {two * 1e3:.1f} ms = {steps * two / 60:.1f} min on 2 ranks "
           f"(target 15 min; the step cost varies through a run: see the full run); the validated schedule "
-          f"({SCHEDULE_SWITCH[1]:g} s from {SCHEDULE_SWITCH[0]:g} s): {early} steps x {two * 1e3:.1f} ms = "
+          f"({DT_LATE:g} s from {T_SWITCH:g} s): {early} steps x {two * 1e3:.1f} ms = "
           f"{early * two / 60:.1f} min, plus {late} longer steps that this window does not time")
     mem = {k: json.loads((out / f"{k}.json").read_text()) for k in ("mem_N", "mem_4N", "mem_16N")
            if (out / f"{k}.json").exists()}
