@@ -6,16 +6,39 @@
 134 x 134 particles at dx = 0.1 mm (the paper case's size, ~316k pairs with
 the default skin). Prints milliseconds per call of the pair geometry (of all
 pairs, and cut to the kernel support as in a step), every operator of a step
-(on all pairs) and the PPE pattern and assembly.
+(on all pairs) and the PPE pattern and assembly; then the floor of a step
+in vectorised numpy (``FLOOR``): the least number of gathers, pair sums,
+elementwise passes and square roots the step's equations need, times what
+each costs here. ``--side 95`` is a rank's share of the paper case on 2
+ranks (about 125k pairs within the support).
 """
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
+
+# The least numpy work of one step, by equation: per-particle values gathered
+# to the pairs' ends (one gather per scalar and end), pair sums back to the
+# particles (PairList.pair_sum), elementwise passes over the pairs and square
+# roots; each row a lower bound of what vectorised numpy needs for it
+# (docs/BENCHMARKS.md, "The fourteenth session"; tests/test_physics.py checks
+# that a step does at least these gathers and pair sums).
+FLOOR = [  # (what, gathers, pair sums, passes, square roots)
+    ("geometry at x^n (E9, E13): x, h at both ends; |r|, grad W", 6, 0, 15, 1),
+    ("velocity gradient (E4): u~ at both ends, times grad W", 4, 4, 6, 0),
+    ("stress divergence (E17): S / rho^2 at both ends", 6, 2, 9, 0),
+    ("geometry at x~ (E19): u~~ at both ends; |r|, grad W", 4, 0, 17, 1),
+    ("continuity (E14), free-surface test (div r)", 0, 2, 6, 0),
+    ("E12 weights: rho~ at both ends (m_a m_b kept per cut)", 2, 0, 7, 0),
+    ("PPE matrix (E20): Dirichlet ends, diagonal, CSR order", 3, 1, 2, 0),
+    ("pressure velocity (E21): P at both ends", 2, 2, 4, 0),
+    ("density after the step (E12 of P)", 0, 1, 2, 0),
+]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,7 +93,32 @@ def main(argv: list[str] | None = None) -> int:
     w_cut = op.laplacian_weights(cut, p.m, p.rho)
     timed("PPE assembly", lambda: ppe.assemble(w_cut, fixed, rhs, np.zeros(p.n_owned),
                                                cut.pairs, cut.full_index))
+    print_floor(cut.pairs, p.n_total, args.repeat)
     return 0
+
+
+def print_floor(pairs, n_total: int, repeat: int) -> float:
+    """Time a gather, a pair sum, an elementwise pass and a square root on
+    ``pairs`` (of ``n_total`` particles) and print :data:`FLOOR` in ms per
+    step; returns its total [ms]."""
+    rng = np.random.default_rng(1)
+    a, t, b = rng.random(n_total), rng.random(len(pairs)), rng.random(len(pairs))
+    unit = {}  # ms per call: the least of five timings of ``repeat`` calls each
+    for name, f in (("gather", lambda: np.take(a, pairs.j)), ("pair sum", lambda: pairs.pair_sum(t, a)),
+                    ("pass", lambda: t * b), ("square root", lambda: np.sqrt(t))):
+        f()
+        unit[name] = 1e3 * min(timeit.repeat(f, number=repeat, repeat=5)) / repeat
+    print(f"floor of a step in numpy on {len(pairs)} pairs: " +
+          ", ".join(f"{name} {ms:.4f} ms" for name, ms in unit.items()))
+    total = 0.0
+    for what, *counts in FLOOR:
+        ms = sum(c * u for c, u in zip(counts, unit.values()))
+        total += ms
+        print(f"  {what:<60s} {'/'.join(map(str, counts)):>9s} {ms:6.2f} ms")
+    sums = [sum(row[k] for row in FLOOR) for k in range(1, 5)]
+    print(f"  {'floor (gathers/pair sums/passes/square roots)':<60s} {'/'.join(map(str, sums)):>9s} "
+          f"{total:6.2f} ms")
+    return total
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ print what docs/BENCHMARKS.md and docs/METHOD.md quote from them."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -230,6 +231,17 @@ def test_bench_operators_prints_every_operator():
     for name in ("pair geometry", "pair geometry, cut", "velocity gradient", "stress divergence", "continuity",
                  "pressure velocity", "PPE pattern", "PPE assembly"):
         assert name in proc.stdout
+    # The floor of a step: a row per equation, priced by the unit costs, and their total.
+    lines = proc.stdout.splitlines()
+    unit = dict(re.findall(r"(gather|pair sum|pass|square root) ([\d.]+) ms", lines[-11]))
+    assert len(unit) == 4
+    rows = [re.match(r"  (.*?) +(\d+)/(\d+)/(\d+)/(\d+) +([\d.]+) ms$", line) for line in lines[-10:]]
+    assert all(rows), lines[-10:]
+    for row in rows[:-1]:
+        counts = [int(c) for c in row.groups()[1:5]]
+        assert float(row[6]) == pytest.approx(sum(c * float(u) for c, u in zip(counts, unit.values())), abs=0.01)
+    assert float(rows[-1][6]) == pytest.approx(sum(float(row[6]) for row in rows[:-1]), abs=0.05)
+    assert [int(c) for c in rows[-1].groups()[1:5]] == [sum(int(row[k]) for row in rows[:-1]) for k in range(2, 6)]
 
 
 def test_bench_compare_runs_both_commits_in_turn(tmp_path):

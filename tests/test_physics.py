@@ -363,3 +363,38 @@ def test_a_step_that_outruns_its_pair_list_stops_every_rank(comm, mpi_tmp_path):
     sim.manager.update_ghosts(p, ["S"])
     with pytest.raises(SimulationError, match="at step 1, .*decrease numerics.dt or increase numerics.skin_over_dx"):
         sim.advance(sim.case.numerics.dt)
+
+
+def test_a_step_does_at_least_the_numpy_floor_of_gathers_and_pair_sums(comm, mpi_tmp_path, monkeypatch):
+    # drivers/bench_operators.py prices the least numpy work of a step by
+    # equation (FLOOR, docs/BENCHMARKS.md); a step of a collision must do at
+    # least its gathers (np.take of pair length, ghosts' packing is shorter)
+    # and its pair sums, or the table claims more than the step needs.
+    import importlib.util
+
+    from sphpetsc.neighbours import PairList
+    from sph_setup import REPO
+
+    spec = importlib.util.spec_from_file_location("bench_operators", REPO / "drivers" / "bench_operators.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    bodies = [disk("a", (-4.01e-3, 0.0), 4e-3, (600.0, 0.0)), disk("b", (4.01e-3, 1e-3), 4e-3, (-300.0, 0.0))]
+    sim = make_sim(comm, mpi_tmp_path, bodies, dt=2e-9)
+    advance(sim, 5)
+    counts = {"gathers": 0, "pair sums": 0}
+    n_local = len(sim.particles.h)
+    take, pair_sum = np.take, PairList.pair_sum
+
+    def counted_take(a, index, *args, **kwargs):
+        counts["gathers"] += np.size(index) >= n_local
+        return take(a, index, *args, **kwargs)
+
+    def counted_sum(self, *args, **kwargs):
+        counts["pair sums"] += 1
+        return pair_sum(self, *args, **kwargs)
+
+    monkeypatch.setattr(np, "take", counted_take)
+    monkeypatch.setattr(PairList, "pair_sum", counted_sum)
+    advance(sim, 1)
+    assert counts["gathers"] >= sum(row[1] for row in bench.FLOOR), counts
+    assert counts["pair sums"] >= sum(row[2] for row in bench.FLOOR), counts
