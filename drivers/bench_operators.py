@@ -97,10 +97,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def print_floor(pairs, n_total: int, repeat: int) -> float:
+def print_floor(pairs, n_total: int, repeat: int) -> None:
     """Time a gather, a pair sum, an elementwise pass and a square root on
     ``pairs`` (of ``n_total`` particles) and print :data:`FLOOR` in ms per
-    step; returns its total [ms]."""
+    step, a row per equation and their total."""
     rng = np.random.default_rng(1)
     a, t, b = rng.random(n_total), rng.random(len(pairs)), rng.random(len(pairs))
     unit = {}  # ms per call: the least of five timings of ``repeat`` calls each
@@ -110,16 +110,11 @@ def print_floor(pairs, n_total: int, repeat: int) -> float:
         unit[name] = 1e3 * min(timeit.repeat(f, number=repeat, repeat=5)) / repeat
     print(f"floor of a step in numpy on {len(pairs)} pairs: " +
           ", ".join(f"{name} {ms:.4f} ms" for name, ms in unit.items()))
-    total = 0.0
-    for what, *counts in FLOOR:
+    rows = FLOOR + [("floor (gathers/pair sums/passes/square roots)",
+                     *(sum(column) for column in zip(*(counts for _, *counts in FLOOR))))]
+    for what, *counts in rows:
         ms = sum(c * u for c, u in zip(counts, unit.values()))
-        total += ms
         print(f"  {what:<60s} {'/'.join(map(str, counts)):>9s} {ms:6.2f} ms")
-    sums = [sum(row[k] for row in FLOOR) for k in range(1, 5)]
-    print(f"  {'floor (gathers/pair sums/passes/square roots)':<60s} {'/'.join(map(str, sums)):>9s} "
-          f"{total:6.2f} ms")
-    return total
-
 
 if __name__ == "__main__":
     from sphpetsc.cli import run_driver
