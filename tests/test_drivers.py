@@ -182,22 +182,42 @@ def test_solver_study_goes_on_after_a_failing_set(tmp_path):
     assert "-pc_near_radius 1.15 failed: PETSc error 76" in table
 
 
-def test_kick_study_replays_both_forms():
+def test_replay_study_finds_a_kick_and_replays_it_per_value():
     # A low limit (just above the impact speed) makes the first jetting step the "kick".
-    proc = driver("kick_study.py", str(COARSE), "--dt", "1e-9", "--limit", "3200", "--until", "2e-7", *SMALL)
-    assert "replaying it" in proc.stdout
-    assert "consistent: kinetic energy change" in proc.stdout
-    assert "symmetric: kinetic energy change" in proc.stdout
+    proc = driver("replay_study.py", str(COARSE), "--set", "numerics.dt=1e-9", "--find", "speed", "--limit", "3200",
+                  "--until", "2e-7", "--vary", "numerics.pressure_gradient", "consistent", "symmetric", *SMALL)
+    assert "--find speed: the state before step" in proc.stdout
+    lines = [l for l in proc.stdout.splitlines() if l.startswith("numerics.pressure_gradient = ")]
+    assert [l.split(":")[0] for l in lines] == ["numerics.pressure_gradient = consistent",
+                                                "numerics.pressure_gradient = symmetric"]
+    # The replayed step is the one that made a particle faster than the limit.
+    assert all(float(l.split("fastest particle ")[1].split()[0]) > 3200 for l in lines)
 
 
-def test_relaxation_study_continues_one_state():
-    proc = driver("relaxation_study.py", str(COARSE), "--dt", "1e-9", "--advance", "5", "--steps", "3",
-                  "--relaxations", "1", "0.5", *SMALL)
-    lines = [l for l in proc.stdout.splitlines() if l.startswith("relaxation")]
-    assert [l.split(":")[0] for l in lines] == ["relaxation 1", "relaxation 0.5"]
-    # Both continue from the same state: the same starting energy.
+def test_replay_study_finds_the_first_step_over_an_energy_threshold():
+    # An impact only loses energy; the first step that loses less than 1e-3 E0
+    # comes after the first contact steps. Replayed with the case as given, it
+    # must again change the energy by more than -1e-3 E0, and start where the
+    # search left it.
+    proc = driver("replay_study.py", str(COARSE), "--set", "numerics.dt=1e-9", "--find", "energy-rise",
+                  "--rise=-1e-3", "--until", "2e-7", *SMALL)
+    head, line = proc.stdout.splitlines()[-2:]
+    step = int(head.split("the state before step ")[1].split()[0])
+    assert step > 1, proc.stdout
+    assert line.startswith("case as given: ")
+    assert float(line.split("largest rise in a step ")[1].split(",")[0]) > -1e-3
+
+
+def test_replay_study_continues_one_state_per_value():
+    proc = driver("replay_study.py", str(COARSE), "--set", "numerics.dt=1e-9", "--at-step", "5", "--steps", "3",
+                  "--vary", "numerics.projection_relaxation", "1", "0.5", *SMALL)
+    lines = [l for l in proc.stdout.splitlines() if l.startswith("numerics.projection_relaxation")]
+    assert [l.split(":")[0] for l in lines] == ["numerics.projection_relaxation = 1",
+                                                "numerics.projection_relaxation = 0.5"]
+    # Both continue from the same state: the same starting energy, and different ends.
     starts = {l.split("E/E0 ")[1].split(" ")[0] for l in lines}
-    assert len(starts) == 1
+    ends = {l.split("-> ")[1].split(" ")[0] for l in lines}
+    assert len(starts) == 1 and len(ends) == 2
 
 
 def test_dt_study_table_compares_with_the_smallest_fixed_dt(tmp_path):
