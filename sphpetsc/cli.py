@@ -39,8 +39,14 @@ def _parser() -> argparse.ArgumentParser:
     meas.add_argument("outdir")
     meas.add_argument("--compare", action="store_true", help="print beside the reference table")
     meas.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    plot = sub.add_parser("plot", help="PNG frames at 2, 4, 6, 8 us and the centre-pressure history")
-    plot.add_argument("outdir")
+    plot = sub.add_parser("plot", help="PNG frames at 2, 4, 6, 8 us and the centre-pressure history; "
+                          "several run directories: the runs side by side")
+    plot.add_argument("outdir", nargs="+", help="run directory; more than one: compare_frames.png and "
+                      "compare_pressure_center.png of them all")
+    plot.add_argument("--times", type=float, nargs="+", default=[2, 4, 6, 8], metavar="US",
+                      help="frame times in us (default 2 4 6 8)")
+    plot.add_argument("--out", type=Path, help="where the comparison goes (default: the first run directory)")
+    plot.add_argument("--labels", nargs="+", help="row labels of the comparison, one per run (default: name and dx)")
     return ap
 
 
@@ -207,9 +213,17 @@ def _measure(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from .plot import plot_run
+    from .plot import plot_run, plot_runs
 
-    for path in plot_run(args.outdir):
+    if args.labels is not None and len(args.labels) != len(args.outdir):
+        raise CaseError(f"--labels: {len(args.labels)} labels for {len(args.outdir)} run directories; give one per run")
+    if len(args.outdir) == 1:
+        if args.out is not None or args.labels is not None:
+            raise CaseError("--out and --labels are for a comparison: give two or more run directories")
+        paths = plot_run(args.outdir[0], args.times)
+    else:
+        paths = plot_runs(args.outdir, args.out or Path(args.outdir[0]), args.times, args.labels)
+    for path in paths:
         print(path)
     return 0
 

@@ -7,6 +7,10 @@
   99.5th percentile of |p|). Equal aspect, axes in mm, marker diameter = dx.
 - ``pressure_center.png`` from ``probe.csv`` (step, time_s, p_center_Pa):
   pressure at the projectile centre (GPa) against time (us).
+- for several runs (:func:`plot_runs`, e.g. one case at two resolutions):
+  ``compare_frames.png``, one row of frames per run at the same times and in
+  the same window, coloured by body, and ``compare_pressure_center.png``,
+  the runs' centre-pressure histories on one axis.
 
 Only the object-oriented matplotlib API with the Agg canvas is used, so
 importing this module never changes the global pyplot backend.
@@ -149,28 +153,134 @@ def _time_label(t_us: float) -> str:
 
 def plot_pressure_probe(csv_path: Path | str, out: Path | str, meta: dict | None = None) -> Path:
     """Pressure at the projectile centre (GPa) vs time (us) from a probe CSV."""
-    cols = read_csv(csv_path)
-    if "time_s" not in cols or "p_center_Pa" not in cols:
-        raise CaseError(f"{csv_path}: expected columns time_s, p_center_Pa, got {sorted(cols)}")
-    t_us, p = cols["time_s"] * 1e6, cols["p_center_Pa"] / 1e9
+    return plot_pressure_histories([csv_path], [None], out, meta)
+
+
+def plot_pressure_histories(csv_paths: Sequence[Path | str], labels: Sequence[str | None], out: Path | str,
+                            meta: dict | None = None) -> Path:
+    """Centre-pressure histories (GPa vs us) of probe CSVs on one axis, each
+    with its label (None: no legend) and its value at 1 us marked."""
     fig = _new_figure(6.0, 4.0)
     ax = fig.subplots()
-    ax.plot(t_us, p, lw=1.2, color="k")
+    colours = ("k", "tab:orange", "tab:blue", "tab:green")
+    lows, highs = [], []
+    for k, (csv_path, label) in enumerate(zip(csv_paths, labels)):
+        cols = read_csv(csv_path)
+        if "time_s" not in cols or "p_center_Pa" not in cols:
+            raise CaseError(f"{csv_path}: expected columns time_s, p_center_Pa, got {sorted(cols)}")
+        t_us, p = cols["time_s"] * 1e6, cols["p_center_Pa"] / 1e9
+        colour = colours[k % len(colours)]
+        ax.plot(t_us, p, lw=1.2 if k == 0 else 0.9, color=colour, label=label, zorder=3 - k)
+        if p.size > 100:  # single-step impulses (collisions) would flatten the history
+            lo, hi = np.percentile(p, [1, 99])
+            lows.append(lo)
+            highs.append(hi)
+        if t_us.size and t_us.min() <= 1.0 <= t_us.max():
+            p1 = float(np.interp(1.0, t_us, p))
+            ax.plot([1.0], [p1], "o", color="tab:red" if len(csv_paths) == 1 else colour, ms=4, zorder=4)
+            ax.annotate(f"{p1:.2f} GPa at 1 us", (1.0, p1), textcoords="offset points",
+                        xytext=(8, 8 - 14 * k), fontsize=8, color="k" if len(csv_paths) == 1 else colour)
     ax.axhline(0.0, color="0.6", lw=0.6)
-    if p.size > 100:  # single-step impulses (collisions) would flatten the history
-        lo, hi = np.percentile(p, [1, 99])
+    if lows:
+        lo, hi = min(lows), max(highs)
         pad = 0.1 * (hi - lo) + 1e-9
         ax.set_ylim(lo - pad, hi + pad)
         ax.text(0.99, 0.02, "axis: 1st-99th percentile", transform=ax.transAxes, ha="right", fontsize=7)
-    if t_us.size and t_us.min() <= 1.0 <= t_us.max():
-        p1 = float(np.interp(1.0, t_us, p))
-        ax.plot([1.0], [p1], "o", color="tab:red", ms=4)
-        ax.annotate(f"{p1:.2f} GPa at 1 us", (1.0, p1), textcoords="offset points", xytext=(8, 8), fontsize=8)
+    if any(label is not None for label in labels):
+        ax.legend(loc="upper right", fontsize=8, frameon=False)
     ax.set_xlabel("t (us)")
     ax.set_ylabel("p at projectile centre (GPa)")
     ax.set_title("pressure at the projectile centre")
     fig.tight_layout()
     return _save(fig, Path(out), meta)
+
+
+def _nearest_snapshots(outdir: Path, times_us: Sequence[float]) -> list[tuple[float, Path]]:
+    """(requested time [us], nearest snapshot) for each time the run reached
+    (its last snapshot's time, to a relative 1e-6); a run that reached none:
+    its last snapshot, at its own time. Raises CaseError without a snapshot."""
+    snaps = list_snapshots(outdir)
+    if not snaps:
+        raise CaseError(f"{outdir}: no snapshot (snap_*.h5) to plot")
+    times = snapshot_times(snaps) * 1e6
+    reached = [float(t) for t in times_us if float(t) <= times[-1] * (1 + 1e-6)] or [times[-1]]
+    return [(t, snaps[int(np.argmin(np.abs(times - t)))]) for t in reached]
+
+
+def _window(points: Sequence[np.ndarray], dx_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corner [mm] of a view that holds all but the 0.2 %
+    farthest particles of every frame on each side (debris flies far), padded."""
+    allx = np.concatenate(points)
+    lo, hi = np.percentile(allx, 0.2, axis=0), np.percentile(allx, 99.8, axis=0)
+    pad = 0.05 * max(float(np.max(hi - lo)), 10 * dx_mm)
+    return lo - pad, hi + pad
+
+
+def plot_runs(outdirs: Sequence[Path | str], out: Path | str, times_us: Sequence[float] = (2, 4, 6, 8),
+              labels: Sequence[str] | None = None) -> list[Path]:
+    """Several runs side by side (serial): ``out/compare_frames.png``, a row
+    of frames per run at ``times_us`` in one common window, coloured by body,
+    and ``out/compare_pressure_center.png`` from the runs' probe files (when
+    every run has one). ``labels`` name the rows (default: each run's dx).
+    Returns the written paths."""
+    from matplotlib.colors import ListedColormap
+
+    outdirs, out = [Path(d) for d in outdirs], Path(out)
+    rows = []  # per run: label, [(time, fields, case)], dx [mm]
+    for k, outdir in enumerate(outdirs):
+        frames = []
+        for t, snap in _nearest_snapshots(outdir, times_us):
+            _, fields, meta = read_snapshot(snap)
+            frames.append((t, fields, meta.get("case") if isinstance(meta, dict) else None))
+        dx_mm = _spacing(frames[-1][2], np.asarray(frames[-1][1]["x"], float)) * 1e3
+        label = labels[k] if labels else f"{outdir.name}, dx = {dx_mm:g} mm"
+        rows.append((label, frames, dx_mm))
+    lo, hi = _window([np.asarray(f["x"], float) * 1e3 for _, frames, _ in rows for _, f, _ in frames],
+                     min(r[2] for r in rows))
+    span = hi - lo
+    ncol = max(len(frames) for _, frames, _ in rows)
+    panel_w = 2.6
+    panel_h = float(np.clip(panel_w * span[1] / span[0], 1.0, 6.0))
+    fig = _new_figure(ncol * panel_w + 0.6, len(rows) * (panel_h + 0.5) + 0.4)
+    axes = np.atleast_2d(fig.subplots(len(rows), ncol, squeeze=False))
+    scatters = []
+    for r, (label, frames, dx_mm) in enumerate(rows):
+        for c in range(ncol):
+            ax = axes[r, c]
+            if c >= len(frames):
+                ax.set_axis_off()
+                continue
+            t, fields, case = frames[c]
+            x_mm = np.asarray(fields["x"], float) * 1e3
+            body = np.asarray(fields.get("body", fields.get("mat", np.zeros(len(x_mm), int))))
+            ids = np.unique(body)
+            _, colours = _body_labels(case, ids)
+            cmap = ListedColormap([colours[int(b)] for b in ids] or [PALETTE[0]])
+            sc = ax.scatter(x_mm[:, 0], x_mm[:, 1], c=np.searchsorted(ids, body), cmap=cmap, vmin=-0.5,
+                            vmax=max(len(ids), 1) - 0.5, s=1.0, marker="o", linewidths=0)
+            scatters.append((sc, dx_mm))
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
+            ax.set_aspect("equal", adjustable="box")
+            ax.tick_params(labelsize=6)
+            ax.set_title(f"t = {t:g} us", fontsize=8)
+            if c == 0:
+                ax.set_ylabel(f"{label}\ny (mm)", fontsize=7)
+            if r == len(rows) - 1:
+                ax.set_xlabel("x (mm)", fontsize=7)
+    fig.tight_layout()
+    # marker diameter = each run's dx in points, from the drawn axes box
+    fig.canvas.draw()
+    pts_per_mm = axes[0, 0].get_window_extent().width * 72.0 / fig.dpi / (hi[0] - lo[0])
+    for sc, dx_mm in scatters:
+        sc.set_sizes([max((dx_mm * pts_per_mm) ** 2, 0.02)])
+    out.mkdir(parents=True, exist_ok=True)
+    written = [_save(fig, out / "compare_frames.png")]
+    probes = [d / "probe.csv" for d in outdirs]
+    if all(p.exists() for p in probes):
+        written.append(plot_pressure_histories(probes, [label for label, _, _ in rows],
+                                               out / "compare_pressure_center.png"))
+    return written
 
 
 def plot_run(outdir: Path | str, times_us: Sequence[float] = (2, 4, 6, 8)) -> list[Path]:
@@ -183,18 +293,11 @@ def plot_run(outdir: Path | str, times_us: Sequence[float] = (2, 4, 6, 8)) -> li
     CaseError if the directory has no snapshot.
     """
     outdir = Path(outdir)
-    snaps = list_snapshots(outdir)
-    written: list[Path] = []
-    if times_us and not snaps:
-        raise CaseError(f"{outdir}: no snapshot (snap_*.h5) to plot")
-    if snaps:
-        times = snapshot_times(snaps) * 1e6
-        reached = [float(t) for t in times_us if float(t) <= times[-1] * (1 + 1e-6)] or [times[-1]]
-        for t in reached:
-            i = int(np.argmin(np.abs(times - t)))
-            written.append(plot_frame(snaps[i], outdir / f"frame_{_time_label(t)}us.png"))
+    written = [plot_frame(snap, outdir / f"frame_{_time_label(t)}us.png")
+               for t, snap in (_nearest_snapshots(outdir, times_us) if times_us else [])]
     probe = outdir / "probe.csv"
     if probe.exists():
+        snaps = list_snapshots(outdir)
         meta = read_snapshot(snaps[-1])[2] if snaps else None
         written.append(plot_pressure_probe(probe, outdir / "pressure_center.png", meta))
     return written

@@ -225,3 +225,44 @@ def test_plot_run(comm, mpi_tmp_path):
         assert [p.name for p in plot.plot_run(mpi_tmp_path, times_us=(4, 6))][:-1] == ["frame_4us.png"]
         assert [p.name for p in plot.plot_run(mpi_tmp_path, times_us=(6, 8))][:-1] == ["frame_4us.png"]
         assert [p.name for p in plot.plot_run(mpi_tmp_path, times_us=(1,))][:-1] == ["frame_1us.png"]
+
+
+def test_plot_runs_side_by_side(comm, mpi_tmp_path):
+    # Two runs of one scene at two spacings: one grid of frames (a row per run,
+    # the same times) and their centre-pressure histories on one axis.
+    pytest.importorskip("matplotlib")
+    from sphpetsc import plot
+    from sphpetsc.cli import main
+
+    x, body = _scene()
+    runs = []
+    for k, scale in enumerate((1.0, 2.0)):
+        run = mpi_tmp_path / f"run{k}"
+        if comm.rank == 0:
+            run.mkdir()
+        comm.Barrier()
+        n = len(x)
+        mine = np.arange(n) % comm.size == comm.rank
+        w = io.SnapshotWriter(comm, run, {"case": CASE})
+        for i, t in enumerate((0.0, 2e-6, 4e-6)):
+            w.write(i, t, {"gid": np.arange(n, dtype=np.int64)[mine], "x": scale * x[mine], "body": body[mine],
+                           "mat": np.zeros(mine.sum(), np.int32), "P": np.full(mine.sum(), 1e9 * i)})
+        with io.ProbeWriter(comm, run / "probe.csv", ["step", "time_s", "p_center_Pa"]) as pw:
+            for i in range(200):
+                pw.write(i, i * 2e-8, 3e10 * np.exp(-i / (20 * scale)))
+        runs.append(run)
+    if comm.rank == 0:
+        paths = plot.plot_runs(runs, mpi_tmp_path / "img", times_us=(2, 4), labels=["fine", "coarse"])
+        assert [p.name for p in paths] == ["compare_frames.png", "compare_pressure_center.png"]
+        for p in paths:
+            assert p.stat().st_size > 1000 and p.read_bytes()[:4] == b"\x89PNG"
+        # The command line: several directories make the comparison; labels one per run.
+        assert main(["plot", str(runs[0]), str(runs[1]), "--out", str(mpi_tmp_path / "cli"), "--times", "4"]) == 0
+        assert (mpi_tmp_path / "cli" / "compare_frames.png").exists()
+        with pytest.raises(SystemExit) as stop:
+            main(["plot", str(runs[0]), str(runs[1]), "--labels", "only-one"])
+        assert stop.value.code == 2
+        with pytest.raises(SystemExit) as stop:
+            main(["plot", str(runs[0]), "--out", str(mpi_tmp_path / "x")])
+        assert stop.value.code == 2 and not (mpi_tmp_path / "x").exists()
+    comm.Barrier()
