@@ -1,11 +1,21 @@
 #!/usr/bin/env python3
-"""Medians of the benchmark JSON files of drivers/run_benchmarks.sh and the
-issue-4 targets they decide, as Markdown.
+"""Medians of the benchmark JSON files of drivers/run_benchmarks.sh, and the
+performance targets they decide, as Markdown.
 
-    python drivers/bench_summary.py runs/bench
+    python drivers/bench_summary.py runs/bench                       # everything
+    python drivers/bench_summary.py docs/data/bench --part phases    # one part (phases, targets, solver)
+    python drivers/bench_summary.py docs/data/bench --plot docs/img/phases.png   # also the plot by phase
+
+DIR holds the JSON files of one benchmark set: paper_1rank_*, paper_2rank_*,
+double_2rank_* and concurrent_1rank_* (drivers/bench_step.py --json),
+mem_N / mem_4N / mem_16N, and solver_study_2rank_* (drivers/solver_study.py
+--json). Parts: ``phases``, the seconds per step of each phase (median of
+the repeats); ``targets``, the figures that decide the performance targets
+(a-e, docs/BENCHMARKS.md); ``solver``, the solver study's option sets.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import statistics
 import sys
@@ -51,17 +61,38 @@ def phase_table(runs: dict[str, list[dict]]) -> list[str]:
     return lines
 
 
-def main(argv: list[str]) -> int:
-    out = Path(argv[0] if argv else "runs/bench")
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0].replace("\n", " "),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.split("\n")[2:]))
+    ap.add_argument("out", nargs="?", type=Path, default=Path("runs/bench"), help="the set's directory")
+    ap.add_argument("--part", choices=("phases", "targets", "solver"), help="print only this part")
+    ap.add_argument("--plot", type=Path, metavar="PNG", help="also plot the seconds per step by phase")
+    args = ap.parse_args(argv)
+    out = args.out
     runs = {"paper, 1 rank": load(out, "paper_1rank"), "paper, 2 ranks": load(out, "paper_2rank"),
             "double, 2 ranks": load(out, "double_2rank")}
     if not runs["paper, 1 rank"]:
-        print(f"no benchmark results in {out}", file=sys.stderr)
+        print(f"bench_summary.py: error: no benchmark results (paper_1rank_*.json) in {out}", file=sys.stderr)
         return 2
-    print("\n".join(phase_table(runs)))
+    if args.plot:
+        from sphpetsc.plot import plot_phases
+
+        plot_phases({k: {name: statistics.median(r["phases"][name] for r in rows) for name in rows[0]["phases"]}
+                     for k, rows in runs.items() if rows}, args.plot)
+    if args.part in (None, "phases"):
+        print("\n".join(phase_table(runs)))
+    if args.part in (None, "targets"):
+        print_targets(out, runs)
+    if args.part in (None, "solver"):
+        print_solver_study(out)
+    return 0
+
+
+def print_targets(out: Path, runs: dict[str, list[dict]]) -> None:
+    """The lines that decide targets b-e (and a, from the solver study)."""
     one, two = median(runs["paper, 1 rank"], "wall_s_per_step"), median(runs["paper, 2 ranks"], "wall_s_per_step")
     p2 = runs["paper, 2 ranks"]
-    print()
     print(f"b. other {median(p2, 'other_s_per_step') * 1e3:.1f} vs PPE {median(p2, 'ppe_s_per_step') * 1e3:.1f} "
           f"ms/step on 2 ranks: {'met' if median(p2, 'other_s_per_step') <= median(p2, 'ppe_s_per_step') else 'not met'}")
     print(f"c1. strong scaling {one / two:.2f}x (target 1.8x)")
@@ -92,14 +123,26 @@ def main(argv: list[str]) -> int:
     if studies:
         each = ", ".join(f"{s['speedup_default_vs_point']:.0f}" for s in studies)
         print(f"a. default vs point iteration: {median(studies, 'speedup_default_vs_point'):.0f}x "
-              f"(median of {len(studies)} studies: {each})")
-        for k, r in enumerate(studies[0]["results"]):
-            rows = [s["results"][k] for s in studies]
-            print(f"   {r['options']:<100} its {r['iterations']:6d} setup {median(rows, 'setup_s'):.4f} solve "
-                  f"{median(rows, 'solve_s'):.4f} res {r['true_relative_residual']:.1e} "
-                  f"x{median(rows, 'speedup_vs_point'):.1f}")
-    return 0
+              f"(median of {len(studies)} studies: {each}; target 100x)")
+
+
+def print_solver_study(out: Path) -> None:
+    """The solver study's sets: iterations, set-up and solve time, residual
+    and speed-up over the point iteration (medians of the studies)."""
+    studies = load(out, "solver_study_2rank")
+    if not studies:
+        return
+    print(f"| options (prefix ppe_; {studies[0]['ranks']} ranks, {studies[0]['n_rows']} rows) | iterations | "
+          f"set-up (ms) | solve (ms) | true residual | vs point iteration |")
+    print("|---|---|---|---|---|---|")
+    for k, r in enumerate(studies[0]["results"]):
+        rows = [s["results"][k] for s in studies]
+        print(f"| `{r['options']}` | {r['iterations']} | {median(rows, 'setup_s') * 1e3:.1f} | "
+              f"{median(rows, 'solve_s') * 1e3:.1f} | {r['true_relative_residual']:.1e} | "
+              f"{median(rows, 'speedup_vs_point'):.1f}x |")
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    from sphpetsc.cli import run_driver
+
+    sys.exit(run_driver(main))

@@ -1,91 +1,172 @@
 #!/usr/bin/env python3
-"""Validation figures of finished runs, as a Markdown table.
+"""Validation figures of finished runs, as Markdown tables.
 
-    python drivers/validation_report.py runs/val/al_al runs/val/steel_al [--json]
+    python drivers/validation_report.py runs/val/al_al runs/val/steel_al [--save docs/data/validation] [--json]
+    python drivers/validation_report.py docs/data/validation          # the tables of docs/VALIDATION.md
 
-Per run: the benchmark lengths at the last snapshot (`sphpetsc measure`),
-the projectile-centre pressure at 1 us, the density drift (|rho/rho0 - 1|
-median and 99th percentile over all particles at the last snapshot), total
-momentum drift, clumping (the smallest particle distance over dx and the
-share of particles whose nearest neighbour is closer than dx/2), and the
-kinetic energy over the snapshots (largest and last, over the first: an
-impact can only lose it) with the particles faster than 5x the impact speed
-at the end (numerical kicks) and the largest speed.
+Each argument is a run directory (measured from its snapshots, probe file
+and metrics.json), a summary JSON file that ``--save`` wrote, or a directory
+of such files. Per run: the benchmark lengths at the last snapshot (`sphpetsc
+measure`) beside Howell & Ball's, the projectile-centre pressure at 1 us,
+the energy budget (kinetic + elastic + plastic work, largest and last over
+the start: an impact can only lose it) and the kinetic energy over the
+snapshots, the density drift (|rho/rho0 - 1| median and 99th percentile
+over all particles at the last snapshot), the total momentum drift,
+particle order (the smallest particle distance over dx and the share of
+particles whose nearest neighbour is closer than dx/2), the particles
+faster than 5x the impact speed at the end (numerical kicks) and the
+largest speed; and how each run was made: command, rank count, steps, wall
+time, commit and date. ``--save DIR`` keeps each run's summary as
+``DIR/<run directory name>.json`` (a few kB), so the tables can be printed
+again without the snapshots.
 """
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from sphpetsc import diagnostics, io
+SUMMARY_KEYS = ("case", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
+                "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
+                "energy_end_over_start", "energy_max_over_start", "ke_max_over_start", "ke_end_over_start",
+                "density_dev_median", "density_dev_p99", "momentum_drift_rel", "min_distance_over_dx",
+                "share_nearest_below_half_dx", "ignored_debris", "ignored_stray", "n_faster_than_5x_impact",
+                "max_speed_km_s")
 
 
 def report(run: Path) -> dict:
+    """The summary of a finished run directory (see the module docstring). Serial."""
+    from scipy.spatial import cKDTree
+
+    from sphpetsc import diagnostics, io
+
     snaps = io.list_snapshots(run)
-    t0, first, _ = io.read_snapshot(snaps[0])
+    _, first, _ = io.read_snapshot(snaps[0])
     t, last, meta = io.read_snapshot(snaps[-1])
-    dx = meta["case"]["numerics"]["dx"]
+    case = meta["case"]
+    dx = case["numerics"]["dx"]
     m = diagnostics.measure_run(run)
-    metrics = json.loads((run / "metrics.json").read_text()) if (run / "metrics.json").exists() else {}
-    rho0 = np.array([mat["rho0"] for mat in meta["case"]["materials"].values()])[last["mat"]]  # id order
+    metrics_path = run / "metrics.json"
+    metrics = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
+    finished = datetime.datetime.fromtimestamp((metrics_path if metrics_path.exists() else snaps[-1]).stat().st_mtime,
+                                               datetime.timezone.utc)
+    rho0 = np.array([mat["rho0"] for mat in case["materials"].values()])[last["mat"]]  # id order
     dev = np.abs(last["rho"] / rho0 - 1.0)
     mass = rho0 * dx * dx  # per particle, 2D, as in geometry.lattice
     mom0 = (mass[:, None] * first["u"]).sum(0) if len(first["u"]) == len(mass) else None
     mom = (mass[:, None] * last["u"]).sum(0)
     d, _ = cKDTree(last["x"]).query(last["x"], k=2)
     nearest = d[:, 1] / dx
-    ke = [kinetic_energy(io.read_snapshot(f)[1], meta, dx) for f in snaps]
-    impact = max(float(np.hypot(*b["velocity"])) for b in meta["case"]["bodies"])
+    ke = [kinetic_energy(io.read_snapshot(f)[1], case, dx) for f in snaps]
+    impact = max(float(np.hypot(*b["velocity"])) for b in case["bodies"])
     speed = np.hypot(last["u"][:, 0], last["u"][:, 1])
     probe = io.read_csv(run / "probe.csv")
     p1 = float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9 if probe["time_s"][-1] >= 1e-6 else None
+    ranks = meta["ranks"]
+    command = meta.get("command") or ""
     return {
-        "run": str(run), "t_s": t, "n_particles": len(last["gid"]), "ranks": meta["ranks"],
-        "dt_s": meta["case"]["numerics"]["dt"], "dx_m": dx,
-        "steps": metrics.get("steps"), "wall_s": metrics.get("wall_s"),
-        "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],
+        "case": case["case"]["name"], "command": (f"mpirun -n {ranks} " if ranks > 1 else "") + command,
+        "ranks": ranks, "commit": meta.get("git_revision"), "date_utc": finished.strftime("%Y-%m-%d %H:%M"),
+        "n_particles": len(last["gid"]), "dx_m": dx, "dt_s": case["numerics"]["dt"],
+        "dt_from": case["numerics"].get("dt_from", []), "steps": metrics.get("steps"), "wall_s": metrics.get("wall_s"),
+        "t_s": t, "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],
         "p_center_1us_GPa": p1,
+        "energy_end_over_start": metrics.get("energy_end_over_start"),
+        "energy_max_over_start": metrics.get("energy_max_over_start"),
+        "ke_max_over_start": max(ke) / ke[0], "ke_end_over_start": ke[-1] / ke[0],
         "density_dev_median": float(np.median(dev)), "density_dev_p99": float(np.percentile(dev, 99)),
         "momentum_drift_rel": (float(np.abs(mom - mom0).max() / np.abs(mom0).max()) if mom0 is not None else None),
         "min_distance_over_dx": float(nearest.min()), "share_nearest_below_half_dx": float(np.mean(nearest < 0.5)),
         "ignored_debris": m.get("n_target_debris"), "ignored_stray": m.get("n_projectile_stray"),
-        "ke_max_over_start": max(ke) / ke[0], "ke_end_over_start": ke[-1] / ke[0],
         "n_faster_than_5x_impact": int(np.count_nonzero(speed > 5 * impact)), "max_speed_km_s": speed.max() / 1e3,
     }
 
 
-def kinetic_energy(fields: dict, meta: dict, dx: float) -> float:
+def kinetic_energy(fields: dict, case: dict, dx: float) -> float:
     """Kinetic energy [J/m] of a snapshot (particle mass rho0 dx^2, as in geometry.lattice)."""
-    rho0 = np.array([mat["rho0"] for mat in meta["case"]["materials"].values()])[fields["mat"]]
+    rho0 = np.array([mat["rho0"] for mat in case["materials"].values()])[fields["mat"]]
     return float(0.5 * np.sum(rho0 * dx * dx * np.einsum("ij,ij->i", fields["u"], fields["u"])))
 
 
+def load(paths: list[Path]) -> list[tuple[str, dict]]:
+    """(name, summary) of each argument: a run directory, a summary file or a
+    directory of summary files (in name order)."""
+    out = []
+    for path in paths:
+        if path.is_file():
+            out.append((path.stem, json.loads(path.read_text())))
+        elif any(path.glob("snap_*.h5")):
+            out.append((path.name, report(path)))
+        elif any(path.glob("*.json")):
+            out.extend((f.stem, json.loads(f.read_text())) for f in sorted(path.glob("*.json")))
+        else:
+            from sphpetsc.errors import CaseError
+
+            raise CaseError(f"{path}: neither a run directory (snap_*.h5) nor validation summaries (*.json)")
+    return out
+
+
+def _dt(r: dict) -> str:
+    """The time step in ns, with its changes (``numerics.dt_from``)."""
+    text = f"{r['dt_s'] * 1e9:g}"
+    return text + "".join(f"; {dt * 1e9:g} from {t * 1e6:g} us" for t, dt in r["dt_from"])
+
+
+def _cell(value, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def tables(rows: list[tuple[str, dict]]) -> str:
+    """The Markdown tables of docs/VALIDATION.md: lengths and pressure,
+    conservation and particle order, and how each run was made."""
+    from sphpetsc.diagnostics import REFERENCE
+
+    hb = REFERENCE[0]
+    out = ["| run | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | p centre, 1 us (GPa) |",
+           "|---|---|---|---|---|---|---|"]
+    for name, r in rows:
+        out.append(f"| {name} | {r['dx_m'] * 1e3:g} | {_dt(r)} | {_cell(r['d_cra_cm'], '.2f')} | "
+                   f"{_cell(r['L_exten_cm'], '.2f')} | {_cell(r['L_proj_cm'], '.2f')} | "
+                   f"{_cell(r['p_center_1us_GPa'], '.2f')} |")
+    out.append(f"| {hb.method} | | | {hb.d_cra_cm:.1f} | {hb.L_exten_cm:.1f} | {hb.L_proj_cm:.1f} | |")
+    out += ["", "| run | E end / max (E0) | KE end (KE0) | density dev. median / p99 | momentum drift | "
+            "min distance (dx) | nearest < dx/2 | > 5x impact speed | max speed (km/s) |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in rows:
+        out.append(f"| {name} | {_cell(r['energy_end_over_start'], '.3f')} / {_cell(r['energy_max_over_start'], '.3f')} "
+                   f"| {r['ke_end_over_start']:.3f} | {r['density_dev_median']:.1e} / {r['density_dev_p99']:.1e} | "
+                   f"{_cell(r['momentum_drift_rel'], '.1e')} | {r['min_distance_over_dx']:.3f} | "
+                   f"{100 * r['share_nearest_below_half_dx']:.1f} % | {r['n_faster_than_5x_impact']} | "
+                   f"{r['max_speed_km_s']:.1f} |")
+    out += ["", "| run | particles | ranks | steps | wall (min) | commit | finished (UTC) |",
+            "|---|---|---|---|---|---|---|"]
+    for name, r in rows:
+        wall = "-" if r["wall_s"] is None else f"{r['wall_s'] / 60:.1f}"
+        out.append(f"| {name} | {r['n_particles']} | {r['ranks']} | {r['steps']} | {wall} | `{r['commit']}` | "
+                   f"{r['date_utc']} |")
+    out += ["", "Commands:", ""]
+    out += [f"- {name}: `{r['command']}`" for name, r in rows]
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("runs", nargs="+", type=Path)
-    ap.add_argument("--json", action="store_true")
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.split("\n")[1:]))
+    ap.add_argument("runs", nargs="+", type=Path, help="run directories, summary files or directories of them")
+    ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's summary as DIR/<name>.json")
+    ap.add_argument("--json", action="store_true", help="print the summaries as JSON instead of the tables")
     args = ap.parse_args(argv)
-    rows = [report(r) for r in args.runs]
-    if args.json:
-        print(json.dumps(rows, indent=2))
-        return 0
-    cols = ["run", "n_particles", "ranks", "dt_s", "steps", "wall_s", "d_cra_cm", "L_exten_cm", "L_proj_cm",
-            "p_center_1us_GPa", "density_dev_median", "density_dev_p99", "momentum_drift_rel",
-            "min_distance_over_dx", "share_nearest_below_half_dx", "ke_max_over_start", "ke_end_over_start",
-            "n_faster_than_5x_impact", "max_speed_km_s"]
-    print("| " + " | ".join(cols) + " |")
-    print("|" + "---|" * len(cols))
-    for r in rows:
-        cells = []
-        for c in cols:
-            v = r[c]
-            cells.append(f"{v:.3g}" if isinstance(v, float) else str(v))
-        print("| " + " | ".join(cells) + " |")
+    rows = load(args.runs)
+    if args.save:
+        args.save.mkdir(parents=True, exist_ok=True)
+        for name, r in rows:
+            (args.save / f"{name}.json").write_text(json.dumps({k: r[k] for k in SUMMARY_KEYS}, indent=1) + "\n")
+    print(json.dumps(dict(rows), indent=2) if args.json else tables(rows))
     return 0
 
 

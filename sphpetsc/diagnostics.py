@@ -17,7 +17,7 @@ Geometry conventions (see docs in :func:`impact_frame`):
   ``s_front = min(s(corners))`` and its mid-plane is
   ``s_mid = (min(s(corners)) + max(s(corners))) / 2``.
 
-Robustness (benchmark.md asks to ignore stray particles and say how):
+Robustness (the benchmark's lengths must ignore stray particles; docs/VALIDATION.md):
 particles are linked into clusters when closer than ``2 h0`` (cKDTree pairs +
 scipy's connected_components). Target debris = target clusters smaller than
 1 % of the target particles; projectile strays = projectile particles outside
@@ -44,7 +44,8 @@ CM = 100.0  # m -> cm
 
 
 # ---------------------------------------------------------------------------
-# reference values (benchmark.md, Al projectile on Al target, cm)
+# reference values (Howell & Ball benchmark, Al projectile on Al target, cm;
+# docs/VALIDATION.md)
 # ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -65,7 +66,7 @@ REFERENCE: tuple[Reference, ...] = (
     Reference("MON", "SPH, Morris-Monaghan viscosity (MON)", 2.0, 0.8, 2.0),
     Reference("CON", "contact SPH, Riemann-based, no AV (CON)", 2.1, 0.7, 1.9),
 )
-"""Howell & Ball benchmark, aluminium on aluminium at 8 us (benchmark.md); HB is the main reference."""
+"""Howell & Ball benchmark, aluminium on aluminium at 8 us (docs/VALIDATION.md); HB is the main reference."""
 
 THIS_RUN = "sphpetsc (this run)"
 

@@ -1,11 +1,12 @@
 """Material records: the built-in table (aluminium, steel) and the case's
 ``[materials.NAME]`` tables that extend or override it.
 
-Constants (SI units) are from ``/work/shared/spec/benchmark.md``: density
-rho0 (kg/m^3), shear modulus mu (Pa) and yield stress Y0 (Pa) of the
-elastic-perfectly-plastic model used by the projection method, plus the
-Mie-Grueneisen / shock-Hugoniot constants c0 (m/s), s (-) and gamma0 (-)
-that only the EOS-based comparison schemes need.
+Constants (SI units): density rho0 (kg/m^3), shear modulus mu (Pa) and
+yield stress Y0 (Pa) of the elastic-perfectly-plastic model used by the
+projection method are the materials of the Howell & Ball (2002) impact
+benchmark; the Mie-Grueneisen / shock-Hugoniot constants c0 (m/s), s (-) and
+gamma0 (-), which only EOS-based comparison schemes need, are the values
+commonly used with that problem. docs/VALIDATION.md lists both tables.
 """
 from __future__ import annotations
 

@@ -11,6 +11,8 @@
   ``compare_frames.png``, one row of frames per run at the same times and in
   the same window, coloured by body, and ``compare_pressure_center.png``,
   the runs' centre-pressure histories on one axis.
+- :func:`plot_phases`: the seconds per step by phase of benchmark
+  configurations, one stacked bar each (drivers/bench_summary.py --plot).
 
 Only the object-oriented matplotlib API with the Agg canvas is used, so
 importing this module never changes the global pyplot backend.
@@ -301,3 +303,28 @@ def plot_run(outdir: Path | str, times_us: Sequence[float] = (2, 4, 6, 8)) -> li
         meta = read_snapshot(snaps[-1])[2] if snaps else None
         written.append(plot_pressure_probe(probe, outdir / "pressure_center.png", meta))
     return written
+
+
+def plot_phases(columns: dict[str, dict[str, float]], out: Path | str) -> Path:
+    """One horizontal stacked bar per configuration (label -> phase ->
+    seconds per step), in ms per step, the phases in the order given and the
+    PPE's set-up and solve hatched; the total at the end of each bar."""
+    fig = _new_figure(8.0, 1.2 + 0.55 * len(columns))
+    ax = fig.subplots()
+    labels = list(columns)
+    phases = list(columns[labels[0]])
+    colours = [f"C{k % 10}" for k in range(len(phases))]
+    left = np.zeros(len(labels))
+    for phase, colour in zip(phases, colours):
+        ms = np.array([1e3 * columns[label].get(phase, 0.0) for label in labels])
+        ax.barh(labels, ms, left=left, color=colour, label=phase, hatch="//" if phase.startswith("PPE s") else None,
+                edgecolor="white", linewidth=0.5)
+        left += ms
+    for k, total in enumerate(left):
+        ax.text(total, k, f" {total:.1f}", va="center", fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1.12 * left.max())
+    ax.set_xlabel("wall time per step (ms)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.35), ncol=4, fontsize=7, frameon=False)
+    fig.tight_layout()
+    return _save(fig, Path(out))

@@ -58,6 +58,13 @@ def test_bench_step_json(tmp_path):
     assert "| PPE iterations per step |" in summary.stdout
     # e: the validated schedule times its 0.25 ns part to 5 us from the window, the 4 ns rest not
     assert f"{round(5e-6 / out['dt_s'])} steps x" in summary.stdout and "750 longer steps" in summary.stdout
+    # One part at a time (the blocks of docs/BENCHMARKS.md), and the plot by phase.
+    phases = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path), "--part",
+                             "phases", "--plot", str(tmp_path / "phases.png")], capture_output=True, text=True,
+                            timeout=60)
+    assert phases.returncode == 0 and phases.stdout.startswith("| phase (ms/step) |")
+    assert "c1." not in phases.stdout and phases.stdout in summary.stdout
+    assert (tmp_path / "phases.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_bench_step_from_a_checkpoint(tmp_path):
@@ -244,7 +251,7 @@ def test_dt_study_table_compares_with_the_smallest_fixed_dt(tmp_path):
     assert "2e-09 s from 6e-06 s" in text and "largest dt matching the reference: 2.5e-10 s" in text
 
 
-def test_bench_operators_prints_every_operator():
+def test_bench_operators_prints_every_operator(tmp_path):
     proc = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_operators.py"), "--side", "20",
                            "--repeat", "1"], env=mpi_env(), capture_output=True, text=True, timeout=120, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -253,15 +260,23 @@ def test_bench_operators_prints_every_operator():
         assert name in proc.stdout
     # The floor of a step: a row per equation, priced by the unit costs, and their total.
     lines = proc.stdout.splitlines()
-    unit = dict(re.findall(r"(gather|pair sum|pass|square root) ([\d.]+) ms", lines[-11]))
+    unit = dict(re.findall(r"(gather|pair sum|pass|square root) ([\d.]+) ms", lines[-14]))
     assert len(unit) == 4
-    rows = [re.match(r"  (.*?) +(\d+)/(\d+)/(\d+)/(\d+) +([\d.]+) ms$", line) for line in lines[-10:]]
+    rows = [re.match(r"\| (.*?) \| (\d+) \| (\d+) \| (\d+) \| (\d+) \| ([\d.]+) \|$", line) for line in lines[-10:]]
     assert all(rows), lines[-10:]
     for row in rows[:-1]:
         counts = [int(c) for c in row.groups()[1:5]]
         assert float(row[6]) == pytest.approx(sum(c * float(u) for c, u in zip(counts, unit.values())), abs=0.01)
     assert float(rows[-1][6]) == pytest.approx(sum(float(row[6]) for row in rows[:-1]), abs=0.05)
     assert [int(c) for c in rows[-1].groups()[1:5]] == [sum(int(row[k]) for row in rows[:-1]) for k in range(2, 6)]
+    # The table again from the kept unit costs, without measuring: the same rows.
+    kept = tmp_path / "floor.json"
+    saved = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_operators.py"), "--side", "20",
+                            "--repeat", "1", "--save", str(kept)], env=mpi_env(), capture_output=True, text=True,
+                           timeout=120, cwd=REPO)
+    again = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_operators.py"), "--floor-from", str(kept)],
+                           env=mpi_env(), capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert again.returncode == 0 and again.stdout.splitlines() == saved.stdout.splitlines()[-14:]
 
 
 def test_bench_compare_runs_both_commits_in_turn(tmp_path):
