@@ -1,37 +1,47 @@
 #!/bin/bash
-# The benchmarks of docs/BENCHMARKS.md (issue 4), on an otherwise idle machine:
-#   drivers/run_benchmarks.sh [OUTDIR] [DT]      (default runs/bench, 2.5e-10 s)
+# The benchmarks of docs/BENCHMARKS.md, on an otherwise idle machine:
+#   drivers/run_benchmarks.sh [--dry-run] [OUTDIR] [DT]      (default runs/bench, 2.5e-10 s)
 # Three repeats of the paper-resolution Al-Al step on 1 and 2 ranks, of the
 # doubled case on 2 ranks and of two 1-rank runs at once (what sharing the
 # machine costs a process, the bound on scaling), the memory runs (N, 4N,
 # 16N) and the solver study (its 1 us system is kept in OUTDIR/ppe1us and
 # reused by later calls); then drivers/bench_summary.py prints the medians
-# and the targets.
+# and the targets. Keep a set for the documents' tables by copying its JSON
+# files to docs/data/bench (then drivers/update_docs.py). --dry-run prints
+# the commands and runs nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+DRY=""
+case "${1:-}" in
+  -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+  --dry-run) DRY=show; shift ;;
+esac
+show() { printf '%q ' "$@"; echo; }  # a command as the shell would read it
 OUT=${1:-runs/bench}
 DT=${2:-2.5e-10}
 PY=.venv/bin/python
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 export OMPI_MCA_btl_vader_single_copy_mechanism=none OMP_NUM_THREADS=1
-mkdir -p "$OUT"
+# into FILE COMMAND...: run COMMAND with its output in FILE (--dry-run: print both)
+into() { local file=$1; shift; if [ -n "$DRY" ]; then printf '%q ' "$@"; echo "> $file"; else "$@" > "$file"; fi; }
+$DRY mkdir -p "$OUT"
 CASE=cases/howell_ball_al_al.toml
 BENCH=(drivers/bench_step.py --dt "$DT" --advance 100 --steps 40 --set "output.times=[]" --json)
 for k in 1 2 3; do
-  $PY "${BENCH[@]}" $CASE > "$OUT/paper_1rank_$k.json"
-  mpirun -n 2 $PY "${BENCH[@]}" $CASE > "$OUT/paper_2rank_$k.json"
-  mpirun -n 2 $PY "${BENCH[@]}" cases/howell_ball_al_al_double.toml > "$OUT/double_2rank_$k.json"
-  $PY "${BENCH[@]}" $CASE > "$OUT/concurrent_1rank_${k}a.json" &
-  $PY "${BENCH[@]}" $CASE > "$OUT/concurrent_1rank_${k}b.json"
+  into "$OUT/paper_1rank_$k.json" $PY "${BENCH[@]}" $CASE
+  into "$OUT/paper_2rank_$k.json" mpirun -n 2 $PY "${BENCH[@]}" $CASE
+  into "$OUT/double_2rank_$k.json" mpirun -n 2 $PY "${BENCH[@]}" cases/howell_ball_al_al_double.toml
+  into "$OUT/concurrent_1rank_${k}a.json" $PY "${BENCH[@]}" $CASE &
+  into "$OUT/concurrent_1rank_${k}b.json" $PY "${BENCH[@]}" $CASE
   wait
 done
 MEM=(drivers/bench_step.py $CASE --dt "$DT" --advance 10 --steps 10 --set "output.times=[]" --json)
-$PY "${MEM[@]}" --set numerics.dx=2e-4 > "$OUT/mem_N.json"
-$PY "${MEM[@]}" > "$OUT/mem_4N.json"
-$PY "${MEM[@]}" --set numerics.dx=5e-5 > "$OUT/mem_16N.json"
+into "$OUT/mem_N.json" $PY "${MEM[@]}" --set numerics.dx=2e-4
+into "$OUT/mem_4N.json" $PY "${MEM[@]}"
+into "$OUT/mem_16N.json" $PY "${MEM[@]}" --set numerics.dx=5e-5
 if [ -f "$OUT/ppe1us/ppe_A.bin" ]; then SYSTEM=(--load "$OUT/ppe1us"); else SYSTEM=($CASE --time 1e-6 --dt "$DT" --save "$OUT/ppe1us"); fi
-mpirun -n 2 $PY drivers/solver_study.py "${SYSTEM[@]}" --json > "$OUT/solver_study_2rank_1.json"
+into "$OUT/solver_study_2rank_1.json" mpirun -n 2 $PY drivers/solver_study.py "${SYSTEM[@]}" --json
 for k in 2 3; do
-  mpirun -n 2 $PY drivers/solver_study.py --load "$OUT/ppe1us" --json > "$OUT/solver_study_2rank_$k.json"
+  into "$OUT/solver_study_2rank_$k.json" mpirun -n 2 $PY drivers/solver_study.py --load "$OUT/ppe1us" --json
 done
-$PY drivers/bench_summary.py "$OUT"
+$DRY $PY drivers/bench_summary.py "$OUT"

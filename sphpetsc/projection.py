@@ -7,9 +7,10 @@ Choices the method leaves open (see docs/METHOD.md):
   at x~) is below ``free_surface_threshold`` and that are not compressed get
   Dirichlet rows P = 0 (see :func:`free_surface`);
 - density after the step: rho~ corrected by the projection with the PPE's own
-  operator, rho^{n+1} = rho~ / (1 - dt^2 L_E12(P)); interior particles return to
-  rho0 to the solver tolerance, so the next PPE sees only new compression;
-  free-surface (P = 0) particles are set to rho0;
+  operator, rho^{n+1} = rho~ / (1 - dt^2 L_E12(P)); where a PPE row holds and
+  rho~ = rho0 (1 + delta) this is rho0 (1 + delta) / (1 + r delta) with the
+  relaxation r (rho0 to the solver tolerance for r = 1), positive for any
+  compression; free-surface (P = 0) particles are set to rho0;
 - S_zz in the yield function: optional (``szz_in_yield``), off as in E5;
 - the pair coefficient of E21: the PPE's density average 4 / (rho_a + rho_b)^2
   (``pressure_gradient = "consistent"``, the default) or E21's
@@ -197,8 +198,9 @@ class ProjectionScheme:
                                          rho_sum=rho_sum, p_ends=p_ends)  # E21
             # Density after the step: rho~ with the divergence the projection made,
             # dt div(u^) = -dt^2 div((1/rho~) grad P) with the PPE's E12 operator, as
-            # rho = rho~ / (1 + dt div u^): rho0 exactly where the PPE row holds (to the
-            # solver tolerance) and positive for any compression (rho~ (1 - dt div u^)
+            # rho = rho~ / (1 + dt div u^): where the PPE row holds, rho0 (1 + delta) /
+            # (1 + r delta) for the relaxation r (rho0 to the solver tolerance for r = 1),
+            # and positive for any compression (rho~ (1 - dt div u^)
             # left rho0 (1 - delta^2) and went negative beyond delta = 1);
             # on the free surface (P = 0) the incompressible constraint rho = rho0.
             rho[:n] = rho1[:n] / (1.0 - dt * dt * op.weighted_laplacian(g1, w, p.P, m, a_ends=p_ends))

@@ -319,6 +319,32 @@ def test_bench_compare_flags_go_to_one_side_only(tmp_path):
     assert "-ppe_pc_reuse 1" in proc.stdout
 
 
+@pytest.mark.parametrize("script", ["run_validation.sh", "run_benchmarks.sh"])
+def test_run_scripts_say_what_they_run(script, tmp_path):
+    # --help describes the script; --dry-run prints its commands and runs or
+    # writes nothing; every case a command runs loads with its overrides.
+    import shlex
+
+    from sphpetsc.config import load_case
+
+    helped = subprocess.run(["bash", str(REPO / "drivers" / script), "--help"], capture_output=True, text=True,
+                            timeout=30, cwd=REPO)
+    assert helped.returncode == 0 and "--dry-run" in helped.stdout and "#" not in helped.stdout
+    out = tmp_path / "out"
+    proc = subprocess.run(["bash", str(REPO / "drivers" / script), "--dry-run", str(out)], capture_output=True,
+                          text=True, timeout=30, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    assert not out.exists() and not (REPO / "runs" / "dry").exists()
+    cases = 0
+    for line in proc.stdout.splitlines():
+        words = shlex.split(line.split("> ")[0])
+        for word in words:
+            if word.endswith(".toml"):
+                load_case(REPO / word, [words[i + 1] for i, w in enumerate(words) if w == "--set"])
+                cases += 1
+    assert cases >= 4, proc.stdout
+
+
 @pytest.mark.parametrize("name, args, says", [
     ("bench_step.py", [str(COARSE), "--set", "numerics.dt=-1e-9"], "numerics.dt"),
     ("bench_step.py", [str(COARSE), "-ppe_ksp_type", "nosuch"], "-ppe_ksp_type nosuch"),

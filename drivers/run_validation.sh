@@ -1,0 +1,40 @@
+#!/bin/bash
+# The validation runs of docs/VALIDATION.md, then their kept summaries:
+#   drivers/run_validation.sh [--dry-run] [OUTDIR] [DATADIR]   (default runs/val, docs/data)
+# Runs on 2 ranks, one after the other (about 45 min on 2 cores):
+#   the four Howell-Ball cases (Al-Al and steel-Al at the paper's resolution
+#   with the validated schedule, 0.25 ns then 4 ns from 5 us; the coarse ones
+#   as their case files say) into OUTDIR/<name>, and the coarse Al-Al
+#   time-step study (0.1, 0.25, 0.5, 1 ns) into OUTDIR/dt_study;
+# then keeps what the documents' tables are printed from (small JSON files):
+#   DATADIR/validation/<name>.json   (drivers/validation_report.py --save)
+#   DATADIR/dt_study/dt_<dt>/metrics.json
+# and regenerates the tables (drivers/update_docs.py). --dry-run prints the
+# commands and runs nothing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DRY=""
+case "${1:-}" in
+  -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+  --dry-run) DRY=show; shift ;;
+esac
+show() { printf '%q ' "$@"; echo; }  # a command as the shell would read it
+OUT=${1:-runs/val}
+DATA=${2:-docs/data}
+PY=.venv/bin/python
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
+export OMPI_MCA_btl_vader_single_copy_mechanism=none OMP_NUM_THREADS=1
+SCHEDULE=(--set numerics.dt=2.5e-10 --set 'numerics.dt_from=[[5e-6, 4e-9]]')
+$DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_al_al.toml --out "$OUT/al_al" "${SCHEDULE[@]}"
+$DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_al_al_coarse.toml --out "$OUT/al_al_coarse"
+$DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_steel_al.toml --out "$OUT/steel_al" "${SCHEDULE[@]}"
+$DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_steel_al_coarse.toml --out "$OUT/steel_al_coarse"
+$DRY mpirun -n 2 $PY drivers/dt_study.py cases/howell_ball_al_al_coarse.toml --dt 1e-10 2.5e-10 5e-10 1e-9 \
+  --out "$OUT/dt_study"
+$DRY $PY drivers/validation_report.py "$OUT/al_al" "$OUT/steel_al" "$OUT/al_al_coarse" "$OUT/steel_al_coarse" \
+  --save "$DATA/validation"
+for run in "$OUT"/dt_study/dt_*; do
+  $DRY mkdir -p "$DATA/dt_study/$(basename "$run")"
+  $DRY cp "$run/metrics.json" "$DATA/dt_study/$(basename "$run")/metrics.json"
+done
+$DRY $PY drivers/update_docs.py
