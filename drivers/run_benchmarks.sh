@@ -4,8 +4,9 @@
 # Three repeats of the paper-resolution Al-Al step on 1 and 2 ranks, of the
 # doubled case on 2 ranks and of two 1-rank runs at once (what sharing the
 # machine costs a process, the bound on scaling), the memory runs (N, 4N,
-# 16N) and the solver study (its 1 us system is kept in OUTDIR/ppe1us and
-# reused by later calls); then drivers/bench_summary.py prints the medians
+# 16N), the solver study (its 1 us system is kept in OUTDIR/ppe1us and
+# reused by later calls) and the floor of a numpy step (OUTDIR/floor.json,
+# drivers/bench_operators.py); then drivers/bench_summary.py prints the medians
 # and the targets. Keep a set for the documents' tables by copying its JSON
 # files to docs/data/bench (then drivers/update_docs.py). --dry-run prints
 # the commands and runs nothing.
@@ -13,7 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 DRY=""
 case "${1:-}" in
-  -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+  -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
   --dry-run) DRY=show; shift ;;
 esac
 show() { printf '%q ' "$@"; echo; }  # a command as the shell would read it
@@ -44,4 +45,6 @@ into "$OUT/solver_study_2rank_1.json" mpirun -n 2 $PY drivers/solver_study.py "$
 for k in 2 3; do
   into "$OUT/solver_study_2rank_$k.json" mpirun -n 2 $PY drivers/solver_study.py --load "$OUT/ppe1us" --json
 done
+# The floor of a step in numpy, on a rank's share of the paper case on 2 ranks.
+into "$OUT/operators.txt" $PY drivers/bench_operators.py --side 95 --repeat 20 --save "$OUT/floor.json"
 $DRY $PY drivers/bench_summary.py "$OUT"

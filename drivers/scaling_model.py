@@ -202,11 +202,10 @@ def parse_log_view(text: str) -> LogView:
     events: dict[str, EventStats] = {}
     for line in text.splitlines():
         words = line.split()
-        if len(words) <= _EVENT_COLUMNS or not all(_NUMBER.match(w) for w in words[-_EVENT_COLUMNS:]):
-            continue
+        if (len(words) <= _EVENT_COLUMNS or _NUMBER.match(words[0])
+                or not all(_NUMBER.match(w) for w in words[-_EVENT_COLUMNS:])):
+            continue  # not an event row: an event's name comes first, then its 20 numbers
         name = " ".join(words[:-_EVENT_COLUMNS])
-        if _NUMBER.match(words[0]):
-            continue
         v = [float(w) for w in words[-_EVENT_COLUMNS:]]
         row = EventStats(int(v[0]), v[2], v[6], v[7], v[8])
         if name in events:
@@ -235,20 +234,21 @@ class SolverTraffic:
 
 
 def solver_traffic(log: LogView) -> SolverTraffic:
-    """The PPE's traffic from a -log_view of sphpetsc steps. CG applies the
-    preconditioner once per iteration and once to the initial residual, so
-    the iterations are PCApply's calls less KSPSolve's."""
+    """The PPE's traffic from a -log_view of sphpetsc steps. From a warm
+    start CG multiplies by the matrix once per iteration and once for the
+    initial residual, so the iterations are MatMult's calls less KSPSolve's."""
     ev = log.events
     try:
         ksp, steps = ev["KSPSolve"], ev[PPE_SOLVE].count
-        iterations = ev["PCApply"].count - ksp.count
+        iterations = ev["MatMult"].count - ksp.count
     except KeyError as missing:
         raise ValueError(f"the -log_view text has no event {missing}: not a log of sphpetsc steps") from None
+    # sphpetsc's own events but the solve (the assembly's and the set-up's MatAssembly, MatConvert)
     others = sum(e.reductions for name, e in ev.items() if name.startswith(("SPH ", "PPE ")) and name != PPE_SOLVE)
+    rebuilds = ev["SPH pair search"].count if "SPH pair search" in ev else 0
     return SolverTraffic(iterations=iterations, messages_per_iteration=ksp.messages / log.ranks / iterations,
                          bytes_per_message=ksp.avg_length, reductions_per_iteration=ksp.reductions / iterations,
-                         reductions_per_step=others / steps,
-                         rebuilds_per_step=ev["SPH pair search"].count / steps if "SPH pair search" in ev else 0.0)
+                         reductions_per_step=others / steps, rebuilds_per_step=rebuilds / steps)
 
 
 # --- the model -------------------------------------------------------------------------------
@@ -455,7 +455,8 @@ def assumptions(model: Model, args: argparse.Namespace) -> list[str]:
         f"{ALLTOALLS_PER_REBUILD} Alltoalls and {REDUCTIONS_PER_REBUILD} reductions.",
         "- Load balance is RCB's (the largest rank counts); no overlap of communication with work; "
         "the particles stay where the lattice put them (no crater, no debris).",
-    ]
+    ] + (["- The bench ran on 1 rank: it measured no ghost copies, so the halo term is the network's alone."]
+         if model.reference.ghosts.max() == 0 else [])
 
 
 # --- driver ----------------------------------------------------------------------------------
@@ -501,8 +502,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="JSON of drivers/bench_step.py --json on 1 or 2 ranks")
     ap.add_argument("--log-view", type=Path, required=True, metavar="FILE",
                     help="PETSc -log_view text of the same window (bench_step.py ... -log_view :FILE)")
-    ap.add_argument("--ranks", default=",".join(map(str, RANKS)),
-                    help=f"rank counts, comma-separated, the first the efficiency's base (default {','.join(map(str, RANKS))})")
+    default_ranks = ",".join(map(str, RANKS))
+    ap.add_argument("--ranks", default=default_ranks,
+                    help=f"rank counts, comma-separated, the first the efficiency's base (default {default_ranks})")
     ap.add_argument("--latency", type=float, default=2e-6, help="[s] per message (default 2e-6, InfiniBand)")
     ap.add_argument("--bandwidth", type=float, default=5e9, help="[B/s] per rank (default 5e9, InfiniBand)")
     ap.add_argument("--iteration-growth", type=float, default=0.0,
