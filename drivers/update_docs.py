@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Regenerate the tables of the documents from the data kept in docs/data.
 
-    python drivers/update_docs.py            # rewrite every generated block in README.md and docs/*.md
-    python drivers/update_docs.py --check    # only report the blocks that differ (exit 1 if any)
+    python drivers/update_docs.py                      # rewrite every generated block in README.md and docs/*.md
+    python drivers/update_docs.py docs/VALIDATION.md   # only this document's
+    python drivers/update_docs.py --check              # only report the blocks that differ (exit 1 if any)
 
 A generated block in a Markdown file is the text between a line
 
@@ -74,9 +75,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog="\n".join(__doc__.split("\n")[1:]))
+    ap.add_argument("documents", nargs="*", type=Path, help="only these documents (default: all)")
     ap.add_argument("--check", action="store_true", help="report stale blocks, change nothing (exit 1 if any)")
     args = ap.parse_args(argv)
-    stale = {path: update(path, args.check) for path in documents()}
+    chosen = [path.resolve() for path in args.documents] or documents()
+    stale = {path: update(path, args.check) for path in chosen}
     for path, commands in stale.items():
         for command in commands:
             print(f"{path.relative_to(REPO)}: {'stale' if args.check else 'regenerated'}: {command}")
