@@ -5,8 +5,10 @@
 # doubled case on 2 ranks and of two 1-rank runs at once (what sharing the
 # machine costs a process, the bound on scaling), the memory runs (N, 4N,
 # 16N), the solver study (its 1 us system is kept in OUTDIR/ppe1us and
-# reused by later calls) and the floor of a numpy step (OUTDIR/floor.json,
-# drivers/bench_operators.py); then drivers/bench_summary.py prints the medians
+# reused by later calls), the scaling model's window with PETSc's -log_view
+# (OUTDIR/scaling_bench_2rank.json, logview_2rank.txt) and the floor of a
+# numpy step (OUTDIR/floor.json, drivers/bench_operators.py); then
+# drivers/bench_summary.py prints the medians
 # and the targets. Keep a set for the documents' tables by copying its JSON
 # files to docs/data/bench (then drivers/update_docs.py). --dry-run prints
 # the commands and runs nothing.
@@ -45,6 +47,11 @@ into "$OUT/solver_study_2rank_1.json" mpirun -n 2 $PY drivers/solver_study.py "$
 for k in 2 3; do
   into "$OUT/solver_study_2rank_$k.json" mpirun -n 2 $PY drivers/solver_study.py --load "$OUT/ppe1us" --json
 done
+# The scaling model's window (drivers/scaling_model.py): the 2-rank window with
+# PETSc's log, kept up to its option table (the build's paths after it are not needed).
+into "$OUT/scaling_bench_2rank.json" mpirun -n 2 $PY "${BENCH[@]}" $CASE -log_view ":$OUT/logview_full.txt"
+$DRY sed -i '/^#End of PETSc Option Table entries/q' "$OUT/logview_full.txt"
+$DRY mv "$OUT/logview_full.txt" "$OUT/logview_2rank.txt"
 # The floor of a step in numpy, on a rank's share of the paper case on 2 ranks.
 into "$OUT/operators.txt" $PY drivers/bench_operators.py --side 95 --repeat 20 --save "$OUT/floor.json"
 $DRY $PY drivers/bench_summary.py "$OUT"

@@ -340,6 +340,7 @@ class Model:
     net: Network
     amg: Amg
     iteration_growth: float = 0.0  # relative growth of the PPE iterations per doubling of P
+    ghost_cost: float | None = None  # [s] per ghost per step; None: the bench's ghost updates per ghost
 
     def iterations(self, ranks: int) -> float:
         """PPE iterations per step on ``ranks`` ranks (flat with P unless a growth is given)."""
@@ -355,14 +356,21 @@ class Model:
         reductions = self.traffic.reductions_per_step + PY_REDUCTIONS_PER_STEP
         return pairs + particles + reductions * self.net.allreduce(lay.ranks)
 
+    def copy_cost(self) -> float:
+        """[s] per ghost per step of the ghost updates' own work: given, or
+        the bench's ghost-update time over its ghosts (0 on 1 rank: no ghosts)."""
+        if self.ghost_cost is not None:
+            return self.ghost_cost
+        measured = sum(self.bench.phases.get(k, 0.0) for k in HALO_PHASES)
+        return measured / self.reference.ghosts.max() if self.reference.ghosts.max() > 0 else 0.0
+
     def halo(self, lay: Layout) -> float:
         """[s/step] Ghost copies by ghosts per rank (the bench's measured cost
         per ghost), the ghost updates' messages and bytes, and the rebuilds'
         collectives (amortised)."""
         ref, net, ranks = self.reference, self.net, lay.ranks
         ghosts, neighbours = lay.ghosts.max(), lay.neighbours.max()
-        copies = sum(self.bench.phases.get(k, 0.0) for k in HALO_PHASES)
-        copies = copies * ghosts / ref.ghosts.max() if ref.ghosts.max() > 0 else 0.0
+        copies = ghosts * self.copy_cost()
         updates = sum(net.exchange(neighbours, 8.0 * c * ghosts) for c in GHOST_UPDATE_COLUMNS)
         rebuild = (ALLTOALLS_PER_REBUILD * net.alltoall(ranks) + REDUCTIONS_PER_REBUILD * net.allreduce(ranks)
                    + net.exchange(2 * neighbours, 0.0)) * self.traffic.rebuilds_per_step
@@ -426,7 +434,10 @@ def table(rows: Sequence[Row], weak: bool = False) -> list[str]:
 
 
 def assumptions(model: Model, args: argparse.Namespace) -> list[str]:
+    """The model's assumptions with this run's numbers, one Markdown list item each."""
     tr, amg, b = model.traffic, model.amg, model.bench
+    copies = ("given" if model.ghost_cost is not None else
+              "the bench's ghost-update time per ghost, on a shared machine with the wait for the slower rank")
     growth = (f"grow by {100 * model.iteration_growth:.0f} % per doubling of P" if model.iteration_growth
               else "stay flat with P (AMG: mesh- and partition-independent to first order)")
     return [
@@ -438,7 +449,8 @@ def assumptions(model: Model, args: argparse.Namespace) -> list[str]:
         "largest owned count of a rank.",
         "- Boxes are the project's RCB of the case's start lattice; ghosts are particles of other ranks within "
         "2 h0 + skin of a box (the halo's criterion), neighbour ranks those a rank sends to or receives from.",
-        f"- Ghost updates: the measured copy cost per ghost, plus {len(GHOST_UPDATE_COLUMNS)} updates per step of "
+        f"- Ghost updates: {1e6 * model.copy_cost():.2f} us per ghost per step ({copies}), plus "
+        f"{len(GHOST_UPDATE_COLUMNS)} updates per step of "
         f"{sum(GHOST_UPDATE_COLUMNS)} float64 per ghost in all, one message per neighbour rank, not overlapped.",
         f"- Messages cost {args.latency:g} s latency each and bytes / {args.bandwidth:g} B/s (typical "
         "InfiniBand); an allreduce ceil(log2 P) latencies; an Alltoall P - 1 latencies.",
@@ -456,7 +468,7 @@ def assumptions(model: Model, args: argparse.Namespace) -> list[str]:
         "- Load balance is RCB's (the largest rank counts); no overlap of communication with work; "
         "the particles stay where the lattice put them (no crater, no debris).",
     ] + (["- The bench ran on 1 rank: it measured no ghost copies, so the halo term is the network's alone."]
-         if model.reference.ghosts.max() == 0 else [])
+         if model.copy_cost() == 0 else [])
 
 
 # --- driver ----------------------------------------------------------------------------------
@@ -509,6 +521,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bandwidth", type=float, default=5e9, help="[B/s] per rank (default 5e9, InfiniBand)")
     ap.add_argument("--iteration-growth", type=float, default=0.0,
                     help="relative growth of the PPE iterations per doubling of P (default 0: flat)")
+    ap.add_argument("--ghost-cost", type=float, metavar="S",
+                    help="[s] per ghost per step of the ghost updates' own work (default: the bench's "
+                    "ghost-update time over its ghosts, which on a shared machine includes waiting)")
     ap.add_argument("--weak", type=float, metavar="N",
                     help="also a weak-scaling table at N particles per rank (e.g. 1e5)")
     ap.add_argument("--max-build", type=int, default=200_000,
@@ -516,19 +531,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], help="case override section.key=value")
     args = ap.parse_args(argv)
 
-    ranks = [int(r) for r in args.ranks.split(",")]
-    if not ranks or min(ranks) < 1:
+    try:
+        ranks = [int(r) for r in args.ranks.split(",")]
+        bench, log = load_bench(args.bench), parse_log_view(args.log_view.read_text())
+        traffic = solver_traffic(log)
+    except (ValueError, KeyError, OSError) as exc:
+        ap.error(str(exc))
+    if min(ranks) < 1:
         ap.error("--ranks: positive integers, e.g. 1,2,8")
-    bench = load_bench(args.bench)
-    log = parse_log_view(args.log_view.read_text())
     if log.ranks != bench.ranks:
         ap.error(f"--log-view is of {log.ranks} ranks, --bench of {bench.ranks}: use one window's files")
     args.case = args.case or Path("cases") / f"{bench.case}.toml"
     case, x = build_case(args.case, args.set)
     cutoff = search_radius(case)
     reference = decompose(x, bench.ranks, cutoff)
-    model = Model(bench, reference, solver_traffic(log), Network(args.latency, args.bandwidth), Amg(),
-                  args.iteration_growth)
+    model = Model(bench, reference, traffic, Network(args.latency, args.bandwidth), Amg(),
+                  args.iteration_growth, args.ghost_cost)
 
     print(f"Modelled wall time per step of {case.name} ({len(x)} particles, dx = {case.numerics.dx:g} m, "
           f"2 h0 + skin = {cutoff:g} m) from {args.bench.name} and {args.log_view.name} ({bench.ranks} rank(s)).")

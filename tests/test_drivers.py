@@ -227,6 +227,36 @@ def test_replay_study_continues_one_state_per_value():
     assert len(starts) == 1 and len(ends) == 2
 
 
+def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
+    # A short impact on 2 ranks; the report measures it from its snapshots, keeps
+    # a small summary, and prints the same tables from the summary alone.
+    run = tmp_path / "impact"
+    cmd = [shutil.which("mpirun"), "-n", "2", "--oversubscribe", sys.executable, "-m", "sphpetsc", "run", str(COARSE),
+           "--out", str(run), "--set", "numerics.dx=5e-4", "--set", "numerics.t_end=3e-7", "--set",
+           "numerics.dt=1e-9", "--set", "output.every=1e-7"]
+    made = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=180, stdin=subprocess.DEVNULL)
+    assert made.returncode == 0, made.stderr[-2000:]
+    report = [sys.executable, str(REPO / "drivers" / "validation_report.py")]
+    kept = tmp_path / "kept"
+    first = subprocess.run([*report, str(run), "--save", str(kept)], env=mpi_env(), capture_output=True, text=True,
+                           timeout=120)
+    assert first.returncode == 0, first.stderr[-2000:]
+    again = subprocess.run([*report, str(kept)], env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert again.returncode == 0 and again.stdout == first.stdout
+    summary = json.loads((kept / "impact.json").read_text())
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert summary["d_cra_cm"] == metrics["d_cra_cm"] and summary["steps"] == metrics["steps"] == 300
+    assert summary["ranks"] == 2 and summary["command"].startswith("mpirun -n 2 sphpetsc run ")
+    # An impact of one material on 2 ranks: momentum kept to round-off, kinetic energy lost, nothing kicked.
+    assert summary["momentum_drift_rel"] < 1e-12 and summary["ke_end_over_start"] < 1.0
+    assert summary["n_faster_than_5x_impact"] == 0 and summary["energy_max_over_start"] == 1.0
+    assert (kept / "impact.json").stat().st_size < 4000
+    assert "| impact | 0.5 | 1 |" in first.stdout  # dx (mm), dt (ns)
+    bad = subprocess.run([*report, str(tmp_path / "nothing")], env=mpi_env(), capture_output=True, text=True,
+                         timeout=60)
+    assert bad.returncode == 2 and "neither a run directory" in bad.stderr
+
+
 def test_dt_study_table_compares_with_the_smallest_fixed_dt(tmp_path):
     """The table of finished runs (synthetic metrics.json files): the smallest
     fixed dt is the reference, a run that changes its step is compared but

@@ -154,6 +154,8 @@ def test_halo_and_ppe_terms():
     assert model.halo(flat(2, 400.0)) > model.bench.phases["ghost updates"]
     free, _ = _model()  # no network: only the copies, in proportion to the ghosts
     assert free.halo(flat(8, 800.0)) == pytest.approx(2 * model.bench.phases["ghost updates"])
+    given = sm.Model(free.bench, free.reference, free.traffic, free.net, free.amg, ghost_cost=2.5e-6)
+    assert given.halo(flat(8, 800.0)) == pytest.approx(800 * 2.5e-6)  # --ghost-cost
     # the PPE's work at 1 rank is the bench's times the particles per rank
     ppe = model.bench.phases["PPE setup"] + model.bench.phases["PPE solve"]
     assert model.ppe(flat(1), model.bench.n_particles) == pytest.approx(ppe * model.bench.ranks)
