@@ -12,21 +12,9 @@
 # and the targets. Keep a set for the documents' tables by copying its JSON
 # files to docs/data/bench (then drivers/update_docs.py). --dry-run prints
 # the commands and runs nothing.
-set -euo pipefail
-cd "$(dirname "$0")/.."
-DRY=""
-case "${1:-}" in
-  -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
-  --dry-run) DRY=show; shift ;;
-esac
-show() { printf '%q ' "$@"; echo; }  # a command as the shell would read it
+source "$(dirname "$0")/../scripts/run_common.sh"  # --help, --dry-run ($DRY, into), MPI environment
 OUT=${1:-runs/bench}
 DT=${2:-2.5e-10}
-PY=.venv/bin/python
-export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
-export OMPI_MCA_btl_vader_single_copy_mechanism=none OMP_NUM_THREADS=1
-# into FILE COMMAND...: run COMMAND with its output in FILE (--dry-run: print both)
-into() { local file=$1; shift; if [ -n "$DRY" ]; then printf '%q ' "$@"; echo "> $file"; else "$@" > "$file"; fi; }
 $DRY mkdir -p "$OUT"
 CASE=cases/howell_ball_al_al.toml
 BENCH=(drivers/bench_step.py --dt "$DT" --advance 100 --steps 40 --set "output.times=[]" --json)

@@ -11,19 +11,9 @@
 #   DATADIR/dt_study/dt_<dt>/metrics.json
 # and regenerates the tables (drivers/update_docs.py). --dry-run prints the
 # commands and runs nothing.
-set -euo pipefail
-cd "$(dirname "$0")/.."
-DRY=""
-case "${1:-}" in
-  -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
-  --dry-run) DRY=show; shift ;;
-esac
-show() { printf '%q ' "$@"; echo; }  # a command as the shell would read it
+source "$(dirname "$0")/../scripts/run_common.sh"  # --help, --dry-run ($DRY, into), MPI environment
 OUT=${1:-runs/val}
 DATA=${2:-docs/data}
-PY=.venv/bin/python
-export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
-export OMPI_MCA_btl_vader_single_copy_mechanism=none OMP_NUM_THREADS=1
 SCHEDULE=(--set numerics.dt=2.5e-10 --set 'numerics.dt_from=[[5e-6, 4e-9]]')
 $DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_al_al.toml --out "$OUT/al_al" "${SCHEDULE[@]}"
 $DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_al_al_coarse.toml --out "$OUT/al_al_coarse"
