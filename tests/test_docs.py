@@ -86,8 +86,9 @@ def test_the_project_stands_alone():
 
 
 def test_the_stand_alone_check_catches_what_it_should():
-    assert ABSOLUTE.search("see " + "/work" + "/spec/method.md")
-    assert ABSOLUTE.search("runs in " + "/tmp" + "/x") and ABSOLUTE.search("(" + "/home" + "/me/case.toml)")
+    root = "/"  # the examples are put together so that this file does not hold them
+    assert ABSOLUTE.search("see " + root + "work/spec/method.md")
+    assert ABSOLUTE.search("runs in " + root + "tmp/x") and ABSOLUTE.search("(" + root + "home/me/case.toml)")
     assert not ABSOLUTE.search("runs/val/al_al and docs/METHOD.md")
     assert not ABSOLUTE.search("a 1/us rate, 1/dt^2, km/s, $(VENV)/bin/python")
     assert ABSOLUTE.search("/usr/lib/petscdir/petsc3.18").group().startswith(SYSTEM_PATHS)
