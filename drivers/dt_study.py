@@ -44,26 +44,31 @@ def table(runs: list[Path], tolerance: float) -> dict:
 
 
 def print_table(result: dict) -> None:
-    print(f"reference dt {result['reference_dt_s']:.3g} s, tolerance {result['tolerance_cm']} cm")
-    print(f"{'dt (s)':>10} {'steps':>7} {'wall (s)':>9} {'d_cra':>7} {'L_exten':>8} {'L_proj':>7} "
-          f"{'p_c(1us) GPa':>13} {'max diff':>9}  same?  dt changes")
+    """The study as a Markdown table, then the largest matching dt."""
+    print(f"Reference dt {result['reference_dt_s']:.3g} s, tolerance {result['tolerance_cm']} cm (lengths in cm).")
+    print()
+    print("| dt (s) | steps | wall (s) | d_cra | L_exten | L_proj | p centre, 1 us (GPa) | max diff | within | dt changes |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in result["rows"]:
         p = r["p_center_1us_GPa"]
-        print(f"{r['dt_s']:10.3g} {r['steps']:7d} {r['wall_s']:9.1f} {r['d_cra_cm']:7.3f} "
-              f"{r['L_exten_cm']:8.3f} {r['L_proj_cm']:7.3f} {p if p is None else round(p, 2)!s:>13} "
-              f"{r['max_diff_cm']:9.3f}  {'yes' if r['matches_reference'] else 'no ':5s}"
-              + ", ".join(f"{dtk:.3g} s from {tk:.3g} s" for tk, dtk in r["dt_from"]))
+        changes = ", ".join(f"{dtk:.3g} s from {tk:.3g} s" for tk, dtk in r["dt_from"])
+        print(f"| {r['dt_s']:.3g} | {r['steps']} | {r['wall_s']:.1f} | {r['d_cra_cm']:.3f} | {r['L_exten_cm']:.3f} | "
+              f"{r['L_proj_cm']:.3f} | {'-' if p is None else f'{p:.2f}'} | {r['max_diff_cm']:.3f} | "
+              f"{'yes' if r['matches_reference'] else 'no'} | {changes} |")
+    print()
     print(f"largest dt matching the reference: {result['largest_matching_dt_s']:.3g} s")
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("case", nargs="?")
-    ap.add_argument("--dt", type=float, nargs="+", default=[])
-    ap.add_argument("--out", default="runs/dt_study")
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.split("\n")[1:]))
+    ap.add_argument("case", nargs="?", help="case file (with --dt)")
+    ap.add_argument("--dt", type=float, nargs="+", default=[], help="the time steps to run [s]")
+    ap.add_argument("--out", default="runs/dt_study", help="parent of the runs' directories (default runs/dt_study)")
     ap.add_argument("--table", nargs="+", type=Path, help="tabulate finished run directories")
     ap.add_argument("--tolerance", type=float, default=0.05, help="cm (default 0.05)")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--json", action="store_true", help="print the table as JSON")
     args, petsc_args = ap.parse_known_args(argv)
     runs = list(args.table or [])
     if not runs:
