@@ -6,16 +6,17 @@
 # machine costs a process, the bound on scaling), the memory runs (N, 4N,
 # 16N), the solver study (its 1 us system is kept in OUTDIR/ppe1us and
 # reused by later calls), the scaling model's window with PETSc's -log_view
-# (OUTDIR/scaling_bench_2rank.json, logview_2rank.txt) and the floor of a
+# (OUTDIR/scaling/bench_2rank.json, logview_2rank.txt) and the floor of a
 # numpy step (OUTDIR/floor.json, drivers/bench_operators.py); then
 # drivers/bench_summary.py prints the medians
 # and the targets. Keep a set for the documents' tables by copying its JSON
-# files to docs/data/bench (then drivers/update_docs.py). --dry-run prints
+# files to docs/data/bench and OUTDIR/scaling to docs/data/scaling (then
+# drivers/update_docs.py). --dry-run prints
 # the commands and runs nothing.
 source "$(dirname "$0")/../scripts/run_common.sh"  # --help, --dry-run ($DRY, into), MPI environment
 OUT=${1:-runs/bench}
 DT=${2:-2.5e-10}
-$DRY mkdir -p "$OUT"
+$DRY mkdir -p "$OUT/scaling"
 CASE=cases/howell_ball_al_al.toml
 BENCH=(drivers/bench_step.py --dt "$DT" --advance 100 --steps 40 --set "output.times=[]" --json)
 for k in 1 2 3; do
@@ -37,9 +38,9 @@ for k in 2 3; do
 done
 # The scaling model's window (drivers/scaling_model.py): the 2-rank window with
 # PETSc's log, kept up to its option table (the build's paths after it are not needed).
-into "$OUT/scaling_bench_2rank.json" mpirun -n 2 $PY "${BENCH[@]}" $CASE -log_view ":$OUT/logview_full.txt"
-$DRY sed -i '/^#End of PETSc Option Table entries/q' "$OUT/logview_full.txt"
-$DRY mv "$OUT/logview_full.txt" "$OUT/logview_2rank.txt"
+into "$OUT/scaling/bench_2rank.json" mpirun -n 2 $PY "${BENCH[@]}" $CASE -log_view ":$OUT/scaling/logview_full.txt"
+$DRY sed -i '/^#End of PETSc Option Table entries/q' "$OUT/scaling/logview_full.txt"
+$DRY mv "$OUT/scaling/logview_full.txt" "$OUT/scaling/logview_2rank.txt"
 # The floor of a step in numpy, on a rank's share of the paper case on 2 ranks.
 into "$OUT/operators.txt" $PY drivers/bench_operators.py --side 95 --repeat 20 --save "$OUT/floor.json"
 $DRY $PY drivers/bench_summary.py "$OUT"

@@ -429,7 +429,7 @@ def table(rows: Sequence[Row], weak: bool = False) -> list[str]:
         lay = r.layout
         out.append(f"| {r.ranks} | {lay.owned.mean():.0f} | {lay.ghosts.max():.0f} | {lay.ghosts.mean():.0f} "
                    f"| {lay.neighbours.max()} | {1e3 * r.compute:.2f} | {1e3 * r.halo:.2f} | {1e3 * r.ppe:.2f} "
-                   f"| {1e3 * r.total:.2f} | {100 * eff:.0f} % |")
+                   f"| {1e3 * r.total:.2f} | {100 * eff:.{0 if eff >= 0.1 else 1}f} % |")
     return out
 
 
@@ -437,7 +437,7 @@ def assumptions(model: Model, args: argparse.Namespace) -> list[str]:
     """The model's assumptions with this run's numbers, one Markdown list item each."""
     tr, amg, b = model.traffic, model.amg, model.bench
     copies = ("given" if model.ghost_cost is not None else
-              "the bench's ghost-update time per ghost, on a shared machine with the wait for the slower rank")
+              "the bench's ghost-update time per ghost, which includes the wait for the slower rank")
     growth = (f"grow by {100 * model.iteration_growth:.0f} % per doubling of P" if model.iteration_growth
               else "stay flat with P (AMG: mesh- and partition-independent to first order)")
     return [

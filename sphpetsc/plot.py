@@ -309,11 +309,13 @@ def plot_phases(columns: dict[str, dict[str, float]], out: Path | str) -> Path:
     """One horizontal stacked bar per configuration (label -> phase ->
     seconds per step), in ms per step, the phases in the order given and the
     PPE's set-up and solve hatched; the total at the end of each bar."""
-    fig = _new_figure(8.0, 1.2 + 0.55 * len(columns))
+    from matplotlib import colormaps
+
+    fig = _new_figure(8.0, 2.0 + 0.4 * len(columns))
     ax = fig.subplots()
     labels = list(columns)
     phases = list(columns[labels[0]])
-    colours = [f"C{k % 10}" for k in range(len(phases))]
+    colours = [colormaps["tab20"](k % 20) for k in range(len(phases))]
     left = np.zeros(len(labels))
     for phase, colour in zip(phases, colours):
         ms = np.array([1e3 * columns[label].get(phase, 0.0) for label in labels])
@@ -324,7 +326,7 @@ def plot_phases(columns: dict[str, dict[str, float]], out: Path | str) -> Path:
         ax.text(total, k, f" {total:.1f}", va="center", fontsize=8)
     ax.invert_yaxis()
     ax.set_xlim(0, 1.12 * left.max())
-    ax.set_xlabel("wall time per step (ms)")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.35), ncol=4, fontsize=7, frameon=False)
+    ax.set_xlabel("wall time per step (ms): the phases' medians")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=5, fontsize=7, frameon=False)
     fig.tight_layout()
     return _save(fig, Path(out))

@@ -52,24 +52,24 @@ def test_parser_reads_the_stored_log_view():
     # The numbers below are read by eye in docs/data/scaling/logview_2rank.txt.
     log = sm.parse_log_view(LOG.read_text())
     assert log.ranks == 2
-    assert log.zero_send_s == pytest.approx(1.483e-06)
+    assert log.zero_send_s == pytest.approx(1.488e-06)
     ev = log.events
     assert (ev["MatMult"].count, ev["MatMult"].messages, ev["MatMult"].avg_length, ev["MatMult"].reductions) == (
-        351, 860.0, 1600.0, 40.0)
-    assert (ev["KSPSolve"].count, ev["KSPSolve"].messages, ev["KSPSolve"].reductions) == (40, 860.0, 1100.0)
-    assert (ev["PCSetUp"].count, ev["PCSetUp"].messages, ev["PCSetUp"].reductions) == (9, 0.0, 18.0)
-    assert ev["PCApply"].count == 391 and ev["PCApply"].messages == 0.0  # hypre's messages are not logged
-    assert ev["VecTDot"].reductions == 620.0
+        1204, 3000.0, 1600.0, 140.0)
+    assert (ev["KSPSolve"].count, ev["KSPSolve"].messages, ev["KSPSolve"].reductions) == (140, 3000.0, 3600.0)
+    assert (ev["PCSetUp"].count, ev["PCSetUp"].messages, ev["PCSetUp"].reductions) == (29, 0.0, 58.0)
+    assert ev["PCApply"].count == 1344 and ev["PCApply"].messages == 0.0  # hypre's messages are not logged
+    assert ev["VecTDot"].reductions == 2100.0  # the log's two digits of 2128
     # Event names with spaces, and their stage's time column
-    assert ev["SPH velocity gradient"].count == 40 and ev["SPH ghost update"].count == 200
-    assert ev["PPE solve"].time_s == pytest.approx(2.1528)
-    assert ev["SPH pair search"].count == 3
+    assert ev["SPH velocity gradient"].count == 140 and ev["SPH ghost update"].count == 700
+    assert ev["PPE solve"].time_s == pytest.approx(1.4180)
+    assert ev["SPH pair search"].count == 10
     traffic = sm.solver_traffic(log)
-    assert traffic.iterations == 351 - 40  # one MatMult per iteration and one per warm start
-    assert traffic.messages_per_iteration == pytest.approx(860 / 2 / 311)
-    assert traffic.reductions_per_iteration == pytest.approx(1100 / 311)
-    assert traffic.reductions_per_step == pytest.approx((240 + 22 + 2) / 40)  # PPE assemble, setup, pattern
-    assert traffic.rebuilds_per_step == pytest.approx(3 / 40)
+    assert traffic.iterations == 1204 - 140  # one MatMult per iteration and one per warm start
+    assert traffic.messages_per_iteration == pytest.approx(3000 / 2 / 1064)
+    assert traffic.reductions_per_iteration == pytest.approx(3600 / 1064)
+    assert traffic.reductions_per_step == pytest.approx((840 + 62 + 2) / 140)  # PPE assemble, setup, pattern
+    assert traffic.rebuilds_per_step == pytest.approx(10 / 140)
 
 
 def test_parser_sums_an_event_over_stages_and_refuses_other_text():
