@@ -11,7 +11,8 @@ TOML layout::
     [case]            name                                   (default: file stem)
     [numerics]        dim dx h_over_dx dt dt_from t_end adaptive_dt cfl dt_max
                       free_surface_threshold skin_over_dx szz_in_yield gravity
-                      pressure_gradient projection_relaxation
+                      pressure_gradient projection projection_relaxation
+                      pressure_density
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
     [[bodies]]        name shape material velocity + centre radius (disk)
                                                    | lower upper (rectangle)
@@ -43,6 +44,7 @@ from .materials import (
     resolve_materials,
 )
 from .operators import PRESSURE_GRADIENTS
+from .pressure_density import RELATIONS
 
 __all__ = [
     "Numerics", "Body", "Domain", "Measure", "Output", "Case",
@@ -58,7 +60,7 @@ SHAPES: tuple[str, ...] = ("disk", "rectangle")
 CASE_KEYS = ("name",)
 NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_dt", "cfl", "dt_max",
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
-                 "pressure_gradient", "projection_relaxation")
+                 "pressure_gradient", "projection", "projection_relaxation", "pressure_density")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper")}
 BODY_KEYS = BODY_COMMON_KEYS + BODY_SHAPE_KEYS["disk"] + BODY_SHAPE_KEYS["rectangle"]
@@ -73,6 +75,8 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
 CASE_NAME_RE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*\Z")
 PETSC_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 H_OVER_DX_RANGE = (1.0, 3.0)
+#: the values of ``numerics.projection`` (the first is the default)
+PROJECTIONS: tuple[str, ...] = ("incompressible", "compressible")
 
 _REQUIRED = object()
 
@@ -101,7 +105,9 @@ class Numerics:
     szz_in_yield: bool = False
     gravity: Vec2 = (0.0, 0.0)
     pressure_gradient: str = "consistent"  # E21's pair coefficient: "consistent" | "symmetric"
-    projection_relaxation: float = 0.5  # share of the density error E20 removes per step (1: all)
+    projection: str = "incompressible"  # the PPE's constraint: rho = rho0 (E20) | the materials' P(rho) (E27)
+    projection_relaxation: float = 0.5  # share of the density error E20 removes per step (1: all; compressible: 1)
+    pressure_density: str = "linear"  # P(rho) of "compressible" and the shock reference: "linear" | "hugoniot"
 
     @property
     def h0(self) -> float:
@@ -395,19 +401,45 @@ def _parse_numerics(raw: Any) -> Numerics:
         raise fail(f"{p}.skin_over_dx", f"must be in (0, 2] (got {skin!r}); 0.5 is the usual value")
     szz = _bool(t, "szz_in_yield", p, "true to include the out-of-plane stress in the yield test", False)
     gravity = _vec2(t, "gravity", p, "give [gx, gy] in m/s^2", (0.0, 0.0))
-    forms = PRESSURE_GRADIENTS
-    grad = _str(t, "pressure_gradient", p, f"one of {', '.join(map(repr, forms))}", forms[0])
-    if grad not in forms:
-        raise fail(f"{p}.pressure_gradient", f"must be one of {', '.join(map(repr, forms))} (got {grad!r}); "
-                                             f"'consistent' (the default) matches the PPE's weights")
-    relax = _float(t, "projection_relaxation", p, "the share of the density error removed per step, e.g. 0.5", 0.5)
-    if not 0 < relax <= 1:
-        raise fail(f"{p}.projection_relaxation", f"must be in (0, 1] (got {relax!r}); "
-                                                 f"0.5 is the default, 1 restores rho0 in every step as E20 is written")
+    grad = _one_of(t, "pressure_gradient", p, PRESSURE_GRADIENTS, "matches the PPE's weights")
+    projection = _one_of(t, "projection", p, PROJECTIONS, "holds rho = rho0; 'compressible' follows the "
+                                                          "materials' pressure-density relation (c0, s)")
+    relax = _relaxation(t, p, projection)
+    relation = _one_of(t, "pressure_density", p, RELATIONS, "is P = rho0 c0^2 (1 - rho0/rho); 'hugoniot' "
+                                                            "adds the Hugoniot slope s")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, dt_from=dt_from, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
-                    gravity=gravity, pressure_gradient=grad, projection_relaxation=relax)
+                    gravity=gravity, pressure_gradient=grad, projection=projection,
+                    projection_relaxation=relax, pressure_density=relation)
+
+
+def _one_of(t: Mapping, key: str, p: str, choices: Sequence[str], default_does: str) -> str:
+    """The string ``p.key``, one of ``choices`` (default: the first, which
+    ``default_does``); CaseError naming them otherwise."""
+    names = ", ".join(map(repr, choices))
+    value = _str(t, key, p, f"one of {names}", choices[0])
+    if value not in choices:
+        raise fail(f"{p}.{key}", f"must be one of {names} (got {value!r}); "
+                                 f"{choices[0]!r} (the default) {default_does}")
+    return value
+
+
+def _relaxation(t: Mapping, p: str, projection: str) -> float:
+    """``numerics.projection_relaxation`` in (0, 1], default 0.5; the
+    compressible projection takes only 1 (its default): its right-hand side
+    is the materials' relation, which a share of it would not be."""
+    compressible = projection == "compressible"
+    relax = _float(t, "projection_relaxation", p, "the share of the density error removed per step, e.g. 0.5",
+                   1.0 if compressible else 0.5)
+    if not 0 < relax <= 1:
+        raise fail(f"{p}.projection_relaxation", f"must be in (0, 1] (got {relax!r}); "
+                                                 f"0.5 is the default, 1 restores rho0 in every step as E20 is written")
+    if compressible and relax != 1.0:
+        raise fail(f"{p}.projection_relaxation", f"applies to the incompressible projection only (got {relax!r} "
+                                                 f"with numerics.projection = 'compressible', whose PPE follows "
+                                                 f"the materials' pressure-density relation); remove it or give 1")
+    return relax
 
 
 # The benchmark's validated schedule after 0.25 ns (docs/VALIDATION.md): dt = 4 ns from 5 us on.
@@ -491,6 +523,16 @@ def _parse_bodies(raw: Any, materials: Mapping[str, Material], dx: float) -> tup
         check_body(body, dx)
         bodies.append(body)
     return tuple(bodies)
+
+
+def _check_sound_speeds(bodies: Sequence[Body], materials: Mapping[str, Material]) -> None:
+    """CaseError unless every material of the bodies has a sound speed c0 > 0
+    (the compressible projection's bulk modulus rho0 c0^2)."""
+    for b in bodies:
+        if not materials[b.material].c0 > 0:
+            raise fail(f"materials.{b.material}.c0", f"is 0, and numerics.projection = 'compressible' needs the "
+                                                     f"sound speed (bulk modulus rho0 c0^2); give c0 in m/s in "
+                                                     f"[materials.{b.material}] or use projection = 'incompressible'")
 
 
 def _overlap_depth(a: Body, b: Body) -> float:
@@ -673,6 +715,8 @@ def _validate(raw: Any, source: str) -> Case:
     all_materials = resolve_materials(raw.get("materials"))
     bodies = _parse_bodies(raw.get("bodies"), all_materials, numerics.dx)
     _check_overlaps(bodies)
+    if numerics.projection == "compressible":
+        _check_sound_speeds(bodies, all_materials)
     domain = _parse_domain(raw.get("domain"), bodies)
     measure = _parse_measure(raw.get("measure"), bodies)
     output = _parse_output(raw.get("output"), name, numerics.t_end)

@@ -6,7 +6,10 @@ Row a (owned), scaled by m_a so the matrix is symmetric positive definite:
 with the E12 weights w_ab >= 0 (``operators.laplacian_weights``). This is E20
 multiplied by -m_a. Free-surface particles get Dirichlet rows P_a = 0; their
 columns are dropped from the other rows (P_b = 0 there), which keeps the
-matrix symmetric, so CG applies.
+matrix symmetric, so CG applies. The compressible projection (E27) adds a
+positive term c_a to the diagonal of the other rows (``diagonal``): a
+Helmholtz-type matrix, still symmetric positive definite, which is E20's as
+c_a -> 0.
 
 The preconditioner can be built on the near part of the operator instead
 of the operator itself (``-ppe_pc_near_radius c``, in units of h_ab; off
@@ -253,7 +256,8 @@ class PressureSolver:
     def solve(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
               guess: np.ndarray, pairs: PairList | None = None,
               full_index: np.ndarray | None = None,
-              near: Callable[[float], np.ndarray] | None = None) -> np.ndarray:
+              near: Callable[[float], np.ndarray] | None = None,
+              diagonal: np.ndarray | None = None) -> np.ndarray:
         """Pressure [Pa] of the owned particles.
 
         ``w`` the pair weights on ``pairs``: the pattern's pair list by default,
@@ -265,10 +269,13 @@ class PressureSolver:
         ``near(c)``: which of those pairs are closer than c h_ab (bool), for
         the preconditioner's near operator (``-ppe_pc_near_radius``; without
         it the preconditioner is built on the operator itself).
+        ``diagonal`` (n_owned,) [-]: the compressible PPE's term c_a >= 0 added
+        to the diagonal of the rows that are not Dirichlet ones (E27); None
+        for E20.
         """
         fresh = self.solves_since_setup % self.pc_reuse == 0
         with event("PPE assemble"):
-            self.assemble(w, dirichlet, rhs, guess, pairs, full_index, near, fresh)
+            self.assemble(w, dirichlet, rhs, guess, pairs, full_index, near, fresh, diagonal)
         try:
             self._set_up(fresh)
             self.solves_since_setup += 1
@@ -317,19 +324,20 @@ class PressureSolver:
     def assemble(self, w: np.ndarray, dirichlet: np.ndarray, rhs: np.ndarray,
                  guess: np.ndarray, pairs: PairList | None = None,
                  full_index: np.ndarray | None = None,
-                 near: Callable[[float], np.ndarray] | None = None, fresh: bool = True) -> None:
+                 near: Callable[[float], np.ndarray] | None = None, fresh: bool = True,
+                 diagonal: np.ndarray | None = None) -> None:
         """The matrix, right-hand side and initial guess of one solve (the
         arguments of :meth:`solve`), without solving; with ``fresh`` (the
         preconditioner is built for this solve) and ``near`` also the near
         operator of ``-ppe_pc_near_radius`` (kept for the solves that reuse
         the preconditioner)."""
         pairs = self.pairs if pairs is None else pairs
-        self.last_system = (w, dirichlet, pairs, full_index, near) if self.keep_last else None
-        mat = self._matrix(w, dirichlet, pairs, full_index)
+        self.last_system = (w, dirichlet, pairs, full_index, diagonal, near) if self.keep_last else None
+        mat = self._matrix(w, dirichlet, pairs, full_index, diagonal=diagonal)
         use_near = near is not None and self.near_radius > 0.0
         pmat = self.pmat if use_near else None  # (None after a fallback: see _solve_on_operator)
         if use_near and fresh:
-            pmat = self._matrix(w, dirichlet, pairs, full_index, near(self.near_radius))
+            pmat = self._matrix(w, dirichlet, pairs, full_index, near(self.near_radius), diagonal)
         # A preconditioner kept for reuse (-ppe_pc_reuse) stays valid for the new matrix.
         self.ksp.setOperators(mat, mat if pmat is None else pmat)
         for old, new in ((self.mat, mat), (self.pmat, pmat)):
@@ -348,16 +356,17 @@ class PressureSolver:
         assembled with ``keep_last`` set (a new Mat)."""
         if self.last_system is None or self.last_system[-1] is None:
             raise ValueError("no system kept with its pair distances (set keep_last and pass near to solve)")
-        w, dirichlet, pairs, full_index, near = self.last_system
-        return self._matrix(w, dirichlet, pairs, full_index, near(radius))
+        w, dirichlet, pairs, full_index, diagonal, near = self.last_system
+        return self._matrix(w, dirichlet, pairs, full_index, near(radius), diagonal)
 
     def _matrix(self, w: np.ndarray, dirichlet: np.ndarray, pairs: PairList,
                 full_index: np.ndarray | None,
-                near: np.ndarray | None = None) -> PETSc.Mat:
-        """The PPE matrix of the weights ``w`` on ``pairs`` (the arguments of
-        :meth:`solve`); with ``near`` (bool per pair) its near operator: the
-        couplings of the other pairs dropped from their rows' diagonals too,
-        except those with a Dirichlet end, which are the boundary condition."""
+                near: np.ndarray | None = None, diagonal: np.ndarray | None = None) -> PETSc.Mat:
+        """The PPE matrix of the weights ``w`` on ``pairs`` and the
+        ``diagonal`` term (the arguments of :meth:`solve`); with ``near``
+        (bool per pair) its near operator: the couplings of the other pairs
+        dropped from their rows' diagonals too, except those with a Dirichlet
+        end, which are the boundary condition."""
         n = self.n
         # Entry (i, j): -w, or zero (-0.0) if an end is a Dirichlet particle (as
         # products: faster than a gather of booleans and np.where on their pattern).
@@ -367,6 +376,8 @@ class PressureSolver:
             w = w * (1.0 - both * ~near)
         # On the pairs given (the sums skip exact zeros: bitwise those over the full list).
         diag = pairs.pair_sum(w)  # sum_b w_ab
+        if diagonal is not None:  # the compressible PPE's c_a (E27), off the Dirichlet rows
+            diag = diag + np.where(dirichlet[:n], 0.0, diagonal)
         diag = np.where(diag > 0, diag, 1.0)
         sources = np.concatenate([diag, -w * both])
         blocks = []

@@ -18,7 +18,13 @@ Choices the method leaves open (see docs/METHOD.md):
 - h_ab = (h_a + h_b) / 2, h_a = h0_a (rho0_a / rho_a)^(1/dim) (E13);
 - projection relaxation: the PPE removes the share ``relaxation`` (default 0.5)
   of the density error per step (E20's right-hand side times it); 1 is E20 as
-  written, which let a local overshoot grow step by step into a kick.
+  written, which let a local overshoot grow step by step into a kick;
+- the constraint: rho^{n+1} = rho0 (E20, ``projection = "incompressible"``)
+  or, with a :class:`~sphpetsc.pressure_density.PressureDensity` relation
+  (``"compressible"``), the materials' P(rho) linearised in eta = 1 - rho0/rho
+  about rho~ (E26): the PPE gains a diagonal term (E27), the density after the
+  step is the relation's rho0 / (1 - P/K) (linear) to the solver tolerance,
+  and the next step's rho~ carries that compression; no relaxation.
 """
 from __future__ import annotations
 
@@ -34,6 +40,7 @@ from .neighbours import SupportCut
 from .parallel.manager import ParticleManager
 from .particles import Particles, largest_norm
 from .ppe import PressureSolver
+from .pressure_density import PressureDensity
 from .profiling import event
 
 
@@ -100,16 +107,19 @@ def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
 class ProjectionScheme:
     """The SPH-projection step on the particles of a :class:`ParticleManager`.
 
-    ``mu`` and ``y0`` are per-material tables [Pa] indexed by material id.
+    ``mu`` and ``y0`` are per-material tables [Pa] indexed by material id;
+    ``relation`` the materials' pressure-density relation of the compressible
+    projection (None: the incompressible one, E20).
     """
 
     def __init__(self, comm, manager: ParticleManager, mu: np.ndarray, y0: np.ndarray,
-                 params: StepParams) -> None:
+                 params: StepParams, relation: PressureDensity | None = None) -> None:
         self.comm = comm
         self.manager = manager
         self.mu = np.asarray(mu, dtype=float)
         self.y0 = np.asarray(y0, dtype=float)
         self.params = params
+        self.relation = relation
         self.ppe = PressureSolver(comm)
         self.cut: SupportCut | None = None
         self.cuts_before = 0  # support cuts of the pair lists before the current one
@@ -135,6 +145,17 @@ class ProjectionScheme:
         """:func:`step_reach` of the step of ``dt`` [s] from ``p`` (this rank's
         particles, ghosts included): the pair list must hold at x~ too."""
         return step_reach(p.u + np.asarray(self.params.gravity) * dt, dt)
+
+    def ppe_terms(self, m: np.ndarray, rho1: np.ndarray, rho0: np.ndarray, mat: np.ndarray,
+                  dt: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """The right-hand side [Pa] of the PPE rows of the owned particles (mass
+        ``m`` [kg/m], provisional density ``rho1`` = rho~, reference density
+        ``rho0`` [kg/m^3], material ids ``mat``) in a step of ``dt`` [s], and
+        the diagonal term [-] of the compressible PPE (None for E20): E20 row a
+        times -m_a with the relaxation, or the relation's E27."""
+        if self.relation is None:
+            return self.params.relaxation * m * (rho1 - rho0) / (rho0 * dt * dt), None
+        return self.relation.ppe_terms(m, rho1, rho0, mat, dt)
 
     def step(self, p: Particles, dt: float) -> StepInfo:
         """Advance ``p`` in place from t - dt to t. Collective."""
@@ -188,9 +209,10 @@ class ProjectionScheme:
             rho_sum = g1.sum_ends(rho1)  # rho~_a + rho~_b: E12's density average, and E21's
             w = op.laplacian_weights(g1, m, rho1, rho_sum=rho_sum)  # E12 with rho~ in the weights
         rho0 = p.rho0[:n]
-        rhs = prm.relaxation * m[:n] * (rho1[:n] - rho0) / (rho0 * dt * dt)  # E20, row a times -m_a
+        rhs, diagonal = self.ppe_terms(m[:n], rho1[:n], rho0, mat, dt)
         p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n], g1.pairs, g1.full_index,
-                                 near=lambda c: g1.r < c * g1.hij)  # the preconditioner's near operator
+                                 near=lambda c: g1.r < c * g1.hij,  # the preconditioner's near operator
+                                 diagonal=diagonal)
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):
             p_ends = g1.ends(p.P)  # for E21 and the density update
@@ -201,8 +223,9 @@ class ProjectionScheme:
             # rho = rho~ / (1 + dt div u^): where the PPE row holds, rho0 (1 + delta) /
             # (1 + r delta) for the relaxation r (rho0 to the solver tolerance for r = 1),
             # and positive for any compression (rho~ (1 - dt div u^)
-            # left rho0 (1 - delta^2) and went negative beyond delta = 1);
-            # on the free surface (P = 0) the incompressible constraint rho = rho0.
+            # left rho0 (1 - delta^2) and went negative beyond delta = 1); the
+            # compressible relation's density where P != 0 (E28);
+            # on the free surface (P = 0) rho = rho0, which both constraints give there.
             rho[:n] = rho1[:n] / (1.0 - dt * dt * op.weighted_laplacian(g1, w, p.P, m, a_ends=p_ends))
             rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]
         u[:n] = u2[:n] + u_hat  # E22

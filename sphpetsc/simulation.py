@@ -15,6 +15,7 @@ from .errors import CaseError, SimulationError
 from .parallel.manager import ParticleManager
 from .particles import Particles, largest_norm
 from .profiling import event
+from .pressure_density import PressureDensity
 from .projection import ProjectionScheme, StepInfo, StepParams
 from .timestep import adaptive_dt
 
@@ -42,6 +43,16 @@ def initial_particles(comm: MPI.Comm, case: Case) -> Particles:
 # energies (J per m of depth) and the largest particle speed.
 PROBE_COLUMNS = ["step", "time_s", "p_center_Pa", "kinetic_J_per_m", "elastic_J_per_m",
                  "plastic_work_J_per_m", "max_speed_m_s"]
+
+
+def pressure_density(case: Case) -> PressureDensity | None:
+    """The materials' pressure-density relation of a compressible projection
+    (``numerics.pressure_density``), None for the incompressible one."""
+    num, mats = case.numerics, case.materials
+    if num.projection == "incompressible":
+        return None
+    return PressureDensity.of_materials(num.pressure_density, [m.rho0 for m in mats], [m.c0 for m in mats],
+                                        [m.s for m in mats])
 
 
 def study_simulation(comm: MPI.Comm, case_path: str | None, overrides: list[str], prefix: str,
@@ -86,7 +97,7 @@ class Simulation:
                             szz_in_yield=num.szz_in_yield, dim=num.dim,
                             pressure_gradient=num.pressure_gradient,
                             relaxation=num.projection_relaxation)
-        self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params)
+        self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,
                      "git_revision": git_revision(), "command": command}

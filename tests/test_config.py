@@ -118,6 +118,7 @@ def test_defaults():
     assert (n.dim, n.h_over_dx, n.adaptive_dt, n.cfl, n.dt_max) == (2, 1.5, False, 0.2, 0.0)
     assert (n.free_surface_threshold, n.skin_over_dx, n.szz_in_yield, n.gravity) == (1.9, 0.5, False, (0.0, 0.0))
     assert n.pressure_gradient == "consistent" and n.projection_relaxation == 0.5
+    assert n.projection == "incompressible" and n.pressure_density == "linear"
     assert case.name == "case" and case.source == "<dict>"
     o = case.output
     assert (o.directory, o.times, o.every, o.progress_every, o.vtu, o.checkpoint_every) == \
@@ -368,6 +369,37 @@ def test_other_numerics_ranges():
     for v in (0, 1.5, -0.5):
         assert bad(with_("numerics.projection_relaxation", v)).startswith("numerics.projection_relaxation: must be in (0, 1]")
     assert case_from_dict(with_("numerics.projection_relaxation", 1)).numerics.projection_relaxation == 1.0
+
+
+def test_projection_and_pressure_density():
+    msg = bad(with_("numerics.projection", "weakly"))
+    assert msg.startswith("numerics.projection: must be one of 'incompressible', 'compressible' (got 'weakly')")
+    assert bad(with_("numerics.projection", True)).startswith("numerics.projection: expected a string")
+    msg = bad(with_("numerics.pressure_density", "mie"))
+    assert msg.startswith("numerics.pressure_density: must be one of 'linear', 'hugoniot' (got 'mie')")
+    compressible = with_("numerics.projection", "compressible")
+    num = case_from_dict(with_("numerics.pressure_density", "hugoniot", compressible)).numerics
+    assert (num.projection, num.pressure_density, num.projection_relaxation) == ("compressible", "hugoniot", 1.0)
+    # The relaxation is the incompressible projection's: the compressible one takes only 1.
+    assert case_from_dict(with_("numerics.projection_relaxation", 1, compressible)).numerics.projection_relaxation == 1
+    msg = bad(with_("numerics.projection_relaxation", 0.5, compressible))
+    assert msg.startswith("numerics.projection_relaxation: applies to the incompressible projection only")
+    assert msg.endswith("remove it or give 1")
+    assert case_from_dict(case_from_dict(compressible).to_dict()) == case_from_dict(compressible)
+
+
+def test_compressible_projection_needs_every_materials_sound_speed():
+    compressible = with_("numerics.projection", "compressible")
+    no_c0 = with_("materials.steel.c0", 0.0, compressible)
+    msg = bad(no_c0)
+    assert msg.startswith("materials.steel.c0: is 0, and numerics.projection = 'compressible' needs the sound speed")
+    assert "give c0 in m/s in [materials.steel] or use projection = 'incompressible'" in msg
+    new = with_("materials.soft", {"rho0": 1000.0, "mu": 1e6, "Y0": 1e6}, compressible)
+    new["bodies"][1]["material"] = "soft"
+    assert bad(new).startswith("materials.soft.c0: is 0")
+    assert case_from_dict(with_("numerics.projection", "incompressible", no_c0)).materials[1].c0 == 0.0
+    assert bad(overrides=["numerics.projection=compressible", "materials.steel.c0=0"],
+               data=minimal()).startswith("materials.steel.c0")
 
 
 def test_fixed_step_changes():

@@ -398,3 +398,87 @@ def test_a_step_does_at_least_the_numpy_floor_of_gathers_and_pair_sums(comm, mpi
     advance(sim, 1)
     assert counts["gathers"] >= sum(row[1] for row in bench.FLOOR), counts
     assert counts["pair sums"] >= sum(row[2] for row in bench.FLOOR), counts
+
+
+# ---------------------------------------------------------------------------
+# the compressible projection (docs/METHOD.md E24-E28)
+
+def _compressible(outdir, steps, c0=None, **numerics):
+    """A short impact with the compressible projection (``c0`` [m/s]: the
+    aluminium's sound speed overridden), after ``steps`` steps."""
+    materials = {} if c0 is None else {"aluminium": {"c0": c0}}
+    sim = make_sim(MPI.COMM_WORLD, outdir, _impact_case(outdir, 1e-6), dt=5e-10, materials=materials,
+                   projection="compressible", **numerics)
+    advance(sim, steps)
+    return sim
+
+
+def test_default_projection_is_bitwise_the_incompressible_one(comm, mpi_tmp_path):
+    runs = []
+    for name, numerics in (("unset", {}), ("named", {"projection": "incompressible"})):
+        sim = make_sim(comm, mpi_tmp_path / name, _impact_case(mpi_tmp_path, 1e-6), dt=5e-10, **numerics)
+        advance(sim, 40)
+        runs.append(_gathered(comm, sim))
+    assert np.abs(runs[0]["P"]).max() > 0.0
+    for name in ("x", "u", "P", "S", "rho", "eps_p"):
+        assert np.array_equal(runs[0][name], runs[1][name]), name
+
+
+def test_a_stiff_compressible_material_gives_the_incompressible_pressures(comm, mpi_tmp_path):
+    # c0 = 1e9 m/s: the diagonal term is (dx / (c0 dt))^2 = 1e-6 of the
+    # couplings, and P is E20's with relaxation 1 to 1e-6 of its largest value
+    # (measured: 1.0e-8 after 50 steps, 2.2e-7 after 10).
+    steps = 50
+    stiff = _gathered(comm, _compressible(mpi_tmp_path / "stiff", steps, c0=1e9))
+    sim = make_sim(comm, mpi_tmp_path / "incompressible", _impact_case(mpi_tmp_path, 1e-6), dt=5e-10,
+                   projection_relaxation=1.0)
+    advance(sim, steps)
+    exact = _gathered(comm, sim)
+    scale = np.abs(exact["P"]).max()
+    assert scale > 1e10
+    assert np.abs(stiff["P"] - exact["P"]).max() < 1e-6 * scale
+    assert np.abs(stiff["x"] - exact["x"]).max() < 1e-9 * DX
+
+
+def test_compressible_density_after_the_step_is_the_relations(comm, mpi_tmp_path):
+    # The density after the step, rho~ / (1 - dt^2 L(P)), is the linear
+    # relation's rho0 / (1 - P/K) to the solver tolerance (E28; measured
+    # 1e-12 after the first steps, 6e-10 at most), the impact compresses
+    # the aluminium (by 8 % within 30 ns at 3.1 km/s) and the PPE needs
+    # fewer iterations than E20's.
+    from sphpetsc.pressure_density import hugoniot_pressure
+
+    sim = _compressible(mpi_tmp_path, 60)
+    p, n = sim.particles, sim.particles.n_owned
+    bulk = p.rho0[:n] * 5328.0 ** 2
+    worst = float(np.abs(p.rho[:n] * (1.0 - p.P[:n] / bulk) / p.rho0[:n] - 1.0).max(initial=0.0))
+    assert comm.allreduce(worst, op=MPI.MAX) < 1e-8
+    assert comm.allreduce(float((p.rho[:n] / p.rho0[:n]).max(initial=0.0)), op=MPI.MAX) > 1.05
+    assert np.mean(sim.ppe_iterations) < 4.0  # (measured 2.4; E20 with relaxation 1: 4.5)
+    # The Hugoniot relation, linearised about rho~ (E26): P after the step is
+    # P_H of the density after it to second order in the step's change of eta.
+    sim = _compressible(mpi_tmp_path / "hugoniot", 60, pressure_density="hugoniot")
+    p, n = sim.particles, sim.particles.n_owned
+    want, _ = hugoniot_pressure(1.0 - p.rho0[:n] / p.rho[:n], p.rho0[:n] * 5328.0 ** 2, np.full(n, 1.338))
+    scale = comm.allreduce(float(np.abs(p.P[:n]).max(initial=0.0)), op=MPI.MAX)
+    error = comm.allreduce(float(np.abs(p.P[:n] - want).max(initial=0.0)), op=MPI.MAX)
+    print(f"Hugoniot relation after 60 steps: |P - P_H(rho)| <= {error / scale:.1e} of max P = {scale:.3g} Pa")
+    assert error < 1e-6 * scale  # (measured 1e-9)
+
+
+def test_the_next_step_sees_the_carried_compression(comm, mpi_tmp_path):
+    # A disk at rest compressed to the linear relation's density of 1 GPa:
+    # the next step's PPE starts from rho~ = that density and returns the
+    # relation's pressure inside, where the free surface's release (P = 0)
+    # has not arrived (measured: within 1.1e-10 of 1 GPa after one step).
+    sim = make_sim(comm, mpi_tmp_path, [disk("a", (0.0, 0.0), 5e-3)], dt=5e-10, projection="compressible")
+    p = sim.particles
+    bulk = 2785.0 * 5328.0 ** 2
+    p.rho[:] = p.rho0 / (1.0 - 1e9 / bulk)
+    p.h[:] = p.h0 * (p.rho0 / p.rho) ** 0.5
+    advance(sim, 1)
+    p, n = sim.particles, sim.particles.n_owned
+    inner = np.hypot(p.x[:n, 0], p.x[:n, 1]) < 3e-3
+    assert comm.allreduce(int(inner.sum()), op=MPI.SUM) > 50
+    print(f"carried compression: interior P / 1 GPa - 1 within {np.abs(p.P[:n][inner] / 1e9 - 1.0).max(initial=0.0):.1e}")
+    assert np.all(np.abs(p.P[:n][inner] / 1e9 - 1.0) < 1e-6)

@@ -352,3 +352,31 @@ def test_a_failed_solve_on_the_near_operator_is_repeated_on_the_matrix(comm, ppe
     expected = reference.solve(w, fixed, rhs, np.zeros(n))
     scale = comm.allreduce(float(np.abs(expected).max()), op=MPI.MAX)
     assert np.abs(pressure - expected).max() < 1e-8 * scale
+
+
+def test_compressible_diagonal_term_keeps_the_matrix_symmetric_positive_definite(comm):
+    # E27: the term c_a on the diagonal of the rows off the free surface,
+    # nothing on the Dirichlet rows; the matrix stays symmetric, CG solves it
+    # in fewer iterations (measured: 6 for E20, 5 with the term), and c -> 0
+    # gives E20's pressure back.
+    mgr, p, w, fixed, rhs, _, _ = _disk_problem(comm, 30)
+    n = p.n_owned
+
+    def solver_of(diagonal):  # a fresh preconditioner for each matrix
+        solver = PressureSolver(comm)
+        solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+        return solver, solver.solve(w, fixed, rhs, np.zeros(n), diagonal=diagonal)
+
+    solver, plain = solver_of(None)
+    plain_its, plain_diag = solver.iterations, solver.mat.getDiagonal().array.copy()
+    scale = comm.allreduce(float(np.abs(plain_diag).max(initial=0.0)), op=MPI.MAX)
+    # As in a step at the acoustic Courant number c0 dt / dx = 0.1: c_a ~ 100 sum_b w_ab.
+    c = np.random.default_rng(comm.rank).uniform(50.0, 100.0, n) * scale
+    solver, _ = solver_of(c)
+    assert solver.mat.isSymmetric(1e-14 * scale)
+    assert np.array_equal(solver.mat.getDiagonal().array, np.where(fixed[:n], plain_diag, plain_diag + c))
+    print(f"PPE iterations: E20 {plain_its}, with the diagonal term {solver.iterations}")
+    assert solver.reason > 0 and solver.iterations < plain_its
+    _, tiny = solver_of(1e-12 * c)
+    big = comm.allreduce(float(np.abs(plain).max(initial=0.0)), op=MPI.MAX)
+    assert np.abs(tiny - plain).max() < 1e-7 * big

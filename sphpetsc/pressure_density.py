@@ -1,0 +1,80 @@
+"""The materials' pressure-density relations of the compressible projection
+(``numerics.projection = "compressible"``, docs/METHOD.md E24-E28), and the
+Rankine-Hugoniot state of a planar shock they predict.
+
+Both relations are functions of the compression eta = 1 - rho0/rho (E24),
+which is linear in the specific volume 1/rho, as the density after the
+projection is (rho^{n+1} = rho~ / (1 - dt^2 L(P)), METHOD 4.7):
+
+- ``"linear"``: P = K eta with the bulk modulus K = rho0 c0^2; its shock
+  speed is c0 at every strength, so a shock carries P = rho0 c0 u_p;
+- ``"hugoniot"``: on compression (eta > 0) the shock Hugoniot of the linear
+  U_s = c0 + s u_p fit, P = K eta / (1 - s eta)^2 (E25); on expansion the
+  linear form, which has the same slope K at eta = 0 and stays monotone
+  where the Hugoniot formula would turn over (eta < -1/s).
+
+The linear relation is the Hugoniot with s = 0: one formula serves both.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+#: the values of ``numerics.pressure_density`` (the first is the default)
+RELATIONS: tuple[str, ...] = ("linear", "hugoniot")
+
+
+def compression(rho: np.ndarray, rho0: np.ndarray) -> np.ndarray:
+    """eta = 1 - rho0/rho (E24): > 0 compressed, < 0 expanded [-]."""
+    return 1.0 - rho0 / rho
+
+
+def hugoniot_pressure(eta: np.ndarray, bulk: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """P(eta) [Pa] and its slope dP/d(eta) [Pa] of E25, with the bulk modulus
+    ``bulk`` = rho0 c0^2 [Pa] and the Hugoniot slope ``s`` [-] (s = 0: the
+    linear relation P = K eta); the linear form where eta <= 0."""
+    s_on = np.where(eta > 0.0, s, 0.0)
+    d = 1.0 - s_on * eta
+    return bulk * eta / (d * d), bulk * (1.0 + s_on * eta) / (d * d * d)
+
+
+def rankine_hugoniot(rho0: float, c0: float, s: float, u_p: float) -> tuple[float, float]:
+    """Pressure [Pa] and shock speed [m/s] behind a steady planar shock that
+    moves the material at rest (rho0 [kg/m^3]) to the particle speed ``u_p``
+    [m/s]: U_s = c0 + s u_p, P = rho0 U_s u_p (s = 0 for the linear relation)."""
+    speed = c0 + s * u_p
+    return rho0 * speed * u_p, speed
+
+
+@dataclass(frozen=True)
+class PressureDensity:
+    """The relation of each material (indexed by material id): bulk moduli
+    K = rho0 c0^2 [Pa] and Hugoniot slopes s [-] (zero for ``"linear"``)."""
+
+    bulk: np.ndarray
+    slope: np.ndarray
+
+    @classmethod
+    def of_materials(cls, relation: str, rho0: Sequence[float], c0: Sequence[float],
+                     s: Sequence[float]) -> "PressureDensity":
+        """``relation`` (one of RELATIONS) for materials of reference
+        densities ``rho0`` [kg/m^3], sound speeds ``c0`` [m/s] and slopes ``s``."""
+        slope = np.asarray(s, float) if relation == "hugoniot" else np.zeros(len(rho0))
+        return cls(np.asarray(rho0, float) * np.asarray(c0, float) ** 2, slope)
+
+    def ppe_terms(self, m: np.ndarray, rho: np.ndarray, rho0: np.ndarray, mat: np.ndarray,
+                  dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """The right-hand side and the diagonal term of the compressible PPE
+        rows (E27) of particles of mass ``m`` [kg/m], provisional density
+        ``rho`` = rho~ and reference density ``rho0`` [kg/m^3], material ids
+        ``mat``, in a step of ``dt`` [s]: the relation linearised in eta
+        about rho~ (E26), with P~ = P(eta~) and K~ = dP/d(eta)(eta~), gives
+        the diagonal c_a = m_a rho~_a / (rho0_a K~_a dt^2) [-] (as the
+        weights w_ab, with m per metre of depth) and the right-hand side
+        c_a P~_a [Pa]. For the linear relation c_a P~_a
+        is E20's m_a (rho~_a - rho0_a) / (rho0_a dt^2)."""
+        pressure, modulus = hugoniot_pressure(compression(rho, rho0), self.bulk[mat], self.slope[mat])
+        diagonal = m * rho / (rho0 * modulus * dt * dt)
+        return diagonal * pressure, diagonal
