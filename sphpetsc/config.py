@@ -65,7 +65,8 @@ BODY_COMMON_KEYS = ("name", "shape", "material", "velocity")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper")}
 BODY_KEYS = BODY_COMMON_KEYS + BODY_SHAPE_KEYS["disk"] + BODY_SHAPE_KEYS["rectangle"]
 DOMAIN_KEYS = ("lower", "upper")
-MEASURE_KEYS = ("projectile", "target")
+MEASURE_BODY_KEYS = ("projectile", "target", "flyer")
+MEASURE_KEYS = MEASURE_BODY_KEYS + ("shock_times",)
 OUTPUT_KEYS = ("directory", "times", "every", "progress_every", "vtu", "checkpoint_every")
 SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "case": CASE_KEYS, "numerics": NUMERICS_KEYS, "domain": DOMAIN_KEYS,
@@ -193,13 +194,19 @@ class Measure:
     """Which bodies the benchmark measurements use (names, or None: the run's
     lengths are then not measured). Defaults: the first disk (projectile) and
     the first rectangle (target); a body named in the case must be measurable
-    (a projectile with a velocity, a rectangular target)."""
+    (a projectile with a velocity, a rectangular target). A ``flyer`` (a
+    moving rectangle of the target's material, no default) and the two
+    ``shock_times`` [s] select the planar shock measurement
+    (diagnostics.measure_shock) instead."""
 
     projectile: Optional[str] = None
     target: Optional[str] = None
+    flyer: Optional[str] = None
+    shock_times: tuple[float, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in MEASURE_KEYS if getattr(self, k) is not None}
+        out = {k: getattr(self, k) for k in MEASURE_BODY_KEYS if getattr(self, k) is not None}
+        return {**out, "shock_times": list(self.shock_times)} if self.shock_times else out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -594,7 +601,7 @@ def _parse_domain(raw: Any, bodies: Sequence[Body]) -> Domain:
     return dom
 
 
-def _parse_measure(raw: Any, bodies: Sequence[Body]) -> Measure:
+def _parse_measure(raw: Any, bodies: Sequence[Body], t_end: float) -> Measure:
     p = "measure"
     t = {} if raw is None else _table(raw, p, "write [measure] with projectile and target body names")
     _check_keys(t, MEASURE_KEYS, p)
@@ -602,9 +609,10 @@ def _parse_measure(raw: Any, bodies: Sequence[Body]) -> Measure:
     defaults = {
         "projectile": next((b.name for b in bodies if b.shape == "disk"), None),
         "target": next((b.name for b in bodies if b.shape == "rectangle"), None),
+        "flyer": None,
     }
     out: dict[str, Optional[str]] = {}
-    for key in MEASURE_KEYS:
+    for key in MEASURE_BODY_KEYS:
         if key in t:
             v = _str(t, key, p, f"name a body ({', '.join(names)})")
             if v not in names:
@@ -624,7 +632,39 @@ def _parse_measure(raw: Any, bodies: Sequence[Body]) -> Measure:
     if "target" in t and by_name[t["target"]].shape != "rectangle":
         raise fail(f"{p}.target", f"body {quote(t['target'])} is a {by_name[t['target']].shape}: the crater is "
                                   f"measured in a rectangular plate; name a rectangle")
-    return Measure(**out)
+    times = _shock_times(t, p, t_end, out["flyer"])
+    if out["flyer"] is not None:
+        _check_flyer(by_name[out["flyer"]], by_name.get(out["target"]), p)
+    return Measure(**out, shock_times=times)
+
+
+def _shock_times(t: Mapping, p: str, t_end: float, flyer: Optional[str]) -> tuple[float, ...]:
+    """``measure.shock_times``: two ascending times in (0, t_end] [s], given
+    with ``measure.flyer`` and only with it."""
+    hint = "give two times in seconds before the release waves reach the axis, e.g. [4e-7, 8e-7]"
+    times = _floats(t, "shock_times", p, hint, ())
+    if flyer is None:
+        if times:
+            raise fail(f"{p}.shock_times", "needs measure.flyer (the plate that hits the target); name it")
+        return times
+    if len(times) != 2 or not 0 < times[0] < times[1] <= t_end:
+        raise fail(f"{p}.shock_times", f"expected two ascending times in (0, numerics.t_end = {t_end!r}] "
+                                       f"(got {list(times)}); {hint}")
+    return times
+
+
+def _check_flyer(flyer: Body, target: Optional[Body], p: str) -> None:
+    """CaseError unless the flyer is a moving rectangle of the material of a
+    rectangular target (like materials: the particle speed is half the flyer's)."""
+    if flyer.shape != "rectangle" or not any(flyer.velocity):
+        raise fail(f"{p}.flyer", f"body {quote(flyer.name)} must be a moving rectangle (a flyer plate); "
+                                 f"give it a velocity or name another body")
+    if target is None or target.shape != "rectangle" or target.name == flyer.name:
+        raise fail(f"{p}.target", "the shock measurement needs a rectangular target other than the flyer; "
+                                  "name it in measure.target")
+    if target.material != flyer.material:
+        raise fail(f"{p}.flyer", f"is of {quote(flyer.material)}, the target of {quote(target.material)}: the "
+                                 f"Rankine-Hugoniot reference assumes like materials; use one material")
 
 
 def _parse_output(raw: Any, case_name: str, t_end: float) -> Output:
@@ -718,7 +758,7 @@ def _validate(raw: Any, source: str) -> Case:
     if numerics.projection == "compressible":
         _check_sound_speeds(bodies, all_materials)
     domain = _parse_domain(raw.get("domain"), bodies)
-    measure = _parse_measure(raw.get("measure"), bodies)
+    measure = _parse_measure(raw.get("measure"), bodies, numerics.t_end)
     output = _parse_output(raw.get("output"), name, numerics.t_end)
     petsc = _parse_petsc(raw.get("petsc"))
     used: list[str] = []

@@ -346,6 +346,118 @@ def measure_run(outdir: Path | str) -> dict:
 
 
 # ---------------------------------------------------------------------------
+# planar shock: plateau pressure and shock speed on the impact axis
+# ---------------------------------------------------------------------------
+
+#: half-width of the band around the impact axis the shock is measured in [h0]
+SHOCK_BAND = 5.0
+#: the plateau leaves out this many h0 next to the impact face and the shock front
+SHOCK_MARGIN = 2.0
+SHOCK_METRICS = ("p_plateau_GPa", "p_rankine_hugoniot_GPa", "shock_speed_m_s", "shock_speed_rankine_hugoniot_m_s")
+
+
+def shock_front(depth: np.ndarray, pressure: np.ndarray, level: float, dx: float) -> float:
+    """Depth [m] where the pressure profile first rises to ``level`` [Pa]
+    coming from the material at rest ahead of the shock (``depth`` [m] of the
+    particles below the target's original face, ``pressure`` [Pa]): the
+    particles' mean depth and pressure in bins of ``dx`` [m], interpolated
+    linearly between the deepest bin at or above ``level`` and the next one."""
+    k = np.floor(depth / dx).astype(np.int64)
+    k -= k.min()
+    count = np.bincount(k)
+    filled = np.flatnonzero(count)
+    mean_depth = np.bincount(k, weights=depth)[filled] / count[filled]
+    mean = np.bincount(k, weights=pressure)[filled] / count[filled]
+    high = np.flatnonzero(mean >= level)
+    if len(high) == 0 or high[-1] == len(filled) - 1:
+        raise CaseError("the shock has no front inside the target's axis band (no pressure rise, or the "
+                        "shock left the target): choose measure.shock_times before it reaches the back face")
+    a = high[-1]
+    return float(np.interp(level, mean[a:a + 2][::-1], mean_depth[a:a + 2][::-1]))
+
+
+def shock_state(depth: np.ndarray, pressure: np.ndarray, h0: float, dx: float) -> tuple[float, float]:
+    """(plateau pressure [Pa], shock front depth [m]) of the target particles
+    of an axis band at ``depth`` [m] below the original face: the front where
+    the profile crosses half the plateau (:func:`shock_front`), the plateau
+    the mean pressure between the impact face (the band's shallowest
+    particle) and the front, SHOCK_MARGIN h0 away from both; the front is
+    first placed at half the median pressure of the compressed bins, then
+    once more at half the plateau found."""
+    compressed = pressure[pressure > 0.25 * pressure.max()]
+    face = float(depth.min())
+    plateau = float(np.median(compressed))
+    for _ in range(2):
+        front = shock_front(depth, pressure, 0.5 * plateau, dx)
+        inside = (depth > face + SHOCK_MARGIN * h0) & (depth < front - SHOCK_MARGIN * h0)
+        if not inside.any():
+            raise CaseError(f"the shock is {front - face:.3g} m behind the impact face, too close to measure a "
+                            f"plateau at h0 = {h0:.3g} m: choose later measure.shock_times or a smaller dx")
+        plateau = float(pressure[inside].mean())
+    return plateau, front
+
+
+def axis_depths(fields: dict[str, np.ndarray], target_id: int, d: np.ndarray, t: np.ndarray, c: np.ndarray,
+                s_face: float, band: float) -> tuple[np.ndarray, np.ndarray]:
+    """(depth [m] below the target's original face s_face, pressure [Pa]) of
+    the target particles within ``band`` [m] of the impact axis through ``c``
+    along ``d`` (``t`` its perpendicular)."""
+    x, on = fields["x"], fields["body"] == target_id
+    near = on & (np.abs((x - c) @ t) < band)
+    return x[near] @ d - s_face, fields["P"][near]
+
+
+def measure_shock(snapshots: Sequence[tuple[float, dict[str, np.ndarray]]], case: dict) -> dict:
+    """Plateau pressure and shock speed of a planar impact (``measure.flyer``
+    on ``measure.target``, like materials) from two (time [s], fields)
+    snapshots, beside the Rankine-Hugoniot state of ``numerics.pressure_density``
+    (pressure_density.rankine_hugoniot) at the particle speed u_p = |v| / 2:
+    the plateau (:func:`shock_state`) of the later snapshot and the speed
+    between the two of the front where the pressure crosses half that
+    plateau, in GPa and m/s; the target is at rest, so the front's speed in
+    the laboratory is the shock speed in the target's frame."""
+    from .pressure_density import rankine_hugoniot
+
+    m = _get(case, "measure", "case")
+    tid, target = _body(case, _get(m, "target", "measure"))
+    _, flyer = _body(case, _get(m, "flyer", "measure"))
+    num = _get(case, "numerics", "case")
+    dx = float(_get(num, "dx", "numerics"))
+    h0 = float(_get(num, "h_over_dx", "numerics")) * dx
+    velocity = _get(flyer, "velocity", f"bodies[{flyer.get('name')}]")
+    centre = 0.5 * (np.asarray(flyer["lower"], float) + np.asarray(flyer["upper"], float))
+    d, t, c = impact_frame(velocity, centre)
+    s_face = rectangle_s_range(target["lower"], target["upper"], d)[0]
+    (t1, f1), (t2, f2) = snapshots
+    plateau, front2 = shock_state(*axis_depths(f2, tid, d, t, c, s_face, SHOCK_BAND * h0), h0, dx)
+    front1 = shock_front(*axis_depths(f1, tid, d, t, c, s_face, SHOCK_BAND * h0), 0.5 * plateau, dx)
+    material = _get(case, "materials", "case")[target["material"]]
+    relation = num.get("pressure_density", "linear")
+    s = float(material["s"]) if relation == "hugoniot" else 0.0
+    p_rh, speed_rh = rankine_hugoniot(float(material["rho0"]), float(material["c0"]), s,
+                                      0.5 * float(np.hypot(*velocity)))
+    return dict(zip(SHOCK_METRICS, (plateau / 1e9, p_rh / 1e9, (front2 - front1) / (t2 - t1), speed_rh)),
+                shock_times_s=[t1, t2], shock_front_m=[front1, front2])
+
+
+def measure_shock_run(outdir: Path | str) -> dict:
+    """:func:`measure_shock` of a run directory, from its snapshots nearest
+    the case's ``measure.shock_times`` (which the run writes). Serial."""
+    from .io import list_snapshots, read_snapshot, snapshot_times
+
+    snaps = list_snapshots(outdir)
+    if not snaps:
+        raise CaseError(f"{outdir}: no snapshot (snap_*.h5) to measure")
+    times = snapshot_times(snaps)
+    case = read_snapshot(snaps[-1])[2].get("case")
+    if not isinstance(case, dict):
+        raise CaseError(f"{snaps[-1]}: meta has no 'case' (the resolved case dict)")
+    wanted = _get(_get(case, "measure", "case"), "shock_times", "measure")
+    chosen = [snaps[int(np.argmin(np.abs(times - tk)))] for tk in wanted]
+    return measure_shock([read_snapshot(path)[:2] for path in chosen], case)
+
+
+# ---------------------------------------------------------------------------
 # probes and totals
 # ---------------------------------------------------------------------------
 

@@ -252,7 +252,8 @@ class Simulation:
         return info
 
     def output_times(self) -> list[float]:
-        """The snapshot times [s]: the case's list, or every ``output.every``, and always t_end."""
+        """The snapshot times [s]: the case's list, or every ``output.every``,
+        and always t_end and the planar shock's ``measure.shock_times``."""
         out, num = self.case.output, self.case.numerics
         if out.times:
             times = list(out.times)
@@ -262,7 +263,8 @@ class Simulation:
             times = []
         if not times or times[-1] < num.t_end * (1 - 1e-12):
             times.append(num.t_end)
-        return times
+        shock = [tk for tk in self.case.measure.shock_times if all(abs(tk - t) > 1e-9 * num.t_end for t in times)]
+        return sorted(times + shock)
 
     def run(self) -> dict:
         """Step to t_end; returns the metrics (also written to metrics.json)."""
@@ -338,6 +340,11 @@ class Simulation:
             metrics = diagnostics.measure_run(self.outdir)
         except CaseError as exc:  # a projectile at rest, no target body: nothing to measure
             metrics = {**dict.fromkeys(diagnostics.LENGTHS), "not_measured": str(exc)}
+        if self.case.measure.flyer is not None:
+            try:
+                metrics.update(diagnostics.measure_shock_run(self.outdir))
+            except CaseError as exc:  # no front in the target, no plateau behind it
+                metrics.update(dict.fromkeys(diagnostics.SHOCK_METRICS), shock_not_measured=str(exc))
         metrics["totals_end"] = totals
         probe = io.read_csv(self.outdir / "probe.csv")
         metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9

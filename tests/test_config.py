@@ -440,6 +440,46 @@ def test_snapshot_times():
     assert case_from_dict(with_("output.times", [5e-7, 1e-6])).output.times == (5e-7, 1e-6)
 
 
+def planar() -> dict:
+    """A flyer plate on a target plate of one material, with the shock measurement."""
+    d = minimal()
+    d["bodies"][1] = {"name": "flyer", "shape": "rectangle", "material": "aluminium",
+                      "lower": [-0.02, 0.0], "upper": [0.02, 0.002], "velocity": [0.0, -1000.0]}
+    d["measure"] = {"target": "plate", "flyer": "flyer", "shock_times": [4e-7, 8e-7]}
+    return d
+
+
+def test_planar_shock_measurement():
+    case = case_from_dict(planar())
+    assert (case.measure.flyer, case.measure.shock_times, case.measure.projectile) == ("flyer", (4e-7, 8e-7), None)
+    assert case.to_dict()["measure"] == {"target": "plate", "flyer": "flyer", "shock_times": [4e-7, 8e-7]}
+    assert case_from_dict(case.to_dict()) == case
+    assert case_from_dict(minimal()).measure.shock_times == ()
+    for times in ([4e-7], [8e-7, 4e-7], [4e-7, 2e-6], [0.0, 4e-7]):
+        msg = bad(with_("measure.shock_times", times, planar()))
+        assert msg.startswith("measure.shock_times: expected two ascending times in (0, numerics.t_end = 1e-06]")
+    assert bad(with_("measure.shock_times", "soon", planar())).startswith("measure.shock_times: expected an array")
+    no_flyer = planar()
+    del no_flyer["measure"]["flyer"]
+    assert bad(no_flyer).startswith("measure.shock_times: needs measure.flyer")
+    assert bad(with_("bodies.1.velocity", [0.0, 0.0], planar())).startswith(
+        'measure.flyer: body "flyer" must be a moving rectangle')
+    assert bad(with_("bodies.1.material", "steel", planar())).startswith(
+        'measure.flyer: is of "steel", the target of "aluminium": the Rankine-Hugoniot reference assumes like')
+    assert bad(with_("measure.target", "flyer", planar())).startswith(
+        "measure.target: the shock measurement needs a rectangular target other than the flyer")
+    assert bad(with_("measure.flyer", "ghost", planar())).startswith('measure.flyer: no body named "ghost"')
+
+
+def test_planar_case_file():
+    case = load_case(CASES / "planar_impact.toml")
+    assert case.numerics.projection == "compressible" and case.numerics.pressure_density == "linear"
+    assert case.measure.flyer == "flyer" and case.measure.target == "target"
+    assert set(case.measure.shock_times) <= set(case.output.times)
+    flyer, target = case.bodies[1], case.bodies[0]
+    assert flyer.material == target.material == "aluminium" and case.materials[0].Y0 == 1e3
+
+
 def test_body_outside_domain():
     d = with_("domain", {"lower": [-0.01, -0.01], "upper": [0.01, 0.02]})
     msg = bad(d)

@@ -4,10 +4,20 @@ the projection against it (cases/planar_impact.toml)."""
 import numpy as np
 import pytest
 
+from sph_setup import REPO, ppe_options
+from sphpetsc.config import load_case
+from sphpetsc.errors import CaseError
 from sphpetsc.pressure_density import PressureDensity, compression, hugoniot_pressure, rankine_hugoniot
+from sphpetsc.simulation import Simulation
 
 RHO0, C0, S = 2785.0, 5328.0, 1.338
 BULK = RHO0 * C0 ** 2
+
+
+@pytest.fixture(autouse=True)
+def _ppe_defaults():
+    with ppe_options([("ppe_ksp_rtol", "1e-8")]):
+        yield
 
 
 def test_hugoniot_pressure_and_its_slope():
@@ -47,3 +57,48 @@ def test_ppe_terms_of_the_linear_relation_are_e20s_right_hand_side():
     assert np.allclose(diagonal, m * rho / (rho0 * relation.bulk * dt * dt), rtol=1e-14)
     hugoniot = PressureDensity.of_materials("hugoniot", [RHO0], [C0], [S])
     assert hugoniot.slope[0] == S and hugoniot.bulk[0] == BULK
+
+
+def test_shock_front_and_plateau_of_a_profile():
+    from sphpetsc.diagnostics import SHOCK_MARGIN, shock_front, shock_state
+
+    # A plateau of 8 GPa ending in a linear ramp from 3 to 4 mm, particles every 0.25 mm.
+    dx, h0 = 2.5e-4, 3.75e-4
+    depth = np.repeat(np.arange(0.2e-3, 8e-3, dx), 5)
+    pressure = 8e9 * np.clip((4e-3 - depth) / 1e-3, 0.0, 1.0)
+    assert shock_front(depth, pressure, 4e9, dx) == pytest.approx(3.5e-3, rel=1e-12)
+    plateau, front = shock_state(depth, pressure, h0, dx)
+    assert front == pytest.approx(3.5e-3, rel=1e-12) and plateau == pytest.approx(8e9, rel=1e-12)
+    assert 3.5e-3 - SHOCK_MARGIN * h0 < 3e-3  # the ramp is left out of the plateau
+    with pytest.raises(CaseError, match="no front inside the target"):
+        shock_front(depth, np.full_like(depth, 8e9), 4e9, dx)  # the shock left the target
+    with pytest.raises(CaseError, match="too close to measure a plateau"):
+        shock_state(depth, 8e9 * (depth < 0.6e-3), h0, dx)
+
+
+@pytest.mark.parametrize("relation", ["linear", "hugoniot"])
+def test_planar_impact_has_the_rankine_hugoniot_plateau_and_shock_speed(comm, mpi_tmp_path, relation):
+    # The case file at its coarse resolution (dx = 0.25 mm), 100 steps:
+    # the compressible projection's plateau and shock speed are within 5 %
+    # of the Rankine-Hugoniot values (measured: linear +3.9 % and -1.8 %,
+    # Hugoniot +2.7 % and -1.1 %; at dx = 0.125 mm +1.5 % and -0.9 %, +1.5 %
+    # and -0.5 %, docs/VALIDATION.md).
+    case = load_case(REPO / "cases" / "planar_impact.toml", [f"numerics.pressure_density={relation}",
+                                                             f"output.directory={mpi_tmp_path}"])
+    metrics = Simulation(comm, case, mpi_tmp_path).run()
+    u_p = 500.0
+    speed = C0 + (S if relation == "hugoniot" else 0.0) * u_p
+    assert metrics["p_rankine_hugoniot_GPa"] == pytest.approx(RHO0 * speed * u_p / 1e9, rel=1e-12)
+    assert metrics["shock_speed_rankine_hugoniot_m_s"] == pytest.approx(speed, rel=1e-12)
+    assert metrics["p_plateau_GPa"] == pytest.approx(metrics["p_rankine_hugoniot_GPa"], rel=0.05)
+    assert metrics["shock_speed_m_s"] == pytest.approx(speed, rel=0.05)
+    print(f"planar impact, {relation}: plateau {metrics['p_plateau_GPa']:.3f} GPa "
+          f"(RH {metrics['p_rankine_hugoniot_GPa']:.3f}), shock speed {metrics['shock_speed_m_s']:.0f} m/s "
+          f"(RH {speed:.0f})")
+
+
+def test_the_run_writes_the_shock_times(comm, mpi_tmp_path):
+    # measure.shock_times are snapshot times whatever output.times says.
+    case = load_case(REPO / "cases" / "planar_impact.toml", ["output.times=[2e-7, 1e-6]",
+                                                             f"output.directory={mpi_tmp_path}"])
+    assert Simulation(comm, case, mpi_tmp_path).output_times() == [2e-7, 5e-7, 1e-6]
