@@ -40,6 +40,20 @@ def hugoniot_pressure(eta: np.ndarray, bulk: np.ndarray, s: np.ndarray) -> tuple
     return bulk * eta / (d * d), bulk * (1.0 + s_on * eta) / (d * d * d)
 
 
+def hugoniot_energy(eta: np.ndarray, bulk: np.ndarray, s: np.ndarray, rho0: np.ndarray) -> np.ndarray:
+    """The energy stored per unit mass [J/kg] by compressing to ``eta`` along
+    E25: e = (1/rho0) int_0^eta P d(eta') (de = -P d(1/rho)), i.e.
+    K eta^2 / (2 rho0) for the linear form and
+    K (s eta / (1 - s eta) + ln(1 - s eta)) / (rho0 s^2) on the Hugoniot."""
+    s_on = np.where(eta > 0.0, s, 0.0)
+    hugoniot = s_on > 0.0
+    s_safe = np.where(hugoniot, s_on, 1.0)
+    se = s_safe * eta
+    integral = np.where(hugoniot, (se / (1.0 - se) + np.log1p(-np.where(hugoniot, se, 0.0))) / (s_safe * s_safe),
+                        0.5 * eta * eta)
+    return bulk * integral / rho0
+
+
 def rankine_hugoniot(rho0: float, c0: float, s: float, u_p: float) -> tuple[float, float]:
     """Pressure [Pa] and shock speed [m/s] behind a steady planar shock that
     moves the material at rest (rho0 [kg/m^3]) to the particle speed ``u_p``
@@ -63,6 +77,14 @@ class PressureDensity:
         densities ``rho0`` [kg/m^3], sound speeds ``c0`` [m/s] and slopes ``s``."""
         slope = np.asarray(s, float) if relation == "hugoniot" else np.zeros(len(rho0))
         return cls(np.asarray(rho0, float) * np.asarray(c0, float) ** 2, slope)
+
+    def stored_energy(self, m: np.ndarray, rho: np.ndarray, rho0: np.ndarray, mat: np.ndarray) -> float:
+        """The compression energy [J/m] of particles of mass ``m`` [kg/m],
+        density ``rho`` and reference density ``rho0`` [kg/m^3], material ids
+        ``mat``: sum m e(eta) (:func:`hugoniot_energy`); the elastic energy of
+        the volume change, which the incompressible projection does not have."""
+        eta = compression(rho, rho0)
+        return float(np.sum(m * hugoniot_energy(eta, self.bulk[mat], self.slope[mat], rho0)))
 
     def ppe_terms(self, m: np.ndarray, rho: np.ndarray, rho0: np.ndarray, mat: np.ndarray,
                   dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -157,11 +157,16 @@ class Simulation:
 
     def energies(self) -> dict:
         """Kinetic, elastic energy, plastic work and their total [J/m] and the
-        largest particle speed [m/s], global. Collective."""
+        largest particle speed [m/s], global; with the compressible projection
+        the elastic energy includes the compression's (PressureDensity.stored_energy). Collective."""
         p, n = self.particles, self.particles.n_owned
         mat = p.mat[:n]
         out = diagnostics.totals(self.comm, p.m[:n], p.u[:n], p.rho[:n],
                                  (p.S[:n], p.eps_p[:n], self.mu[mat], self.y0[mat]))
+        relation = self.scheme.relation
+        if relation is not None:
+            stored = relation.stored_energy(p.m[:n], p.rho[:n], p.rho0[:n], mat)
+            out["elastic_energy"] += self.comm.allreduce(stored, op=MPI.SUM)
         out["max_speed"] = self.comm.allreduce(largest_norm(p.u[:n]), op=MPI.MAX)
         out["total_energy"] = out["kinetic_energy"] + out["elastic_energy"] + out["plastic_work"]
         return out

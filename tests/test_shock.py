@@ -102,3 +102,22 @@ def test_the_run_writes_the_shock_times(comm, mpi_tmp_path):
     case = load_case(REPO / "cases" / "planar_impact.toml", ["output.times=[2e-7, 1e-6]",
                                                              f"output.directory={mpi_tmp_path}"])
     assert Simulation(comm, case, mpi_tmp_path).output_times() == [2e-7, 5e-7, 1e-6]
+
+
+@pytest.mark.parametrize("s", [0.0, S])
+def test_stored_energy_is_the_work_of_the_pressure(s):
+    # de/d(eta) = P / rho0 (de = -P d(1/rho)), e(0) = 0, on compression and expansion.
+    from sphpetsc.pressure_density import hugoniot_energy
+
+    eta = np.linspace(-0.2, 0.4, 6001)
+    args = (np.full_like(eta, BULK), np.full_like(eta, s))
+    energy = hugoniot_energy(eta, *args, np.full_like(eta, RHO0))
+    pressure, _ = hugoniot_pressure(eta, *args)
+    assert np.allclose(np.gradient(energy, eta[1] - eta[0])[1:-1], pressure[1:-1] / RHO0,
+                       rtol=1e-4, atol=1e-8 * BULK / RHO0)
+    assert hugoniot_energy(np.zeros(1), *(a[:1] for a in args), np.full(1, RHO0))[0] == 0.0
+    assert np.all(energy >= 0.0)
+    relation = PressureDensity.of_materials("hugoniot" if s else "linear", [RHO0], [C0], [S])
+    total = relation.stored_energy(np.full(3, 2.0), RHO0 / (1.0 - eta[[0, 3000, 6000]]), np.full(3, RHO0),
+                                   np.zeros(3, int))
+    assert total == pytest.approx(2.0 * energy[[0, 3000, 6000]].sum(), rel=1e-12)
