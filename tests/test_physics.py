@@ -202,22 +202,26 @@ def _gathered(comm, sim):
     return comm.bcast(whole, root=0)
 
 
-def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path):
+@pytest.mark.parametrize("projection", ["incompressible", "compressible"])
+def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection):
     from sphpetsc import diagnostics
 
     bodies = _impact_case(mpi_tmp_path, 1e-7)
-    par = make_sim(comm, mpi_tmp_path / "par", bodies, dt=1e-9, t_end=2e-7)
-    ser = make_sim(MPI.COMM_SELF, mpi_tmp_path / f"ser{comm.rank}", bodies, dt=1e-9, t_end=2e-7)
+    par = make_sim(comm, mpi_tmp_path / "par", bodies, dt=1e-9, t_end=2e-7, projection=projection)
+    ser = make_sim(MPI.COMM_SELF, mpi_tmp_path / f"ser{comm.rank}", bodies, dt=1e-9, t_end=2e-7,
+                   projection=projection)
     advance(par, 200)
     advance(ser, 200)
     a, b = _gathered(comm, par), _gathered(MPI.COMM_SELF, ser)
     assert np.array_equal(a["gid"], b["gid"])
     # Another rank count means another AMG hierarchy: P agrees to the solver
-    # tolerance (-ppe_ksp_rtol 1e-8), the other fields to round-off level.
+    # tolerance (-ppe_ksp_rtol 1e-8), the other fields to round-off level
+    # (measured, compressible: P 1.2e-10, u 7.5e-11, S 1.1e-9; incompressible:
+    # P 2.6e-9, S 1.7e-10).
+    loose = {"P": 1e-6, "S": 1e-8 if projection == "compressible" else 1e-9}
     for name in ("x", "u", "P", "S", "rho"):
-        tol = 1e-6 if name == "P" else 1e-9
         scale = np.abs(b[name]).max()
-        assert np.abs(a[name] - b[name]).max() <= tol * scale, name
+        assert np.abs(a[name] - b[name]).max() <= loose.get(name, 1e-9) * scale, name
     case = par.case.to_dict()
     ma, mb = diagnostics.measure_case(a, case), diagnostics.measure_case(b, case)
     for key in ("d_cra_cm", "L_exten_cm", "L_proj_cm"):
