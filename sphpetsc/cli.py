@@ -194,12 +194,11 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
         metrics = sim.run()
     except (CaseError, SimulationError) as exc:
         _stop(exc, kept=f"; earlier snapshots in {outdir} are kept")
-    keys = (*diagnostics.LENGTHS, "p_center_1us_GPa", "steps", "wall_s")
+    shock = case.measure.flyer is not None
+    keys = (*(diagnostics.SHOCK_METRICS if shock else diagnostics.LENGTHS), "p_center_1us_GPa", "steps", "wall_s")
     root_print("metrics: " + ", ".join(f"{k} = {metrics.get(k)}" for k in keys), comm=comm)
     if metrics.get("not_measured"):
         root_print(f"metrics: lengths not measured: {metrics['not_measured']}", comm=comm)
-    if case.measure.flyer is not None:
-        root_print("metrics: " + ", ".join(f"{k} = {metrics.get(k)}" for k in diagnostics.SHOCK_METRICS), comm=comm)
     if metrics.get("shock_not_measured"):
         root_print(f"metrics: shock not measured: {metrics['shock_not_measured']}", comm=comm)
     return 0

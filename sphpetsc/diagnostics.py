@@ -325,7 +325,8 @@ def measure_case(fields: dict[str, np.ndarray], case: dict) -> dict:
 
 
 def measure_run(outdir: Path | str) -> dict:
-    """Measurements of the last snapshot (by time) of a run directory. Serial.
+    """Measurements of the last snapshot (by time) of a run directory, or
+    for a planar impact (``measure.flyer``) :func:`measure_shock_run`. Serial.
 
     Adds ``t_s`` (the snapshot time) and ``snapshot`` (its file name).
     Raises CaseError if the directory has no snapshot or no case in its meta.
@@ -339,6 +340,8 @@ def measure_run(outdir: Path | str) -> dict:
     case = meta.get("case")
     if not isinstance(case, dict):
         raise CaseError(f"{snaps[-1]}: meta has no 'case' (the resolved case dict)")
+    if case.get("measure", {}).get("flyer") is not None:
+        return measure_shock_run(outdir)
     out = measure_case(fields, case)
     out["t_s"] = time
     out["snapshot"] = snaps[-1].name

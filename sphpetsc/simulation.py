@@ -341,15 +341,13 @@ class Simulation:
         """The run's metrics (rank 0): the benchmark lengths of the last
         snapshot (None, with the reason, for a case that is no impact), the
         centre pressure at 1 us, energies, counts and the resolved case."""
+        shock = self.case.measure.flyer is not None
         try:
-            metrics = diagnostics.measure_run(self.outdir)
-        except CaseError as exc:  # a projectile at rest, no target body: nothing to measure
-            metrics = {**dict.fromkeys(diagnostics.LENGTHS), "not_measured": str(exc)}
-        if self.case.measure.flyer is not None:
-            try:
-                metrics.update(diagnostics.measure_shock_run(self.outdir))
-            except CaseError as exc:  # no front in the target, no plateau behind it
-                metrics.update(dict.fromkeys(diagnostics.SHOCK_METRICS), shock_not_measured=str(exc))
+            metrics = diagnostics.measure_run(self.outdir)  # the lengths, or a planar shock
+        except CaseError as exc:  # a projectile at rest, no target body, no shock front: nothing to measure
+            keys, reason = (diagnostics.SHOCK_METRICS, "shock_not_measured") if shock else \
+                (diagnostics.LENGTHS, "not_measured")
+            metrics = {**dict.fromkeys(keys), reason: str(exc)}
         metrics["totals_end"] = totals
         probe = io.read_csv(self.outdir / "probe.csv")
         metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9

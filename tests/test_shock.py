@@ -6,6 +6,7 @@ import pytest
 
 from sph_setup import REPO, ppe_options
 from sphpetsc.config import load_case
+from sphpetsc.diagnostics import SHOCK_METRICS, measure_run
 from sphpetsc.errors import CaseError
 from sphpetsc.pressure_density import PressureDensity, compression, hugoniot_pressure, rankine_hugoniot
 from sphpetsc.simulation import Simulation
@@ -92,6 +93,9 @@ def test_planar_impact_has_the_rankine_hugoniot_plateau_and_shock_speed(comm, mp
     assert metrics["shock_speed_rankine_hugoniot_m_s"] == pytest.approx(speed, rel=1e-12)
     assert metrics["p_plateau_GPa"] == pytest.approx(metrics["p_rankine_hugoniot_GPa"], rel=0.05)
     assert metrics["shock_speed_m_s"] == pytest.approx(speed, rel=0.05)
+    assert "d_cra_cm" not in metrics and "not_measured" not in metrics  # no projectile: no lengths
+    again = measure_run(mpi_tmp_path)  # sphpetsc measure
+    assert all(again[key] == metrics[key] for key in SHOCK_METRICS)
     print(f"planar impact, {relation}: plateau {metrics['p_plateau_GPa']:.3f} GPa "
           f"(RH {metrics['p_rankine_hugoniot_GPa']:.3f}), shock speed {metrics['shock_speed_m_s']:.0f} m/s "
           f"(RH {speed:.0f})")
