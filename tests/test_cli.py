@@ -44,6 +44,11 @@ BAD = {
     "overlap": (lambda t: BASE, ["bodies.projectile.centre=[0.0, 0.001]"], "overlap"),
     "h_over_dx": (lambda t: BASE, ["numerics.h_over_dx=7.0"], "numerics.h_over_dx"),
     "missing_key": (lambda t: BASE, ["numerics.no_such_key=1"], "numerics.no_such_key"),
+    "no_sound_speed": (lambda t: BASE, ["numerics.projection=compressible", "materials.aluminium.c0=0"],
+                       "materials.aluminium.c0"),
+    "compressible_relaxation": (lambda t: BASE, ["numerics.projection=compressible",
+                                                 "numerics.projection_relaxation=0.5"],
+                                "numerics.projection_relaxation"),
 }
 
 
