@@ -57,12 +57,13 @@ def interrupted_copy(comm, full, part, checkpoint, snapshots):
     comm.Barrier()
 
 
-def test_restart_same_ranks_is_bitwise(comm, mpi_tmp_path):
+@pytest.mark.parametrize("projection", ["incompressible", "compressible"])
+def test_restart_same_ranks_is_bitwise(comm, mpi_tmp_path, projection):
     full, part = mpi_tmp_path / "full", mpi_tmp_path / "part"
     if comm.rank == 0:
         full.mkdir()
     comm.Barrier()
-    skin = {"skin_over_dx": 0.05}  # the pair list rebuilt every few steps
+    skin = {"skin_over_dx": 0.05, "projection": projection}  # the pair list rebuilt every few steps
     run(comm, full, **skin)
     ckpt = sorted(full.glob("checkpoint_*.h5"))
     assert [p.name for p in ckpt] == [f"checkpoint_{STEPS // 2:09d}.h5", f"checkpoint_{STEPS:09d}.h5"]
