@@ -17,7 +17,7 @@ TOML layout::
     [[bodies]]        name shape material velocity + centre radius (disk)
                                                    | lower upper (rectangle)
     [domain]          lower upper                            (default: see Domain)
-    [measure]         projectile target                      (default: see Measure)
+    [measure]         projectile target flyer shock_times    (default: see Measure)
     [output]          directory times every progress_every vtu checkpoint_every
     [petsc]           any PETSc option without the leading '-', e.g. ppe_ksp_type = "cg"
 """

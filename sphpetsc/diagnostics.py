@@ -1,4 +1,5 @@
-"""Howell & Ball impact measurements, the reference table, probes and totals.
+"""Howell & Ball impact measurements, the reference table, the planar
+shock's plateau and speed, probes and totals.
 
 The measurement functions are pure numpy on *whole-problem* arrays (gathered,
 e.g. read back from a snapshot) and take plain geometric parameters; the
@@ -385,8 +386,8 @@ def shock_state(depth: np.ndarray, pressure: np.ndarray, h0: float, dx: float) -
     the profile crosses half the plateau (:func:`shock_front`), the plateau
     the mean pressure between the impact face (the band's shallowest
     particle) and the front, SHOCK_MARGIN h0 away from both; the front is
-    first placed at half the median pressure of the compressed bins, then
-    once more at half the plateau found."""
+    first placed at half the median pressure of the particles above a
+    quarter of the largest, then once more at half the plateau found."""
     compressed = pressure[pressure > 0.25 * pressure.max()]
     face = float(depth.min())
     plateau = float(np.median(compressed))
