@@ -15,6 +15,7 @@ from .errors import CaseError, SimulationError
 from .parallel.manager import ParticleManager
 from .particles import Particles, largest_norm
 from .profiling import event
+from .pressure_density import PressureDensity
 from .projection import ProjectionScheme, StepInfo, StepParams
 from .timestep import adaptive_dt
 
@@ -42,6 +43,16 @@ def initial_particles(comm: MPI.Comm, case: Case) -> Particles:
 # energies (J per m of depth) and the largest particle speed.
 PROBE_COLUMNS = ["step", "time_s", "p_center_Pa", "kinetic_J_per_m", "elastic_J_per_m",
                  "plastic_work_J_per_m", "max_speed_m_s"]
+
+
+def pressure_density(case: Case) -> PressureDensity | None:
+    """The materials' pressure-density relation of a compressible projection
+    (``numerics.pressure_density``), None for the incompressible one."""
+    num, mats = case.numerics, case.materials
+    if num.projection == "incompressible":
+        return None
+    return PressureDensity.of_materials(num.pressure_density, [m.rho0 for m in mats], [m.c0 for m in mats],
+                                        [m.s for m in mats])
 
 
 def study_simulation(comm: MPI.Comm, case_path: str | None, overrides: list[str], prefix: str,
@@ -86,7 +97,7 @@ class Simulation:
                             szz_in_yield=num.szz_in_yield, dim=num.dim,
                             pressure_gradient=num.pressure_gradient,
                             relaxation=num.projection_relaxation)
-        self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params)
+        self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,
                      "git_revision": git_revision(), "command": command}
@@ -146,11 +157,16 @@ class Simulation:
 
     def energies(self) -> dict:
         """Kinetic, elastic energy, plastic work and their total [J/m] and the
-        largest particle speed [m/s], global. Collective."""
+        largest particle speed [m/s], global; with the compressible projection
+        the elastic energy includes the compression's (PressureDensity.stored_energy). Collective."""
         p, n = self.particles, self.particles.n_owned
         mat = p.mat[:n]
         out = diagnostics.totals(self.comm, p.m[:n], p.u[:n], p.rho[:n],
                                  (p.S[:n], p.eps_p[:n], self.mu[mat], self.y0[mat]))
+        relation = self.scheme.relation
+        if relation is not None:
+            stored = relation.stored_energy(p.m[:n], p.rho[:n], p.rho0[:n], mat)
+            out["elastic_energy"] += self.comm.allreduce(stored, op=MPI.SUM)
         out["max_speed"] = self.comm.allreduce(largest_norm(p.u[:n]), op=MPI.MAX)
         out["total_energy"] = out["kinetic_energy"] + out["elastic_energy"] + out["plastic_work"]
         return out
@@ -241,7 +257,8 @@ class Simulation:
         return info
 
     def output_times(self) -> list[float]:
-        """The snapshot times [s]: the case's list, or every ``output.every``, and always t_end."""
+        """The snapshot times [s]: the case's list, or every ``output.every``,
+        and always t_end and the planar shock's ``measure.shock_times``."""
         out, num = self.case.output, self.case.numerics
         if out.times:
             times = list(out.times)
@@ -251,7 +268,8 @@ class Simulation:
             times = []
         if not times or times[-1] < num.t_end * (1 - 1e-12):
             times.append(num.t_end)
-        return times
+        shock = [tk for tk in self.case.measure.shock_times if all(abs(tk - t) > 1e-9 * num.t_end for t in times)]
+        return sorted(times + shock)
 
     def run(self) -> dict:
         """Step to t_end; returns the metrics (also written to metrics.json)."""
@@ -323,10 +341,13 @@ class Simulation:
         """The run's metrics (rank 0): the benchmark lengths of the last
         snapshot (None, with the reason, for a case that is no impact), the
         centre pressure at 1 us, energies, counts and the resolved case."""
+        shock = self.case.measure.flyer is not None
         try:
-            metrics = diagnostics.measure_run(self.outdir)
-        except CaseError as exc:  # a projectile at rest, no target body: nothing to measure
-            metrics = {**dict.fromkeys(diagnostics.LENGTHS), "not_measured": str(exc)}
+            metrics = diagnostics.measure_run(self.outdir)  # the lengths, or a planar shock
+        except CaseError as exc:  # a projectile at rest, no target body, no shock front: nothing to measure
+            keys, reason = (diagnostics.SHOCK_METRICS, "shock_not_measured") if shock else \
+                (diagnostics.LENGTHS, "not_measured")
+            metrics = {**dict.fromkeys(keys), reason: str(exc)}
         metrics["totals_end"] = totals
         probe = io.read_csv(self.outdir / "probe.csv")
         metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9

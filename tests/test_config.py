@@ -118,6 +118,7 @@ def test_defaults():
     assert (n.dim, n.h_over_dx, n.adaptive_dt, n.cfl, n.dt_max) == (2, 1.5, False, 0.2, 0.0)
     assert (n.free_surface_threshold, n.skin_over_dx, n.szz_in_yield, n.gravity) == (1.9, 0.5, False, (0.0, 0.0))
     assert n.pressure_gradient == "consistent" and n.projection_relaxation == 0.5
+    assert n.projection == "incompressible" and n.pressure_density == "linear"
     assert case.name == "case" and case.source == "<dict>"
     o = case.output
     assert (o.directory, o.times, o.every, o.progress_every, o.vtu, o.checkpoint_every) == \
@@ -370,6 +371,37 @@ def test_other_numerics_ranges():
     assert case_from_dict(with_("numerics.projection_relaxation", 1)).numerics.projection_relaxation == 1.0
 
 
+def test_projection_and_pressure_density():
+    msg = bad(with_("numerics.projection", "weakly"))
+    assert msg.startswith("numerics.projection: must be one of 'incompressible', 'compressible' (got 'weakly')")
+    assert bad(with_("numerics.projection", True)).startswith("numerics.projection: expected a string")
+    msg = bad(with_("numerics.pressure_density", "mie"))
+    assert msg.startswith("numerics.pressure_density: must be one of 'linear', 'hugoniot' (got 'mie')")
+    compressible = with_("numerics.projection", "compressible")
+    num = case_from_dict(with_("numerics.pressure_density", "hugoniot", compressible)).numerics
+    assert (num.projection, num.pressure_density, num.projection_relaxation) == ("compressible", "hugoniot", 1.0)
+    # The relaxation is the incompressible projection's: the compressible one takes only 1.
+    assert case_from_dict(with_("numerics.projection_relaxation", 1, compressible)).numerics.projection_relaxation == 1
+    msg = bad(with_("numerics.projection_relaxation", 0.5, compressible))
+    assert msg.startswith("numerics.projection_relaxation: applies to the incompressible projection only")
+    assert msg.endswith("remove it or give 1")
+    assert case_from_dict(case_from_dict(compressible).to_dict()) == case_from_dict(compressible)
+
+
+def test_compressible_projection_needs_every_materials_sound_speed():
+    compressible = with_("numerics.projection", "compressible")
+    no_c0 = with_("materials.steel.c0", 0.0, compressible)
+    msg = bad(no_c0)
+    assert msg.startswith("materials.steel.c0: is 0, and numerics.projection = 'compressible' needs the sound speed")
+    assert "give c0 in m/s in [materials.steel] or use projection = 'incompressible'" in msg
+    new = with_("materials.soft", {"rho0": 1000.0, "mu": 1e6, "Y0": 1e6}, compressible)
+    new["bodies"][1]["material"] = "soft"
+    assert bad(new).startswith("materials.soft.c0: is 0")
+    assert case_from_dict(with_("numerics.projection", "incompressible", no_c0)).materials[1].c0 == 0.0
+    assert bad(overrides=["numerics.projection=compressible", "materials.steel.c0=0"],
+               data=minimal()).startswith("materials.steel.c0")
+
+
 def test_fixed_step_changes():
     changes = [[4e-7, 2e-9], [8e-7, 5e-9]]
     num = case_from_dict(with_("numerics.dt_from", changes)).numerics
@@ -406,6 +438,46 @@ def test_snapshot_times():
     assert bad(with_("output.every", -1.0)).startswith("output.every")
     assert bad(with_("output.progress_every", 0)).startswith("output.progress_every")
     assert case_from_dict(with_("output.times", [5e-7, 1e-6])).output.times == (5e-7, 1e-6)
+
+
+def planar() -> dict:
+    """A flyer plate on a target plate of one material, with the shock measurement."""
+    d = minimal()
+    d["bodies"][1] = {"name": "flyer", "shape": "rectangle", "material": "aluminium",
+                      "lower": [-0.02, 0.0], "upper": [0.02, 0.002], "velocity": [0.0, -1000.0]}
+    d["measure"] = {"target": "plate", "flyer": "flyer", "shock_times": [4e-7, 8e-7]}
+    return d
+
+
+def test_planar_shock_measurement():
+    case = case_from_dict(planar())
+    assert (case.measure.flyer, case.measure.shock_times, case.measure.projectile) == ("flyer", (4e-7, 8e-7), None)
+    assert case.to_dict()["measure"] == {"target": "plate", "flyer": "flyer", "shock_times": [4e-7, 8e-7]}
+    assert case_from_dict(case.to_dict()) == case
+    assert case_from_dict(minimal()).measure.shock_times == ()
+    for times in ([4e-7], [8e-7, 4e-7], [4e-7, 2e-6], [0.0, 4e-7]):
+        msg = bad(with_("measure.shock_times", times, planar()))
+        assert msg.startswith("measure.shock_times: expected two ascending times in (0, numerics.t_end = 1e-06]")
+    assert bad(with_("measure.shock_times", "soon", planar())).startswith("measure.shock_times: expected an array")
+    no_flyer = planar()
+    del no_flyer["measure"]["flyer"]
+    assert bad(no_flyer).startswith("measure.shock_times: needs measure.flyer")
+    assert bad(with_("bodies.1.velocity", [0.0, 0.0], planar())).startswith(
+        'measure.flyer: body "flyer" must be a moving rectangle')
+    assert bad(with_("bodies.1.material", "steel", planar())).startswith(
+        'measure.flyer: is of "steel", the target of "aluminium": the Rankine-Hugoniot reference assumes like')
+    assert bad(with_("measure.target", "flyer", planar())).startswith(
+        "measure.target: the shock measurement needs a rectangular target other than the flyer")
+    assert bad(with_("measure.flyer", "ghost", planar())).startswith('measure.flyer: no body named "ghost"')
+
+
+def test_planar_case_file():
+    case = load_case(CASES / "planar_impact.toml")
+    assert case.numerics.projection == "compressible" and case.numerics.pressure_density == "linear"
+    assert case.measure.flyer == "flyer" and case.measure.target == "target"
+    assert set(case.measure.shock_times) <= set(case.output.times)
+    flyer, target = case.bodies[1], case.bodies[0]
+    assert flyer.material == target.material == "aluminium" and case.materials[0].Y0 == 1e3
 
 
 def test_body_outside_domain():
