@@ -12,8 +12,9 @@ the energy budget (kinetic + elastic + plastic work, largest and last over
 the start: an impact can only lose it) and the kinetic energy over the
 snapshots, the density drift (|rho/rho0 - 1| median and 99th percentile
 over all particles at the last snapshot), the total momentum drift,
-particle order (the smallest particle distance over dx and the share of
-particles whose nearest neighbour is closer than dx/2), the particles
+particle order (diagnostics.particle_order: over the particles of clusters
+of at least 1 % of their body, the share whose nearest neighbour is closer
+than dx/2 and the smallest such distance over dx), the particles
 faster than 5x the impact speed at the end (numerical kicks) and the
 largest speed; and how each run was made: command, rank count, steps, wall
 time, commit and date. ``--save DIR`` keeps each run's summary as
@@ -33,15 +34,13 @@ import numpy as np
 SUMMARY_KEYS = ("case", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
                 "energy_end_over_start", "energy_max_over_start", "ke_max_over_start", "ke_end_over_start",
-                "density_dev_median", "density_dev_p99", "momentum_drift_rel", "min_distance_over_dx",
+                "density_dev_median", "density_dev_p99", "momentum_drift_rel", "min_pair_distance_over_dx",
                 "share_nearest_below_half_dx", "ignored_debris", "ignored_stray", "n_faster_than_5x_impact",
                 "max_speed_km_s")
 
 
 def report(run: Path) -> dict:
     """The summary of a finished run directory (see the module docstring). Serial."""
-    from scipy.spatial import cKDTree
-
     from sphpetsc import diagnostics, io
 
     snaps = io.list_snapshots(run)
@@ -59,8 +58,6 @@ def report(run: Path) -> dict:
     mass = rho0 * dx * dx  # per particle, 2D, as in geometry.lattice
     mom0 = (mass[:, None] * first["u"]).sum(0) if len(first["u"]) == len(mass) else None
     mom = (mass[:, None] * last["u"]).sum(0)
-    d, _ = cKDTree(last["x"]).query(last["x"], k=2)
-    nearest = d[:, 1] / dx
     ke = [kinetic_energy(io.read_snapshot(f)[1], case, dx) for f in snaps]
     impact = max(float(np.hypot(*b["velocity"])) for b in case["bodies"])
     speed = np.hypot(last["u"][:, 0], last["u"][:, 1])
@@ -80,7 +77,7 @@ def report(run: Path) -> dict:
         "ke_max_over_start": max(ke) / ke[0], "ke_end_over_start": ke[-1] / ke[0],
         "density_dev_median": float(np.median(dev)), "density_dev_p99": float(np.percentile(dev, 99)),
         "momentum_drift_rel": (float(np.abs(mom - mom0).max() / np.abs(mom0).max()) if mom0 is not None else None),
-        "min_distance_over_dx": float(nearest.min()), "share_nearest_below_half_dx": float(np.mean(nearest < 0.5)),
+        **diagnostics.particle_order_of(last, case),
         "ignored_debris": m.get("n_target_debris"), "ignored_stray": m.get("n_projectile_stray"),
         "n_faster_than_5x_impact": int(np.count_nonzero(speed > 5 * impact)), "max_speed_km_s": speed.max() / 1e3,
     }
@@ -139,7 +136,7 @@ def tables(rows: list[tuple[str, dict]]) -> str:
     for name, r in rows:
         out.append(f"| {name} | {_cell(r['energy_end_over_start'], '.3f')} / {_cell(r['energy_max_over_start'], '.3f')} "
                    f"| {r['ke_end_over_start']:.3f} | {r['density_dev_median']:.1e} / {r['density_dev_p99']:.1e} | "
-                   f"{_cell(r['momentum_drift_rel'], '.1e')} | {r['min_distance_over_dx']:.3f} | "
+                   f"{_cell(r['momentum_drift_rel'], '.1e')} | {r['min_pair_distance_over_dx']:.3f} | "
                    f"{100 * r['share_nearest_below_half_dx']:.1f} % | {r['n_faster_than_5x_impact']} | "
                    f"{r['max_speed_km_s']:.1f} |")
     out += ["", "| run | particles | ranks | steps | wall (min) | commit | finished (UTC) |",

@@ -344,9 +344,63 @@ def measure_run(outdir: Path | str) -> dict:
     if case.get("measure", {}).get("flyer") is not None:
         return measure_shock_run(outdir)
     out = measure_case(fields, case)
+    out.update(particle_order_of(fields, case))
     out["t_s"] = time
     out["snapshot"] = snaps[-1].name
     return out
+
+
+# ---------------------------------------------------------------------------
+# particle order (clumping)
+# ---------------------------------------------------------------------------
+
+#: a cluster counts for the particle order if it holds this share of its body
+ORDER_MIN_CLUSTER = 0.01
+ORDER_METRICS = ("share_nearest_below_half_dx", "min_pair_distance_over_dx")
+
+
+def particle_order(x: np.ndarray, body: np.ndarray, dx: float, link: float) -> dict:
+    """How far the particles are from pairing up (clumping). Serial.
+
+    Over the particles of clusters (linked closer than ``link`` [m], e.g.
+    2 h0) that hold at least ORDER_MIN_CLUSTER of their body, so that debris
+    does not count: the share whose nearest neighbour (of any body) is closer
+    than dx/2, and the smallest such distance over ``dx`` [m]. A lattice has
+    0 and 1; the keys are ORDER_METRICS (None without counted particles)."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(x, dtype=float).reshape(-1, 2)
+    body = np.asarray(body)
+    counted = np.zeros(len(x), dtype=bool)
+    for b in np.unique(body):
+        mine = body == b
+        counted[mine] = big_clusters(x[mine], link, max(1, int(np.ceil(ORDER_MIN_CLUSTER * mine.sum()))))
+    if len(x) < 2 or not counted.any():
+        return dict.fromkeys(ORDER_METRICS)
+    nearest = cKDTree(x).query(x[counted], k=2)[0][:, 1] / dx
+    return {"share_nearest_below_half_dx": float(np.mean(nearest < 0.5)),
+            "min_pair_distance_over_dx": float(nearest.min())}
+
+
+def particle_order_of(fields: dict[str, np.ndarray], case: dict) -> dict:
+    """:func:`particle_order` of a snapshot's ``fields`` (x, body) with dx and
+    the link 2 h0 of the resolved ``case`` dict."""
+    num = _get(case, "numerics", "case")
+    dx = float(_get(num, "dx", "numerics"))
+    return particle_order(fields["x"], fields["body"], dx, 2.0 * float(_get(num, "h_over_dx", "numerics")) * dx)
+
+
+def particle_order_history(outdir: Path | str) -> list[list[float]]:
+    """[[t, share below dx/2, min distance / dx], ...] of every snapshot of a
+    run directory (:func:`particle_order_of`). Serial."""
+    from .io import list_snapshots, read_snapshot
+
+    rows = []
+    for snap in list_snapshots(outdir):
+        time, fields, meta = read_snapshot(snap)
+        order = particle_order_of(fields, meta["case"])
+        rows.append([time, *(order[k] for k in ORDER_METRICS)])
+    return rows
 
 
 # ---------------------------------------------------------------------------

@@ -135,10 +135,23 @@ class Simulation:
         out["von_mises"] = stress.von_mises(out["S"], self.case.numerics.szz_in_yield)
         return out
 
-    def snapshot(self) -> None:
-        """Write the owned particles' fields at the current time (XDMF + HDF5). Collective."""
+    def snapshot(self) -> Path:
+        """Write the owned particles' fields at the current time (XDMF + HDF5);
+        returns the snapshot's path. Collective."""
         with event("SPH output"):
-            self.writer.write(self.step_count, self.t, self.fields())
+            return self.writer.write(self.step_count, self.t, self.fields())
+
+    def output(self) -> None:
+        """A snapshot, and on rank 0 its particle order (clumping) on one line
+        (diagnostics.particle_order, from the file). Collective."""
+        snap = self.snapshot()
+        if self.comm.rank:
+            return
+        order = diagnostics.particle_order_of(io.read_snapshot(snap)[1], self.meta["case"])
+        share, closest = (order[k] for k in diagnostics.ORDER_METRICS)
+        if share is not None:
+            print(f"snapshot {snap.name}  t {self.t:.4e} s  nearest neighbour < dx/2: {100 * share:.1f} % "
+                  f"of the counted particles  closest pair {closest:.3f} dx", flush=True)
 
     def write_checkpoint(self) -> Path:
         """Rebuild the layout (so a restart rebuilds the same one) with a fresh
@@ -283,7 +296,7 @@ class Simulation:
         probe = io.ProbeWriter(comm, probe_path, PROBE_COLUMNS,
                                append=self.restarted, comment=io.to_json(self.meta))
         if not self.restarted:
-            self.snapshot()
+            self.output()
             probe.write(*self.probe_row())
         targets = [t for t in self.output_times() if t > self.t]
         every = case.output.checkpoint_every
@@ -316,7 +329,7 @@ class Simulation:
                           f"PPE its {info.ppe_iterations:3d}  free surface {info.n_free_surface:6d}  "
                           f"E/E0 {'-' if ratio is None else f'{ratio:.4f}':>6s}  v_max {row[6]:7.0f} m/s  "
                           f"wall {now - start:7.1f} s  ETA {eta:7.1f} s", flush=True)
-            self.snapshot()
+            self.output()
         probe.close()
         wall = wallclock.perf_counter() - start
         return self.finish(wall, n_global)
@@ -349,6 +362,10 @@ class Simulation:
                 (diagnostics.LENGTHS, "not_measured")
             metrics = {**dict.fromkeys(keys), reason: str(exc)}
         metrics["totals_end"] = totals
+        # Particle order at every snapshot (clusters of >= 1 % of their body), and at the end.
+        history = diagnostics.particle_order_history(self.outdir)
+        metrics.update(zip(diagnostics.ORDER_METRICS, history[-1][1:]))
+        metrics["particle_order_over_time"] = {"columns": ["t_s", *diagnostics.ORDER_METRICS], "rows": history}
         probe = io.read_csv(self.outdir / "probe.csv")
         metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9
                                        if probe["time_s"][-1] >= 1e-6 else None)

@@ -100,6 +100,13 @@ def test_short_run_writes_outputs(tmp_path):
     assert metrics["ranks"] == 2 and metrics["steps"] == 20
     assert len(list(out.glob("snap_*.h5"))) == 3 and len(list(out.glob("snap_*.vtu"))) == 3
     assert (out / "particles.xdmf").exists() and (out / "probe.csv").exists()
+    # Particle order at every snapshot (a line each) and at the end: the start is a lattice.
+    order = metrics["particle_order_over_time"]
+    assert order["columns"] == ["t_s", "share_nearest_below_half_dx", "min_pair_distance_over_dx"]
+    assert [row[0] for row in order["rows"]] == pytest.approx([0.0, 1e-8, 2e-8])
+    assert order["rows"][0][1:] == pytest.approx([0.0, 1.0])
+    assert [metrics["share_nearest_below_half_dx"], metrics["min_pair_distance_over_dx"]] == order["rows"][-1][1:]
+    assert proc.stdout.count("nearest neighbour < dx/2") == 3
 
 
 def test_measured_projectile_at_rest_is_refused_before_the_run(tmp_path):

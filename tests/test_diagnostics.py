@@ -266,3 +266,28 @@ def test_plot_runs_side_by_side(comm, mpi_tmp_path):
             main(["plot", str(runs[0]), "--out", str(mpi_tmp_path / "x")])
         assert stop.value.code == 2 and not (mpi_tmp_path / "x").exists()
     comm.Barrier()
+
+
+def test_particle_order_counts_pairs_of_the_bodies_not_their_debris():
+    # A 20 x 20 lattice (dx = 1) is in order: nobody closer than dx/2, the
+    # closest pair 1 dx apart. Move one particle 0.3 dx from its neighbour:
+    # two particles (that one and its neighbour) of 400 count, the closest
+    # pair is 0.3 dx. A clumped pair of debris (a cluster of 2 < 1 % of the
+    # body, far away) does not count.
+    g = np.arange(20.0)
+    x = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    body = np.zeros(len(x), int)
+    assert dg.particle_order(x, body, 1.0, 2.0) == {"share_nearest_below_half_dx": 0.0,
+                                                    "min_pair_distance_over_dx": 1.0}
+    moved = x.copy()
+    moved[0] = [0.7, 0.0]  # 0.3 from (1, 0)
+    order = dg.particle_order(moved, body, 1.0, 2.0)
+    assert order["share_nearest_below_half_dx"] == pytest.approx(2 / 400)
+    assert order["min_pair_distance_over_dx"] == pytest.approx(0.3)
+    debris = np.vstack([x, [[100.0, 100.0], [100.1, 100.0]]])
+    order = dg.particle_order(debris, np.zeros(len(debris), int), 1.0, 2.0)
+    assert order == {"share_nearest_below_half_dx": 0.0, "min_pair_distance_over_dx": 1.0}
+    # The same pair as a body of its own is all of that body: it counts, for both.
+    two = dg.particle_order(debris, np.r_[body, [1, 1]], 1.0, 2.0)
+    assert two["share_nearest_below_half_dx"] == pytest.approx(2 / 402)
+    assert two["min_pair_distance_over_dx"] == pytest.approx(0.1)
