@@ -5,10 +5,11 @@
 #   the four Howell-Ball cases (Al-Al and steel-Al at the paper's resolution
 #   with the validated schedule, 0.25 ns then 4 ns from 5 us; the coarse ones
 #   as their case files say) into OUTDIR/<name>, and the coarse Al-Al
-#   time-step study (0.1, 0.25, 0.5, 1 ns) into OUTDIR/dt_study;
+#   time-step study (0.1, 0.25, 0.5, 1 ns) into OUTDIR/dt_study, and the
+#   planar impact (cases/planar_impact.toml) into OUTDIR/planar;
 # then keeps what the documents' tables are printed from (small JSON files):
 #   DATADIR/validation/<name>.json   (drivers/validation_report.py --save)
-#   DATADIR/dt_study/dt_<dt>/metrics.json
+#   DATADIR/dt_study/dt_<dt>/metrics.json, DATADIR/planar/<name>/metrics.json
 # and regenerates the tables (drivers/update_docs.py). --dry-run prints the
 # commands and runs nothing.
 source "$(dirname "$0")/../scripts/run_common.sh"  # --help, --dry-run ($DRY, into), MPI environment
@@ -21,10 +22,22 @@ $DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_steel_al.toml --out "$OUT
 $DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_steel_al_coarse.toml --out "$OUT/steel_al_coarse"
 $DRY mpirun -n 2 $PY drivers/dt_study.py cases/howell_ball_al_al_coarse.toml --dt 1e-10 2.5e-10 5e-10 1e-9 \
   --out "$OUT/dt_study"
+# The planar impact: both relations at two resolutions, with strength, and the incompressible projection.
+PLANAR=(mpirun -n 2 $PY -m sphpetsc run cases/planar_impact.toml)
+FINE=(--set numerics.dx=1.25e-4 --set numerics.dt=5e-9)
+HUGONIOT=(--set numerics.pressure_density=hugoniot)
+$DRY "${PLANAR[@]}" --out "$OUT/planar/linear_coarse"
+$DRY "${PLANAR[@]}" --out "$OUT/planar/linear_fine" "${FINE[@]}"
+$DRY "${PLANAR[@]}" --out "$OUT/planar/hugoniot_coarse" "${HUGONIOT[@]}"
+$DRY "${PLANAR[@]}" --out "$OUT/planar/hugoniot_fine" "${HUGONIOT[@]}" "${FINE[@]}"
+$DRY "${PLANAR[@]}" --out "$OUT/planar/linear_coarse_strength" --set materials.aluminium.Y0=3e8
+$DRY "${PLANAR[@]}" --out "$OUT/planar/incompressible_coarse" --set numerics.projection=incompressible \
+  --set numerics.dt=2.5e-10
 $DRY $PY drivers/validation_report.py "$OUT/al_al" "$OUT/steel_al" "$OUT/al_al_coarse" "$OUT/steel_al_coarse" \
   --save "$DATA/validation"
-for run in "$OUT"/dt_study/dt_*; do
-  $DRY mkdir -p "$DATA/dt_study/$(basename "$run")"
-  $DRY cp "$run/metrics.json" "$DATA/dt_study/$(basename "$run")/metrics.json"
+for run in "$OUT"/dt_study/dt_* "$OUT"/planar/*; do
+  kept="$DATA/$(basename "$(dirname "$run")")/$(basename "$run")"
+  $DRY mkdir -p "$kept"
+  $DRY cp "$run/metrics.json" "$kept/metrics.json"
 done
 $DRY $PY drivers/update_docs.py

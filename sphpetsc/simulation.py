@@ -378,5 +378,6 @@ class Simulation:
                        ranks=self.comm.size, wall_s=wall,
                        ppe_iterations_mean=float(np.mean(self.ppe_iterations or [0])),
                        version=__version__, git_revision=self.meta["git_revision"],
+                       command=(f"mpirun -n {self.comm.size} " if self.comm.size > 1 else "") + self.meta["command"],
                        case=self.meta["case"])
         return metrics

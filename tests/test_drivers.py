@@ -257,6 +257,33 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     assert bad.returncode == 2 and "neither a run directory" in bad.stderr
 
 
+def test_shock_report_tabulates_planar_runs_beside_rankine_hugoniot(tmp_path):
+    # A planar run's metrics.json (synthetic): the plateau 2 % above its
+    # Rankine-Hugoniot value, the shock 1 % slow; c0 dt / dx = 5328 * 1e-8 / 2.5e-4.
+    case = {"numerics": {"dx": 2.5e-4, "dt": 1e-8, "projection": "compressible", "pressure_density": "linear"},
+            "materials": {"aluminium": {"c0": 5328.0, "Y0": 1e3}},
+            "bodies": [{"name": "flyer", "material": "aluminium"}], "measure": {"flyer": "flyer"}}
+    metrics = {"case": case, "p_plateau_GPa": 1.02 * 7.41924, "p_rankine_hugoniot_GPa": 7.41924,
+               "shock_speed_m_s": 0.99 * 5328.0, "shock_speed_rankine_hugoniot_m_s": 5328.0,
+               "energy_end_over_start": 0.95, "wall_s": 4.6, "git_revision": "abc1234", "command": "sphpetsc run x"}
+    (tmp_path / "linear").mkdir()
+    (tmp_path / "linear" / "metrics.json").write_text(json.dumps(metrics))
+    report = [sys.executable, str(REPO / "drivers" / "shock_report.py")]
+    proc = subprocess.run([*report, str(tmp_path / "linear")], env=mpi_env(), capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    row = [line for line in proc.stdout.splitlines() if line.startswith("| linear |")][0]
+    assert "| compressible | linear | 0.25 | 10 | 0.21 | 7.568 | +2.0 % | 7.419 | 5275 | -1.0 % | 5328 |" in row
+    assert "`abc1234`, `sphpetsc run x`" in proc.stdout
+    # An impact's metrics (no shock figures) and a directory without metrics are refused in one line.
+    del metrics["p_plateau_GPa"]
+    (tmp_path / "linear" / "metrics.json").write_text(json.dumps(metrics))
+    for where in ("linear", "nothing"):
+        bad = subprocess.run([*report, str(tmp_path / where)], env=mpi_env(), capture_output=True, text=True,
+                             timeout=60)
+        assert bad.returncode == 2 and bad.stderr.startswith("shock_report.py: error:"), bad.stderr
+
+
 def test_dt_study_table_compares_with_the_smallest_fixed_dt(tmp_path):
     """The table of finished runs (synthetic metrics.json files): the smallest
     fixed dt is the reference, a run that changes its step is compared but
