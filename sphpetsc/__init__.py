@@ -1,3 +1,3 @@
 """sphpetsc: parallel SPH-projection solver for high-velocity impact, on PETSc."""
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
