@@ -31,7 +31,8 @@ def table(runs: list[Path], tolerance: float) -> dict:
         num = m["case"]["numerics"]
         rows.append({"run": str(run), "dt_s": num["dt"], "dt_from": num.get("dt_from", []),
                      "steps": m["steps"], "wall_s": m["wall_s"],
-                     "p_center_1us_GPa": m.get("p_center_1us_GPa"), **{k: m[k] for k in LENGTHS}})
+                     "p_center_1us_GPa": m.get("p_center_1us_GPa"), "commit": m.get("git_revision"),
+                     **{k: m[k] for k in LENGTHS}})
     rows.sort(key=lambda r: (r["dt_s"], len(r["dt_from"])))
     ref = rows[0]
     for r in rows:
@@ -56,7 +57,8 @@ def print_table(result: dict) -> None:
               f"{r['L_proj_cm']:.3f} | {'-' if p is None else f'{p:.2f}'} | {r['max_diff_cm']:.3f} | "
               f"{'yes' if r['matches_reference'] else 'no'} | {changes} |")
     print()
-    print(f"largest dt matching the reference: {result['largest_matching_dt_s']:.3g} s")
+    print(f"largest dt matching the reference: {result['largest_matching_dt_s']:.3g} s "
+          f"(the runs' commits: {', '.join(sorted({str(r['commit']) for r in result['rows']}))})")
 
 
 def main(argv: list[str] | None = None) -> int:

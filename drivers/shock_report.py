@@ -48,8 +48,9 @@ def table(runs: list[tuple[str, dict]]) -> str:
            "shock speed (m/s) | vs RH | RH (m/s) | Y0 (GPa) | E end (E0) | wall (s) |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     out += [row(name, m) for name, m in runs]
-    out += ["", "Commits and commands:", ""]
-    out += [f"- {name}: `{m['git_revision']}`, `{m.get('command') or '-'}`" for name, m in runs]
+    out += ["", "Commits, finishing times (UTC) and commands:", ""]
+    out += [f"- {name}: `{m['git_revision']}`, {m.get('finished_utc') or '-'}, `{m.get('command') or '-'}`"
+            for name, m in runs]
     return "\n".join(out)
 
 

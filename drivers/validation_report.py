@@ -51,8 +51,9 @@ def report(run: Path) -> dict:
     m = diagnostics.measure_run(run)
     metrics_path = run / "metrics.json"
     metrics = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
-    finished = datetime.datetime.fromtimestamp((metrics_path if metrics_path.exists() else snaps[-1]).stat().st_mtime,
-                                               datetime.timezone.utc)
+    finished = metrics.get("finished_utc") or datetime.datetime.fromtimestamp(
+        (metrics_path if metrics_path.exists() else snaps[-1]).stat().st_mtime,
+        datetime.timezone.utc).strftime("%Y-%m-%d %H:%M")  # (runs of earlier versions: the file's time)
     rho0 = np.array([mat["rho0"] for mat in case["materials"].values()])[last["mat"]]  # id order
     dev = np.abs(last["rho"] / rho0 - 1.0)
     mass = rho0 * dx * dx  # per particle, 2D, as in geometry.lattice
@@ -67,7 +68,7 @@ def report(run: Path) -> dict:
     command = meta.get("command") or ""
     return {
         "case": case["case"]["name"], "command": (f"mpirun -n {ranks} " if ranks > 1 else "") + command,
-        "ranks": ranks, "commit": meta.get("git_revision"), "date_utc": finished.strftime("%Y-%m-%d %H:%M"),
+        "ranks": ranks, "commit": meta.get("git_revision"), "date_utc": finished,
         "n_particles": len(last["gid"]), "dx_m": dx, "dt_s": case["numerics"]["dt"],
         "dt_from": case["numerics"].get("dt_from", []), "steps": metrics.get("steps"), "wall_s": metrics.get("wall_s"),
         "t_s": t, "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],

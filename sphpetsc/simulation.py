@@ -2,6 +2,7 @@
 rank 0, blow-up detection, and the final metrics."""
 from __future__ import annotations
 
+import datetime
 import subprocess
 import time as wallclock
 from pathlib import Path
@@ -379,5 +380,6 @@ class Simulation:
                        ppe_iterations_mean=float(np.mean(self.ppe_iterations or [0])),
                        version=__version__, git_revision=self.meta["git_revision"],
                        command=(f"mpirun -n {self.comm.size} " if self.comm.size > 1 else "") + self.meta["command"],
+                       finished_utc=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M"),
                        case=self.meta["case"])
         return metrics

@@ -90,7 +90,8 @@ def test_short_run_writes_outputs(tmp_path):
     assert "step" in proc.stdout and "ETA" in proc.stdout
     metrics = json.loads((out / "metrics.json").read_text())
     for key in ("d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa", "t_end_s", "steps",
-                "n_particles", "ranks", "wall_s", "case", "energy_end_over_start", "max_speed_m_s"):
+                "n_particles", "ranks", "wall_s", "case", "energy_end_over_start", "max_speed_m_s",
+                "command", "finished_utc"):
         assert key in metrics
     # The energy of an impact can only fall; the fastest particle is the projectile (3.1 km/s) at most
     # a few times over (jets), never the tens of km/s of a numerical kick.

@@ -265,7 +265,8 @@ def test_shock_report_tabulates_planar_runs_beside_rankine_hugoniot(tmp_path):
             "bodies": [{"name": "flyer", "material": "aluminium"}], "measure": {"flyer": "flyer"}}
     metrics = {"case": case, "p_plateau_GPa": 1.02 * 7.41924, "p_rankine_hugoniot_GPa": 7.41924,
                "shock_speed_m_s": 0.99 * 5328.0, "shock_speed_rankine_hugoniot_m_s": 5328.0,
-               "energy_end_over_start": 0.95, "wall_s": 4.6, "git_revision": "abc1234", "command": "sphpetsc run x"}
+               "energy_end_over_start": 0.95, "wall_s": 4.6, "git_revision": "abc1234", "command": "sphpetsc run x",
+               "finished_utc": "2026-12-18 21:00"}
     (tmp_path / "linear").mkdir()
     (tmp_path / "linear" / "metrics.json").write_text(json.dumps(metrics))
     report = [sys.executable, str(REPO / "drivers" / "shock_report.py")]
@@ -274,7 +275,7 @@ def test_shock_report_tabulates_planar_runs_beside_rankine_hugoniot(tmp_path):
     assert proc.returncode == 0, proc.stderr
     row = [line for line in proc.stdout.splitlines() if line.startswith("| linear |")][0]
     assert "| compressible | linear | 0.25 | 10 | 0.21 | 7.568 | +2.0 % | 7.419 | 5275 | -1.0 % | 5328 |" in row
-    assert "`abc1234`, `sphpetsc run x`" in proc.stdout
+    assert "`abc1234`, 2026-12-18 21:00, `sphpetsc run x`" in proc.stdout
     # An impact's metrics (no shock figures) and a directory without metrics are refused in one line.
     del metrics["p_plateau_GPa"]
     (tmp_path / "linear" / "metrics.json").write_text(json.dumps(metrics))
