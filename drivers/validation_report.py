@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-SUMMARY_KEYS = ("case", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
+SUMMARY_KEYS = ("case", "projection", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
                 "energy_end_over_start", "energy_max_over_start", "ke_max_over_start", "ke_end_over_start",
                 "density_dev_median", "density_dev_p99", "momentum_drift_rel", "min_pair_distance_over_dx",
@@ -71,6 +71,7 @@ def report(run: Path) -> dict:
         "ranks": ranks, "commit": meta.get("git_revision"), "date_utc": finished,
         "n_particles": len(last["gid"]), "dx_m": dx, "dt_s": case["numerics"]["dt"],
         "dt_from": case["numerics"].get("dt_from", []), "steps": metrics.get("steps"), "wall_s": metrics.get("wall_s"),
+        "projection": projection_of(case["numerics"]),
         "t_s": t, "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],
         "p_center_1us_GPa": p1,
         "energy_end_over_start": metrics.get("energy_end_over_start"),
@@ -82,6 +83,12 @@ def report(run: Path) -> dict:
         "ignored_debris": m.get("n_target_debris"), "ignored_stray": m.get("n_projectile_stray"),
         "n_faster_than_5x_impact": int(np.count_nonzero(speed > 5 * impact)), "max_speed_km_s": speed.max() / 1e3,
     }
+
+
+def projection_of(numerics: dict) -> str:
+    """The projection of a resolved case's numerics, with its relation when compressible."""
+    projection = numerics.get("projection", "incompressible")
+    return projection if projection == "incompressible" else f"{projection} ({numerics['pressure_density']})"
 
 
 def kinetic_energy(fields: dict, case: dict, dx: float) -> float:
@@ -121,16 +128,17 @@ def _cell(value, fmt: str) -> str:
 def tables(rows: list[tuple[str, dict]]) -> str:
     """The Markdown tables of docs/VALIDATION.md: lengths and pressure,
     conservation and particle order, and how each run was made."""
-    from sphpetsc.diagnostics import REFERENCE
+    from sphpetsc.diagnostics import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
 
     hb = REFERENCE[0]
-    out = ["| run | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | p centre, 1 us (GPa) |",
-           "|---|---|---|---|---|---|---|"]
+    out = ["| run | projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | p centre, 1 us (GPa) |",
+           "|---|---|---|---|---|---|---|---|"]
     for name, r in rows:
-        out.append(f"| {name} | {r['dx_m'] * 1e3:g} | {_dt(r)} | {_cell(r['d_cra_cm'], '.2f')} | "
+        out.append(f"| {name} | {r.get('projection', 'incompressible')} | {r['dx_m'] * 1e3:g} | {_dt(r)} | "
+                   f"{_cell(r['d_cra_cm'], '.2f')} | "
                    f"{_cell(r['L_exten_cm'], '.2f')} | {_cell(r['L_proj_cm'], '.2f')} | "
                    f"{_cell(r['p_center_1us_GPa'], '.2f')} |")
-    out.append(f"| {hb.method} | | | {hb.d_cra_cm:.1f} | {hb.L_exten_cm:.1f} | {hb.L_proj_cm:.1f} | |")
+    out.append(f"| {hb.method} | | | | {hb.d_cra_cm:.1f} | {hb.L_exten_cm:.1f} | {hb.L_proj_cm:.1f} | {HB_CENTRE_PRESSURE_1US_GPA:.1f} |")
     out += ["", "| run | E end / max (E0) | KE end (KE0) | density dev. median / p99 | momentum drift | "
             "min distance (dx) | nearest < dx/2 | > 5x impact speed | max speed (km/s) |",
             "|---|---|---|---|---|---|---|---|---|"]

@@ -67,6 +67,9 @@ REFERENCE: tuple[Reference, ...] = (
     Reference("MON", "SPH, Morris-Monaghan viscosity (MON)", 2.0, 0.8, 2.0),
     Reference("CON", "contact SPH, Riemann-based, no AV (CON)", 2.1, 0.7, 1.9),
 )
+
+#: Howell & Ball's pressure at the projectile centre at 1 us, Al on Al [GPa]
+HB_CENTRE_PRESSURE_1US_GPA = 18.6
 """Howell & Ball benchmark, aluminium on aluminium at 8 us (docs/VALIDATION.md); HB is the main reference."""
 
 THIS_RUN = "sphpetsc (this run)"
