@@ -251,7 +251,7 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     assert summary["momentum_drift_rel"] < 1e-12 and summary["ke_end_over_start"] < 1.0
     assert summary["n_faster_than_5x_impact"] == 0 and summary["energy_max_over_start"] == 1.0
     assert (kept / "impact.json").stat().st_size < 4000
-    assert "| impact | 0.5 | 1 |" in first.stdout  # dx (mm), dt (ns)
+    assert "| impact | incompressible | 0.5 | 1 |" in first.stdout  # projection, dx (mm), dt (ns)
     bad = subprocess.run([*report, str(tmp_path / "nothing")], env=mpi_env(), capture_output=True, text=True,
                          timeout=60)
     assert bad.returncode == 2 and "neither a run directory" in bad.stderr
