@@ -126,8 +126,8 @@ def _cell(value, fmt: str) -> str:
 
 
 def tables(rows: list[tuple[str, dict]]) -> str:
-    """The Markdown tables of docs/VALIDATION.md: lengths and pressure,
-    conservation and particle order, and how each run was made."""
+    """The Markdown tables of docs/VALIDATION.md (lengths and pressure;
+    conservation and particle order), and how each run was made."""
     from sphpetsc.diagnostics import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
 
     hb = REFERENCE[0]
@@ -148,14 +148,11 @@ def tables(rows: list[tuple[str, dict]]) -> str:
                    f"{_cell(r['momentum_drift_rel'], '.1e')} | {r['min_pair_distance_over_dx']:.3f} | "
                    f"{100 * r['share_nearest_below_half_dx']:.1f} % | {r['n_faster_than_5x_impact']} | "
                    f"{r['max_speed_km_s']:.1f} |")
-    out += ["", "| run | particles | ranks | steps | wall (min) | commit | finished (UTC) |",
-            "|---|---|---|---|---|---|---|"]
+    out += ["", "How each run was made (particles, ranks, steps, wall time, commit, finished UTC; command):", ""]
     for name, r in rows:
-        wall = "-" if r["wall_s"] is None else f"{r['wall_s'] / 60:.1f}"
-        out.append(f"| {name} | {r['n_particles']} | {r['ranks']} | {r['steps']} | {wall} | `{r['commit']}` | "
-                   f"{r['date_utc']} |")
-    out += ["", "Commands:", ""]
-    out += [f"- {name}: `{r['command']}`" for name, r in rows]
+        wall = "-" if r["wall_s"] is None else f"{r['wall_s'] / 60:.1f} min"
+        out.append(f"- {name} ({r['n_particles']} particles, {r['ranks']} rank(s), {r['steps']} steps, {wall}, "
+                   f"`{r['commit']}`, {r['date_utc']}): `{r['command']}`")
     return "\n".join(out)
 
 
