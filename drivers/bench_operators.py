@@ -17,7 +17,6 @@ from such a file without measuring.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -25,6 +24,8 @@ import timeit
 from pathlib import Path
 
 import numpy as np
+
+from sphpetsc.cli import driver_parser
 
 # The least numpy work of one step, by equation: per-particle values gathered
 # to the pairs' ends (one gather per scalar and end), pair sums back to the
@@ -46,9 +47,7 @@ FLOOR = [  # (what, gathers, pair sums, passes, square roots)
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="\n".join(__doc__.split("\n")[1:]))
+    ap = driver_parser(__doc__)
     ap.add_argument("--side", type=int, default=134, help="particles per side of the lattice (default 134)")
     ap.add_argument("--repeat", type=int, default=10, help="calls per timing (default 10)")
     ap.add_argument("--save", type=Path, metavar="JSON", help="keep the floor's unit costs in this file")

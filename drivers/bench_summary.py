@@ -15,13 +15,13 @@ the repeats); ``targets``, the figures that decide the performance targets
 """
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import sys
 from pathlib import Path
 
 from sphpetsc.config import VALIDATED_DT_FROM
+from sphpetsc.cli import driver_parser
 
 T_END = 8e-6  # s, the benchmark's measuring time
 (T_SWITCH, DT_LATE), = VALIDATED_DT_FROM  # s: the validated schedule's longer step dt from t
@@ -62,9 +62,7 @@ def phase_table(runs: dict[str, list[dict]]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0].replace("\n", " "),
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="\n".join(__doc__.split("\n")[2:]))
+    ap = driver_parser(__doc__)
     ap.add_argument("out", nargs="?", type=Path, default=Path("runs/bench"), help="the set's directory")
     ap.add_argument("--part", choices=("phases", "targets", "solver"), help="print only this part")
     ap.add_argument("--plot", type=Path, metavar="PNG", help="also plot the seconds per step by phase")

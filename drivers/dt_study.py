@@ -14,10 +14,11 @@ count for the largest matching dt.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
+
+from sphpetsc.cli import driver_parser
 
 LENGTHS = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
 
@@ -62,9 +63,7 @@ def print_table(result: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="\n".join(__doc__.split("\n")[1:]))
+    ap = driver_parser(__doc__)
     ap.add_argument("case", nargs="?", help="case file (with --dt)")
     ap.add_argument("--dt", type=float, nargs="+", default=[], help="the time steps to run [s]")
     ap.add_argument("--out", default="runs/dt_study", help="parent of the runs' directories (default runs/dt_study)")

@@ -29,11 +29,12 @@ step, the change of kinetic energy and the fastest particle at the end.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from sphpetsc.cli import driver_parser
 
 
 def fast_count(sim, limit: float) -> int:
@@ -85,9 +86,7 @@ def continue_from(sim, state, t: float, step: int, steps: int, energy0: float) -
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "),
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="\n\n".join(__doc__.split("\n\n")[1:]))
+    ap = driver_parser(__doc__)
     ap.add_argument("case", nargs="?", help="case file (not with --restart, which uses the checkpoint's case)")
     ap.add_argument("--restart", type=Path, metavar="CHECKPOINT", help="start from a checkpoint of a run")
     ap.add_argument("--set", action="append", default=[], help="case override section.key=value")

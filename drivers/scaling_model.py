@@ -39,6 +39,8 @@ from typing import Sequence
 
 import numpy as np
 
+from sphpetsc.cli import driver_parser
+
 RANKS = (1, 2, 8, 32, 128, 512, 1024)
 
 # Phases of drivers/bench_step.py by what their cost scales with on P ranks.
@@ -505,9 +507,7 @@ def weak_rows(model: Model, args: argparse.Namespace, case, ranks: Sequence[int]
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="\n".join(__doc__.split("\n")[1:]))
+    ap = driver_parser(__doc__)
     ap.add_argument("case", nargs="?", type=Path,
                     help="case file (default: cases/<the bench's case>.toml)")
     ap.add_argument("--bench", type=Path, required=True, metavar="FILE",

@@ -14,11 +14,11 @@ its start at the end, and the wall time; then the commit and command of each.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
+from sphpetsc.cli import driver_parser
 from sphpetsc.errors import CaseError
 
 
@@ -55,9 +55,7 @@ def table(runs: list[tuple[str, dict]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="\n".join(__doc__.split("\n")[1:]))
+    ap = driver_parser(__doc__)
     ap.add_argument("runs", nargs="+", type=Path, help="run directories (or directories of their metrics.json)")
     args = ap.parse_args(argv)
     runs = []

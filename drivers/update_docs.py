@@ -17,12 +17,13 @@ anyone gets from the kept data (tests/test_docs.py checks every block).
 """
 from __future__ import annotations
 
-import argparse
 import re
 import shlex
 import subprocess
 import sys
 from pathlib import Path
+
+from sphpetsc.cli import driver_parser
 
 REPO = Path(__file__).resolve().parent.parent
 DOCUMENTS = ("README.md", "docs/*.md")
@@ -72,9 +73,7 @@ def update(path: Path, check: bool = False) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="\n".join(__doc__.split("\n")[1:]))
+    ap = driver_parser(__doc__)
     ap.add_argument("documents", nargs="*", type=Path, help="only these documents (default: all)")
     ap.add_argument("--check", action="store_true", help="report stale blocks, change nothing (exit 1 if any)")
     args = ap.parse_args(argv)

@@ -23,13 +23,14 @@ again without the snapshots.
 """
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from sphpetsc.cli import driver_parser
 
 SUMMARY_KEYS = ("case", "projection", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
@@ -157,9 +158,7 @@ def tables(rows: list[tuple[str, dict]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog="\n".join(__doc__.split("\n")[1:]))
+    ap = driver_parser(__doc__)
     ap.add_argument("runs", nargs="+", type=Path, help="run directories, summary files or directories of them")
     ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's summary as DIR/<name>.json")
     ap.add_argument("--json", action="store_true", help="print the summaries as JSON instead of the tables")

@@ -50,6 +50,15 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def driver_parser(doc: str) -> argparse.ArgumentParser:
+    """A study driver's argument parser from its module docstring: the first
+    paragraph is the description, the rest (usage lines, notes) the epilog,
+    printed as written."""
+    first, _, rest = doc.strip("\n").partition("\n\n")
+    return argparse.ArgumentParser(description=" ".join(first.split()), epilog=rest,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
 def _fail(message: str, status: int, rank: int = 0, prog: str = "sphpetsc") -> NoReturn:
     if rank == 0:
         print(f"{prog}: error: {message}", file=sys.stderr, flush=True)
