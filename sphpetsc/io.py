@@ -421,6 +421,7 @@ class SnapshotWriter:
         self.vtu = vtu
         self.count = 0
         self._entries: list[dict] = []
+        self.last_fields: dict[str, np.ndarray] | None = None  # rank 0: the last snapshot's gathered fields
 
     @property
     def xdmf_path(self) -> Path:
@@ -434,6 +435,7 @@ class SnapshotWriter:
         x (N,2)). An error on rank 0 while writing is raised on every rank.
         """
         whole = gather_fields(self.comm, fields)
+        self.last_fields = whole if self.comm.rank == 0 else None
         k = self.count
         path = self.outdir / f"snap_{k:05d}.h5"
         err = None

@@ -106,6 +106,7 @@ class Simulation:
         self.t, self.step_count, self.last_rate = state["t"], state["step"], state["last_rate"]
         self.probe_gid = state["probe_gid"] if state["probe_gid"] is not None else self._probe_gid()
         self.ppe_iterations: list[int] = []
+        self.order_rows: list[list] = []  # rank 0: [t, share below dx/2, closest pair / dx] per snapshot
         # Kinetic + elastic energy + plastic work at t = 0 [J/m]: can only fall (E/E0 <= 1).
         energy0 = state.get("energy0")
         self.energy0 = self.total_energy() if energy0 is None else energy0
@@ -143,13 +144,15 @@ class Simulation:
             return self.writer.write(self.step_count, self.t, self.fields())
 
     def output(self) -> None:
-        """A snapshot, and on rank 0 its particle order (clumping) on one line
-        (diagnostics.particle_order, from the file). Collective."""
+        """A snapshot, and on rank 0 its particle order (clumping,
+        diagnostics.particle_order of the gathered fields) kept for
+        metrics.json and printed on one line. Collective."""
         snap = self.snapshot()
         if self.comm.rank:
             return
-        order = diagnostics.particle_order_of(io.read_snapshot(snap)[1], self.meta["case"])
+        order = diagnostics.particle_order_of(self.writer.last_fields, self.meta["case"])
         share, closest = (order[k] for k in diagnostics.ORDER_METRICS)
+        self.order_rows.append([self.t, share, closest])
         if share is not None:
             print(f"snapshot {snap.name}  t {self.t:.4e} s  nearest neighbour < dx/2: {100 * share:.1f} % "
                   f"of the counted particles  closest pair {closest:.3f} dx", flush=True)
@@ -292,6 +295,8 @@ class Simulation:
         probe_path = self.outdir / "probe.csv"
         if self.restarted:  # continue the interrupted run's outputs from the checkpoint on
             self.writer.resume(self.t)
+            if root:  # the particle order of the snapshots kept from the interrupted run
+                self.order_rows = diagnostics.particle_order_history(self.outdir)
             if root:
                 io.truncate_csv(probe_path, "step", self.step_count)
         probe = io.ProbeWriter(comm, probe_path, PROBE_COLUMNS,
@@ -364,9 +369,9 @@ class Simulation:
             metrics = {**dict.fromkeys(keys), reason: str(exc)}
         metrics["totals_end"] = totals
         # Particle order at every snapshot (clusters of >= 1 % of their body), and at the end.
-        history = diagnostics.particle_order_history(self.outdir)
-        metrics.update(zip(diagnostics.ORDER_METRICS, history[-1][1:]))
-        metrics["particle_order_over_time"] = {"columns": ["t_s", *diagnostics.ORDER_METRICS], "rows": history}
+        metrics.update(zip(diagnostics.ORDER_METRICS, self.order_rows[-1][1:]))
+        metrics["particle_order_over_time"] = {"columns": ["t_s", *diagnostics.ORDER_METRICS],
+                                               "rows": self.order_rows}
         probe = io.read_csv(self.outdir / "probe.csv")
         metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9
                                        if probe["time_s"][-1] >= 1e-6 else None)
