@@ -9,7 +9,8 @@ performance targets they decide, as Markdown.
 DIR holds the JSON files of one benchmark set: paper_1rank_*, paper_2rank_*,
 double_2rank_* and concurrent_1rank_* (drivers/bench_step.py --json),
 mem_N / mem_4N / mem_16N, and solver_study_2rank_* (drivers/solver_study.py
---json). Parts: ``phases``, the seconds per step of each phase (median of
+--json; ``--study NAME`` reads NAME_* instead, e.g. the compressible
+projection's solver_study_compressible_2rank). Parts: ``phases``, the seconds per step of each phase (median of
 the repeats); ``targets``, the figures that decide the performance targets
 (a-e, docs/BENCHMARKS.md); ``solver``, the solver study's option sets.
 """
@@ -66,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("out", nargs="?", type=Path, default=Path("runs/bench"), help="the set's directory")
     ap.add_argument("--part", choices=("phases", "targets", "solver"), help="print only this part")
     ap.add_argument("--plot", type=Path, metavar="PNG", help="also plot the seconds per step by phase")
+    ap.add_argument("--study", default="solver_study_2rank", help="the solver study's file prefix "
+                                                                  "(default solver_study_2rank)")
     args = ap.parse_args(argv)
     out = args.out
     runs = {"paper, 1 rank": load(out, "paper_1rank"), "paper, 2 ranks": load(out, "paper_2rank"),
@@ -83,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.part in (None, "targets"):
         print_targets(out, runs)
     if args.part in (None, "solver"):
-        print_solver_study(out)
+        print_solver_study(out, args.study)
     return 0
 
 
@@ -124,10 +127,10 @@ def print_targets(out: Path, runs: dict[str, list[dict]]) -> None:
               f"(median of {len(studies)} studies: {each}; target 100x)")
 
 
-def print_solver_study(out: Path) -> None:
-    """The solver study's sets: iterations, set-up and solve time, residual
-    and speed-up over the point iteration (medians of the studies)."""
-    studies = load(out, "solver_study_2rank")
+def print_solver_study(out: Path, study: str = "solver_study_2rank") -> None:
+    """The solver study's sets (files ``study``_*.json): iterations, set-up and
+    solve time, residual and speed-up over the point iteration (medians of the studies)."""
+    studies = load(out, study)
     if not studies:
         return
     print(f"| options (prefix ppe_; {studies[0]['ranks']} ranks, {studies[0]['n_rows']} rows) | iterations | "

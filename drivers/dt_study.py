@@ -4,6 +4,7 @@
     mpirun -n 2 python drivers/dt_study.py cases/howell_ball_al_al_coarse.toml \
         --dt 1e-10 2.5e-10 5e-10 1e-9 2.5e-9 --out runs/dt_study [PETSc flags]
     python drivers/dt_study.py --table runs/dt_study/dt_*      # tabulate finished runs
+    python drivers/dt_study.py --table runs/dt_study/dt_* --history   # their lengths at every 1 us
 
 Each dt is one `sphpetsc run` of the case (same code path) into OUT/dt_<dt>;
 the table compares d_cra, L_exten, L_proj (cm) and the centre pressure at
@@ -62,6 +63,26 @@ def print_table(result: dict) -> None:
           f"(the runs' commits: {', '.join(sorted({str(r['commit']) for r in result['rows']}))})")
 
 
+def history(runs: list[Path], every: float = 1e-6) -> str:
+    """The three lengths (cm) of each run at its snapshots every ``every`` [s],
+    as a Markdown table: where the runs of two steps part, and how."""
+    from sphpetsc import diagnostics, io
+
+    columns: dict[float, dict[str, str]] = {}
+    for run in runs:
+        for snap in io.list_snapshots(run):
+            t, fields, meta = io.read_snapshot(snap)
+            k = round(t / every, 6)
+            if t > 0 and k == int(k):
+                m = diagnostics.measure_case(fields, meta["case"])
+                columns.setdefault(t, {})[str(run)] = " / ".join(f"{m[key]:.2f}" for key in LENGTHS)
+    times = sorted(columns)
+    out = ["| run | " + " | ".join(f"{t * 1e6:g} us" for t in times) + " |", "|---" * (len(times) + 1) + "|"]
+    for run in runs:
+        out.append(f"| {Path(run).name} | " + " | ".join(columns[t].get(str(run), "-") for t in times) + " |")
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = driver_parser(__doc__)
     ap.add_argument("case", nargs="?", help="case file (with --dt)")
@@ -70,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--table", nargs="+", type=Path, help="tabulate finished run directories")
     ap.add_argument("--tolerance", type=float, default=0.05, help="cm (default 0.05)")
     ap.add_argument("--json", action="store_true", help="print the table as JSON")
+    ap.add_argument("--history", action="store_true", help="with --table: the lengths (d_cra / L_exten / "
+                                                            "L_proj, cm) of each run at its snapshots every --every")
+    ap.add_argument("--every", type=float, default=1e-6, help="the history's interval [s] (default 1e-6)")
     args, petsc_args = ap.parse_known_args(argv)
     runs = list(args.table or [])
     if not runs:
@@ -88,6 +112,9 @@ def main(argv: list[str] | None = None) -> int:
 
         if MPI.COMM_WORLD.rank:
             return 0
+    if args.history:
+        print(history(runs, args.every))
+        return 0
     result = table(runs, args.tolerance)
     print(json.dumps(result, indent=2) if args.json else "", end="")
     if not args.json:

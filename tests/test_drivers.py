@@ -252,6 +252,13 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     assert summary["n_faster_than_5x_impact"] == 0 and summary["energy_max_over_start"] == 1.0
     assert (kept / "impact.json").stat().st_size < 4000
     assert "| impact | incompressible | 0.5 | 1 |" in first.stdout  # projection, dx (mm), dt (ns)
+    # The dt study's history of the same run: its lengths at 0.1, 0.2, 0.3 us, the last the metrics'.
+    hist = subprocess.run([sys.executable, str(REPO / "drivers" / "dt_study.py"), "--table", str(run), "--history",
+                           "--every", "1e-7"], env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert hist.returncode == 0, hist.stderr[-2000:]
+    assert hist.stdout.splitlines()[0] == "| run | 0.1 us | 0.2 us | 0.3 us |"
+    last = " / ".join(f"{metrics[k]:.2f}" for k in ("d_cra_cm", "L_exten_cm", "L_proj_cm"))
+    assert hist.stdout.splitlines()[2].startswith("| impact | ") and hist.stdout.splitlines()[2].endswith(f"| {last} |")
     bad = subprocess.run([*report, str(tmp_path / "nothing")], env=mpi_env(), capture_output=True, text=True,
                          timeout=60)
     assert bad.returncode == 2 and "neither a run directory" in bad.stderr
@@ -283,6 +290,43 @@ def test_shock_report_tabulates_planar_runs_beside_rankine_hugoniot(tmp_path):
         bad = subprocess.run([*report, str(tmp_path / where)], env=mpi_env(), capture_output=True, text=True,
                              timeout=60)
         assert bad.returncode == 2 and bad.stderr.startswith("shock_report.py: error:"), bad.stderr
+
+
+def test_projection_table_puts_both_projections_side_by_side(tmp_path):
+    # Synthetic kept data in run_validation.sh's layout: each quantity's row
+    # holds the incompressible value, the compressible one and the reference.
+    (tmp_path / "validation").mkdir()
+    for k, run in enumerate(("al_al", "al_al_compressible", "steel_al", "steel_al_compressible",
+                             "al_al_coarse", "al_al_coarse_compressible")):
+        summary = {"d_cra_cm": 1.8 + 0.01 * k, "L_exten_cm": 0.7, "L_proj_cm": 2.0, "p_center_1us_GPa": 1.5 + 10 * (k % 2),
+                   "energy_end_over_start": 0.9, "energy_max_over_start": 1.0, "wall_s": 600.0 * (k + 1), "ranks": 2}
+        (tmp_path / "validation" / f"{run}.json").write_text(json.dumps(summary))
+    for name, plateau, speed in (("incompressible_coarse", 0.2, 174.0), ("linear_coarse", 7.7, 5250.0)):
+        (tmp_path / "planar" / name).mkdir(parents=True)
+        (tmp_path / "planar" / name / "metrics.json").write_text(json.dumps(
+            {"p_plateau_GPa": plateau, "p_rankine_hugoniot_GPa": 7.419, "shock_speed_m_s": speed,
+             "shock_speed_rankine_hugoniot_m_s": 5328.0}))
+    for study, lengths in (("dt_study", {1e-10: 1.94, 2.5e-10: 1.98, 5e-10: 1.69}),
+                           ("dt_study_compressible", {1e-10: 2.10, 2.5e-10: 2.12, 5e-10: 2.13, 1e-9: 1.9})):
+        for dt, d_cra in lengths.items():
+            run = tmp_path / study / f"dt_{dt:g}"
+            run.mkdir(parents=True)
+            run.joinpath("metrics.json").write_text(json.dumps(
+                {"case": {"numerics": {"dt": dt}}, "steps": 1, "wall_s": 1.0, "p_center_1us_GPa": 1.0,
+                 "d_cra_cm": d_cra, "L_exten_cm": 0.7, "L_proj_cm": 2.0, "ppe_iterations_mean": 1e10 * dt}))
+    proc = subprocess.run([sys.executable, str(REPO / "drivers" / "projection_table.py"), str(tmp_path)],
+                          env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    rows = {line.split(" | ")[0][2:]: line.split(" | ")[1:4] for line in proc.stdout.splitlines()[2:]}
+    assert rows["Al-Al 0.1 mm: d_cra / L_exten / L_proj (cm)"] == ["1.80 / 0.70 / 2.00", "1.81 / 0.70 / 2.00",
+                                                                    "HB 1.9 / 0.7 / 2.0"]
+    assert rows["Al-Al 0.1 mm: p centre, 1 us (GPa)"] == ["1.50", "11.50", "HB 18.6"]
+    assert rows["steel-Al 0.1 mm: p centre, 1 us (GPa)"][2] == "kept back"
+    assert rows["steel-Al 0.1 mm: wall (min, ranks)"][:2] == ["30.0 (2)", "40.0 (2)"]
+    assert rows["planar 1 km/s, 0.25 mm: plateau (GPa)"] == ["0.2", "7.7", "RH 7.419"]
+    assert rows["Al-Al 0.25 mm: largest dt within 0.05 cm of the smallest"][:2] == \
+        ["0.25 ns (of 0.1, 0.25, 0.5)", "0.5 ns (of 0.1, 0.25, 0.5, 1)"]
+    assert rows["Al-Al 0.25 mm: CG iterations per step at 0.25 ns"][:2] == ["2.50", "2.50"]
 
 
 def test_dt_study_table_compares_with_the_smallest_fixed_dt(tmp_path):
