@@ -4,7 +4,7 @@
     mpirun -n 2 python drivers/dt_study.py cases/howell_ball_al_al_coarse.toml \
         --dt 1e-10 2.5e-10 5e-10 1e-9 2.5e-9 --out runs/dt_study [PETSc flags]
     python drivers/dt_study.py --table runs/dt_study/dt_*      # tabulate finished runs
-    python drivers/dt_study.py --table runs/dt_study/dt_* --history   # their lengths at every 1 us
+    python drivers/dt_study.py --table runs/dt_study/dt_* --history [--keep]   # their lengths at every 1 us
 
 Each dt is one `sphpetsc run` of the case (same code path) into OUT/dt_<dt>;
 the table compares d_cra, L_exten, L_proj (cm) and the centre pressure at
@@ -63,23 +63,42 @@ def print_table(result: dict) -> None:
           f"(the runs' commits: {', '.join(sorted({str(r['commit']) for r in result['rows']}))})")
 
 
-def history(runs: list[Path], every: float = 1e-6) -> str:
-    """The three lengths (cm) of each run at its snapshots every ``every`` [s],
-    as a Markdown table: where the runs of two steps part, and how."""
+HISTORY_FILE = "lengths_over_time.json"
+
+
+def lengths_over_time(run: Path, every: float) -> dict[float, list[float]]:
+    """The three lengths (cm) of a run at its snapshots every ``every`` [s]:
+    measured from the snapshots, or read from the run's kept
+    ``lengths_over_time.json`` (``--history --keep``) when it has none."""
     from sphpetsc import diagnostics, io
 
-    columns: dict[float, dict[str, str]] = {}
-    for run in runs:
-        for snap in io.list_snapshots(run):
-            t, fields, meta = io.read_snapshot(snap)
-            k = round(t / every, 6)
-            if t > 0 and k == int(k):
-                m = diagnostics.measure_case(fields, meta["case"])
-                columns.setdefault(t, {})[str(run)] = " / ".join(f"{m[key]:.2f}" for key in LENGTHS)
-    times = sorted(columns)
+    snaps = io.list_snapshots(run)
+    if not snaps and (run / HISTORY_FILE).exists():
+        kept = json.loads((run / HISTORY_FILE).read_text())
+        return {float(t): v for t, v in kept.items() if round(float(t) / every, 6) == int(round(float(t) / every, 6))}
+    out = {}
+    for snap in snaps:
+        t, fields, meta = io.read_snapshot(snap)
+        k = round(t / every, 6)
+        if t > 0 and k == int(k):
+            m = diagnostics.measure_case(fields, meta["case"])
+            out[t] = [m[key] for key in LENGTHS]
+    return out
+
+
+def history(runs: list[Path], every: float = 1e-6, keep: bool = False) -> str:
+    """The three lengths (cm) of each run at its snapshots every ``every`` [s],
+    as a Markdown table: where the runs of two steps part, and how; with
+    ``keep`` each run's are also written to its lengths_over_time.json."""
+    columns = {run: lengths_over_time(run, every) for run in runs}
+    if keep:
+        for run, rows in columns.items():
+            (run / HISTORY_FILE).write_text(json.dumps({f"{t:.9g}": v for t, v in rows.items()}) + "\n")
+    times = sorted({t for rows in columns.values() for t in rows})
     out = ["| run | " + " | ".join(f"{t * 1e6:g} us" for t in times) + " |", "|---" * (len(times) + 1) + "|"]
     for run in runs:
-        out.append(f"| {Path(run).name} | " + " | ".join(columns[t].get(str(run), "-") for t in times) + " |")
+        cells = [" / ".join(f"{v:.2f}" for v in columns[run][t]) if t in columns[run] else "-" for t in times]
+        out.append(f"| {Path(run).name} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 
@@ -94,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--history", action="store_true", help="with --table: the lengths (d_cra / L_exten / "
                                                             "L_proj, cm) of each run at its snapshots every --every")
     ap.add_argument("--every", type=float, default=1e-6, help="the history's interval [s] (default 1e-6)")
+    ap.add_argument("--keep", action="store_true", help="with --history: also write each run's lengths to its "
+                                                        "lengths_over_time.json (read when it has no snapshots)")
     args, petsc_args = ap.parse_known_args(argv)
     runs = list(args.table or [])
     if not runs:
@@ -113,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         if MPI.COMM_WORLD.rank:
             return 0
     if args.history:
-        print(history(runs, args.every))
+        print(history(runs, args.every, args.keep))
         return 0
     result = table(runs, args.tolerance)
     print(json.dumps(result, indent=2) if args.json else "", end="")

@@ -259,6 +259,16 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     assert hist.stdout.splitlines()[0] == "| run | 0.1 us | 0.2 us | 0.3 us |"
     last = " / ".join(f"{metrics[k]:.2f}" for k in ("d_cra_cm", "L_exten_cm", "L_proj_cm"))
     assert hist.stdout.splitlines()[2].startswith("| impact | ") and hist.stdout.splitlines()[2].endswith(f"| {last} |")
+    # --keep writes the lengths beside the run; a kept directory without snapshots prints them again.
+    history = [sys.executable, str(REPO / "drivers" / "dt_study.py"), "--table"]
+    subprocess.run([*history, str(run), "--history", "--every", "1e-7", "--keep"], env=mpi_env(), check=True,
+                   capture_output=True, timeout=60)
+    kept_run = tmp_path / "kept_run" / "impact"
+    kept_run.mkdir(parents=True)
+    shutil.copy(run / "lengths_over_time.json", kept_run)
+    again = subprocess.run([*history, str(kept_run), "--history", "--every", "1e-7"], env=mpi_env(),
+                           capture_output=True, text=True, timeout=60)
+    assert again.returncode == 0 and again.stdout == hist.stdout, again.stderr[-2000:]
     bad = subprocess.run([*report, str(tmp_path / "nothing")], env=mpi_env(), capture_output=True, text=True,
                          timeout=60)
     assert bad.returncode == 2 and "neither a run directory" in bad.stderr
