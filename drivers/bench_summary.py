@@ -9,8 +9,8 @@ performance targets they decide, as Markdown.
 DIR holds the JSON files of one benchmark set: paper_1rank_*, paper_2rank_*,
 double_2rank_* and concurrent_1rank_* (drivers/bench_step.py --json),
 mem_N / mem_4N / mem_16N, and solver_study_2rank_* (drivers/solver_study.py
---json; ``--study NAME`` reads NAME_* instead, e.g. the compressible
-projection's solver_study_compressible_2rank). Parts: ``phases``, the seconds per step of each phase (median of
+--json; ``--study NAME ...`` reads NAME_* instead, several side by side,
+e.g. solver_study_2rank solver_study_compressible_2rank). Parts: ``phases``, the seconds per step of each phase (median of
 the repeats); ``targets``, the figures that decide the performance targets
 (a-e, docs/BENCHMARKS.md); ``solver``, the solver study's option sets.
 """
@@ -20,6 +20,7 @@ import json
 import statistics
 import sys
 from pathlib import Path
+from typing import Sequence
 
 from sphpetsc.config import VALIDATED_DT_FROM
 from sphpetsc.cli import driver_parser
@@ -67,8 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("out", nargs="?", type=Path, default=Path("runs/bench"), help="the set's directory")
     ap.add_argument("--part", choices=("phases", "targets", "solver"), help="print only this part")
     ap.add_argument("--plot", type=Path, metavar="PNG", help="also plot the seconds per step by phase")
-    ap.add_argument("--study", default="solver_study_2rank", help="the solver study's file prefix "
-                                                                  "(default solver_study_2rank)")
+    ap.add_argument("--study", nargs="+", default=["solver_study_2rank"],
+                    help="the solver studies' file prefixes, side by side (default solver_study_2rank)")
     args = ap.parse_args(argv)
     out = args.out
     runs = {"paper, 1 rank": load(out, "paper_1rank"), "paper, 2 ranks": load(out, "paper_2rank"),
@@ -127,20 +128,31 @@ def print_targets(out: Path, runs: dict[str, list[dict]]) -> None:
               f"(median of {len(studies)} studies: {each}; target 100x)")
 
 
-def print_solver_study(out: Path, study: str = "solver_study_2rank") -> None:
-    """The solver study's sets (files ``study``_*.json): iterations, set-up and
-    solve time, residual and speed-up over the point iteration (medians of the studies)."""
-    studies = load(out, study)
-    if not studies:
+def print_solver_study(out: Path, studies: Sequence[str] = ("solver_study_2rank",)) -> None:
+    """The solver studies' sets (files ``study``_*.json, one system each):
+    iterations, set-up and solve time, residual and speed-up over the point
+    iteration (medians of each study's repeats), the studies side by side."""
+    runs = [load(out, study) for study in studies]
+    if not all(runs):
         return
-    print(f"| options (prefix ppe_; {studies[0]['ranks']} ranks, {studies[0]['n_rows']} rows) | iterations | "
-          f"set-up (ms) | solve (ms) | true residual | vs point iteration |")
-    print("|---|---|---|---|---|---|")
-    for k, r in enumerate(studies[0]["results"]):
-        rows = [s["results"][k] for s in studies]
-        print(f"| `{r['options']}` | {r['iterations']} | {median(rows, 'setup_s') * 1e3:.1f} | "
-              f"{median(rows, 'solve_s') * 1e3:.1f} | {r['true_relative_residual']:.1e} | "
-              f"{median(rows, 'speedup_vs_point'):.1f}x |")
+    first = runs[0][0]
+    head = " | ".join("iterations | set-up (ms) | solve (ms) | true residual | vs point iteration" for _ in runs)
+    if len(runs) > 1:
+        head = " | ".join(f"{name}: iterations | set-up (ms) | solve (ms) | true residual | vs point iteration"
+                          for name in studies)
+    print(f"| options (prefix ppe_; {first['ranks']} ranks, {first['n_rows']} rows) | {head} |")
+    print("|---" * (1 + 5 * len(runs)) + "|")
+    for k, r in enumerate(first["results"]):
+        cells = []
+        for study in runs:
+            rows = [s["results"][k] for s in study]
+            if rows[0]["options"] != r["options"]:
+                raise ValueError(f"the studies' option sets differ at set {k + 1}: {r['options']!r} against "
+                                 f"{rows[0]['options']!r}")
+            cells.append(f"{rows[0]['iterations']} | {median(rows, 'setup_s') * 1e3:.1f} | "
+                         f"{median(rows, 'solve_s') * 1e3:.1f} | {rows[0]['true_relative_residual']:.1e} | "
+                         f"{median(rows, 'speedup_vs_point'):.1f}x")
+        print(f"| `{r['options']}` | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
