@@ -4,7 +4,8 @@
 # Three repeats of the paper-resolution Al-Al step on 1 and 2 ranks, of the
 # doubled case on 2 ranks and of two 1-rank runs at once (what sharing the
 # machine costs a process, the bound on scaling), the memory runs (N, 4N,
-# 16N), the solver study (its 1 us system is kept in OUTDIR/ppe1us and
+# 16N), the solver studies (the 1 us system is kept in OUTDIR/ppe1us, the
+# compressible projection's in OUTDIR/ppe1us_compressible, and
 # reused by later calls), the scaling model's window with PETSc's -log_view
 # (OUTDIR/scaling/bench_2rank.json, logview_2rank.txt) and the floor of a
 # numpy step (OUTDIR/floor.json, drivers/bench_operators.py); then
@@ -35,6 +36,14 @@ if [ -f "$OUT/ppe1us/ppe_A.bin" ]; then SYSTEM=(--load "$OUT/ppe1us"); else SYST
 into "$OUT/solver_study_2rank_1.json" mpirun -n 2 $PY drivers/solver_study.py "${SYSTEM[@]}" --json
 for k in 2 3; do
   into "$OUT/solver_study_2rank_$k.json" mpirun -n 2 $PY drivers/solver_study.py --load "$OUT/ppe1us" --json
+done
+# The same with the compressible projection's system (E27) at 1 us.
+if [ -f "$OUT/ppe1us_compressible/ppe_A.bin" ]; then SYSTEM=(--load "$OUT/ppe1us_compressible"); else
+  SYSTEM=($CASE --time 1e-6 --dt "$DT" --set numerics.projection=compressible --save "$OUT/ppe1us_compressible"); fi
+into "$OUT/solver_study_compressible_2rank_1.json" mpirun -n 2 $PY drivers/solver_study.py "${SYSTEM[@]}" --json
+for k in 2 3; do
+  into "$OUT/solver_study_compressible_2rank_$k.json" mpirun -n 2 $PY drivers/solver_study.py \
+    --load "$OUT/ppe1us_compressible" --json
 done
 # The scaling model's window (drivers/scaling_model.py): the 2-rank window with
 # PETSc's log, kept up to its option table (the build's paths after it are not needed).

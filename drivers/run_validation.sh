@@ -1,12 +1,14 @@
 #!/bin/bash
 # The validation runs of docs/VALIDATION.md, then their kept summaries:
 #   drivers/run_validation.sh [--dry-run] [OUTDIR] [DATADIR]   (default runs/val, docs/data)
-# Runs on 2 ranks, one after the other (about 45 min on 2 cores):
+# Runs on 2 ranks, one after the other (about 3 hours on 2 cores):
 #   the four Howell-Ball cases (Al-Al and steel-Al at the paper's resolution
 #   with the validated schedule, 0.25 ns then 4 ns from 5 us; the coarse ones
-#   as their case files say) into OUTDIR/<name>, and the coarse Al-Al
-#   time-step study (0.1, 0.25, 0.5, 1 ns) into OUTDIR/dt_study, and the
-#   planar impact (cases/planar_impact.toml) into OUTDIR/planar;
+#   as their case files say) into OUTDIR/<name>, with both projections
+#   (OUTDIR/<name>_compressible; the coarse Hugoniot one as al_al_coarse_hugoniot),
+#   the coarse Al-Al time-step studies (0.1-1 ns; compressible 0.1-2 ns) into
+#   OUTDIR/dt_study and OUTDIR/dt_study_compressible, and the planar impact
+#   (cases/planar_impact.toml) into OUTDIR/planar;
 # then keeps what the documents' tables are printed from (small JSON files):
 #   DATADIR/validation/<name>.json   (drivers/validation_report.py --save)
 #   DATADIR/dt_study/dt_<dt>/metrics.json, DATADIR/planar/<name>/metrics.json
@@ -22,6 +24,19 @@ $DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_steel_al.toml --out "$OUT
 $DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_steel_al_coarse.toml --out "$OUT/steel_al_coarse"
 $DRY mpirun -n 2 $PY drivers/dt_study.py cases/howell_ball_al_al_coarse.toml --dt 1e-10 2.5e-10 5e-10 1e-9 \
   --out "$OUT/dt_study"
+# The same with the compressible projection (linear relation).
+COMPRESSIBLE=(--set numerics.projection=compressible)
+$DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_al_al.toml --out "$OUT/al_al_compressible" "${SCHEDULE[@]}" \
+  "${COMPRESSIBLE[@]}"
+$DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_steel_al.toml --out "$OUT/steel_al_compressible" \
+  "${SCHEDULE[@]}" "${COMPRESSIBLE[@]}"
+$DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_al_al_coarse.toml --out "$OUT/al_al_coarse_compressible" \
+  "${COMPRESSIBLE[@]}"
+$DRY mpirun -n 2 $PY -m sphpetsc run cases/howell_ball_al_al_coarse.toml --out "$OUT/al_al_coarse_hugoniot" \
+  "${COMPRESSIBLE[@]}" --set numerics.pressure_density=hugoniot
+$DRY mpirun -n 2 $PY drivers/dt_study.py cases/howell_ball_al_al_coarse.toml --dt 1e-10 2.5e-10 5e-10 1e-9 2e-9 \
+  --out "$OUT/dt_study_compressible" "${COMPRESSIBLE[@]}"
+$DRY $PY drivers/dt_study.py --table "$OUT"/dt_study_compressible/dt_* --history --keep
 # The planar impact: both relations at two resolutions, with strength, and the incompressible projection.
 PLANAR=(mpirun -n 2 $PY -m sphpetsc run cases/planar_impact.toml)
 FINE=(--set numerics.dx=1.25e-4 --set numerics.dt=5e-9)
@@ -34,10 +49,11 @@ $DRY "${PLANAR[@]}" --out "$OUT/planar/linear_coarse_strength" --set materials.a
 $DRY "${PLANAR[@]}" --out "$OUT/planar/incompressible_coarse" --set numerics.projection=incompressible \
   --set numerics.dt=2.5e-10
 $DRY $PY drivers/validation_report.py "$OUT/al_al" "$OUT/steel_al" "$OUT/al_al_coarse" "$OUT/steel_al_coarse" \
-  --save "$DATA/validation"
-for run in "$OUT"/dt_study/dt_* "$OUT"/planar/*; do
+  "$OUT/al_al_compressible" "$OUT/steel_al_compressible" "$OUT/al_al_coarse_compressible" \
+  "$OUT/al_al_coarse_hugoniot" --save "$DATA/validation"
+for run in "$OUT"/dt_study/dt_* "$OUT"/dt_study_compressible/dt_* "$OUT"/planar/*; do
   kept="$DATA/$(basename "$(dirname "$run")")/$(basename "$run")"
   $DRY mkdir -p "$kept"
-  $DRY cp "$run/metrics.json" "$kept/metrics.json"
+  $DRY cp "$run"/*.json "$kept/"
 done
 $DRY $PY drivers/update_docs.py
