@@ -124,3 +124,16 @@ def test_every_driver_has_a_test():
         if path.name == "update_docs.py":  # tested here
             continue
         assert path.name in tests, f"no test runs drivers/{path.name}"
+
+
+def test_every_test_a_document_cites_exists():
+    # A document that names tests/test_x.py::test_y as its evidence names a test
+    # the suite runs (parametrised tests by their function name).
+    cited = re.compile(r"tests/(test_\w+\.py)::(test_\w+)")
+    missing = []
+    for path in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]:
+        for file, name in cited.findall(path.read_text()):
+            source = REPO / "tests" / file
+            if not source.exists() or f"def {name}(" not in source.read_text():
+                missing.append(f"{path.name}: tests/{file}::{name}")
+    assert not missing, missing
