@@ -12,7 +12,7 @@ TOML layout::
     [numerics]        dim dx h_over_dx dt dt_from t_end adaptive_dt cfl dt_max
                       free_surface_threshold skin_over_dx szz_in_yield gravity
                       pressure_gradient projection projection_relaxation
-                      pressure_density
+                      pressure_density kernel gradient_correction shifting
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
     [[bodies]]        name shape material velocity + centre radius (disk)
                                                    | lower upper (rectangle)
@@ -43,6 +43,7 @@ from .materials import (
     quote,
     resolve_materials,
 )
+from .kernel import KERNELS
 from .operators import PRESSURE_GRADIENTS
 from .pressure_density import RELATIONS
 
@@ -60,7 +61,8 @@ SHAPES: tuple[str, ...] = ("disk", "rectangle")
 CASE_KEYS = ("name",)
 NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_dt", "cfl", "dt_max",
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
-                 "pressure_gradient", "projection", "projection_relaxation", "pressure_density")
+                 "pressure_gradient", "projection", "projection_relaxation", "pressure_density",
+                 "kernel", "gradient_correction", "shifting")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper")}
 BODY_KEYS = BODY_COMMON_KEYS + BODY_SHAPE_KEYS["disk"] + BODY_SHAPE_KEYS["rectangle"]
@@ -76,6 +78,8 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
 CASE_NAME_RE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*\Z")
 PETSC_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 H_OVER_DX_RANGE = (1.0, 3.0)
+#: the largest ``numerics.shifting`` coefficient
+MAX_SHIFTING = 10.0
 #: the values of ``numerics.projection`` (the first is the default)
 PROJECTIONS: tuple[str, ...] = ("incompressible", "compressible")
 
@@ -109,6 +113,9 @@ class Numerics:
     projection: str = "incompressible"  # the PPE's constraint: rho = rho0 (E20) | the materials' P(rho) (E27)
     projection_relaxation: float = 0.5  # share of the density error E20 removes per step (1: all; compressible: 1)
     pressure_density: str = "linear"  # P(rho) of "compressible" and the shock reference: "linear" | "hugoniot"
+    kernel: str = "cubic_spline"  # the smoothing kernel: "cubic_spline" (E7) | "wendland_c2" | "wendland_c4"
+    gradient_correction: bool = False  # the stress rate's velocity gradient with the kernel-gradient correction
+    shifting: float = 0.0  # particle shifting's coefficient A (sphpetsc.shifting); 0: none
 
     @property
     def h0(self) -> float:
@@ -414,11 +421,20 @@ def _parse_numerics(raw: Any) -> Numerics:
     relax = _relaxation(t, p, projection)
     relation = _one_of(t, "pressure_density", p, RELATIONS, "is P = rho0 c0^2 (1 - rho0/rho); 'hugoniot' "
                                                             "adds the Hugoniot slope s")
+    smoothing = _one_of(t, "kernel", p, tuple(KERNELS), "is the method's cubic spline (E7); the Wendland "
+                                                        "functions have no pairing mode")
+    correction = _bool(t, "gradient_correction", p, "true to correct the stress rate's velocity gradient "
+                                                    "(exact for linear fields at surfaces)", False)
+    shift = _float(t, "shifting", p, "the particle-shifting coefficient A (0: none), e.g. 1", 0.0)
+    if not 0 <= shift <= MAX_SHIFTING:
+        raise fail(f"{p}.shifting", f"must be in [0, {MAX_SHIFTING:g}] (got {shift!r}); 0 (the default) "
+                                    f"does not shift, 1 shifts by h c_s dt grad C per step")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, dt_from=dt_from, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
                     gravity=gravity, pressure_gradient=grad, projection=projection,
-                    projection_relaxation=relax, pressure_density=relation)
+                    projection_relaxation=relax, pressure_density=relation,
+                    kernel=smoothing, gradient_correction=correction, shifting=shift)
 
 
 def _one_of(t: Mapping, key: str, p: str, choices: Sequence[str], default_does: str) -> str:
@@ -540,6 +556,22 @@ def _check_sound_speeds(bodies: Sequence[Body], materials: Mapping[str, Material
             raise fail(f"materials.{b.material}.c0", f"is 0, and numerics.projection = 'compressible' needs the "
                                                      f"sound speed (bulk modulus rho0 c0^2); give c0 in m/s in "
                                                      f"[materials.{b.material}] or use projection = 'incompressible'")
+
+
+def _check_shifting(numerics: Numerics, bodies: Sequence[Body], materials: Mapping[str, Material]) -> None:
+    """CaseError unless particle shifting's explicit diffusion is stable at the
+    largest fixed step: A c_s dt / h0 <= 1/2 with the shear-wave speed
+    c_s = sqrt(mu / rho0) of every material (sphpetsc.shifting)."""
+    dt = max([numerics.dt, *(dtk for _, dtk in numerics.dt_from)])
+    if numerics.adaptive_dt and numerics.dt_max > 0:
+        dt = numerics.dt_max
+    for b in bodies:
+        mat = materials[b.material]
+        number = numerics.shifting * math.sqrt(mat.mu / mat.rho0) * dt / numerics.h0
+        if number > 0.5:
+            raise fail("numerics.shifting", f"A c_s dt / h0 = {number:.3g} for materials.{b.material} at dt = "
+                                            f"{dt:g} s exceeds 1/2 (unstable shifting); decrease "
+                                            f"numerics.shifting to {0.5 * numerics.shifting / number:.3g} or less")
 
 
 def _overlap_depth(a: Body, b: Body) -> float:
@@ -757,6 +789,8 @@ def _validate(raw: Any, source: str) -> Case:
     _check_overlaps(bodies)
     if numerics.projection == "compressible":
         _check_sound_speeds(bodies, all_materials)
+    if numerics.shifting > 0:
+        _check_shifting(numerics, bodies, all_materials)
     domain = _parse_domain(raw.get("domain"), bodies)
     measure = _parse_measure(raw.get("measure"), bodies, numerics.t_end)
     output = _parse_output(raw.get("output"), name, numerics.t_end)

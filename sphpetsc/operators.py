@@ -22,7 +22,8 @@ from .neighbours import PairList, SupportCut, columns
 class PairGeometry:
     """Kernel quantities of the pairs at positions ``x`` with smoothing
     lengths ``h`` (h_ab = (h_a + h_b) / 2, E13): r_ab = x_a - x_b [m] as
-    components (rx, ry), |r_ab| and grad_a W_ab (E9) as (gx, gy).
+    components (rx, ry), |r_ab| and grad_a W_ab (E9) as (gx, gy) of the
+    kernel ``smoothing`` (:data:`kernel.KERNELS`; the cubic spline, E7, by default).
 
     With a ``margin`` [m], only the pairs that can be closer than the kernel
     support 2 h_ab plus the margin (:class:`SupportCut`; ``cut``: the
@@ -34,8 +35,10 @@ class PairGeometry:
     then maps the subset's pairs into the full list."""
 
     def __init__(self, pairs: PairList, x: np.ndarray, h: np.ndarray, dim: int = 2,
-                 margin: float | None = None, cut: SupportCut | None = None) -> None:
+                 margin: float | None = None, cut: SupportCut | None = None,
+                 smoothing: kernel.Kernel = kernel.CUBIC_SPLINE) -> None:
         self.dim = dim
+        self.kernel = smoothing
         self.full_index: np.ndarray | None = None
         fresh = None
         if margin is not None:  # the cut before the kernel gradient, which the skin does not need
@@ -48,14 +51,14 @@ class PairGeometry:
         hsum, rx, ry = fresh or [self.sum_ends(h), *self.differences(x)]
         self.hij = 0.5 * hsum
         self.n = pairs.n_owned
-        self.scale = kernel.grad_scale(self.hij, dim)  # shared with the moved geometry (same h_ab)
+        self.scale = smoothing.grad_scale(self.hij, dim)  # shared with the moved geometry (same h_ab)
         self._place(rx, ry)
 
     def _place(self, rx: np.ndarray, ry: np.ndarray) -> None:
         self.__dict__.pop("rdotg", None)  # of the positions before (a moved copy)
         self.rx, self.ry = rx, ry
         self.r = np.sqrt(rx * rx + ry * ry)
-        f = kernel.grad_factor(self.r, self.hij, self.dim, self.scale)
+        f = self.kernel.grad_factor(self.r, self.hij, self.dim, self.scale)
         self.gx, self.gy = rx * f, ry * f  # E9: grad_a W_ab
 
     def moved(self, du: list[np.ndarray], dt: float) -> PairGeometry:
@@ -105,13 +108,53 @@ class PairGeometry:
         return self.pairs.pair_sum(t, w, sign_j)
 
 
-def velocity_gradient(g: PairGeometry, u: np.ndarray, vol: np.ndarray) -> np.ndarray:
-    """Difference form (du^i/dx^j)_a = -sum_b V_b (u_a - u_b)^i d_j W_ab [1/s],
-    (n_owned, 2, 2); V = m / rho [m^2]. Zero for a uniform field."""
+def _difference_gradient(g: PairGeometry, du: list[np.ndarray], vol: np.ndarray) -> np.ndarray:
+    """-sum_b V_b du_ab^i d_j W_ab (n_owned, k, 2) for the pair differences
+    ``du`` = (du^1, ..., du^k) of a field's k components; V = m / rho [m^2]."""
     # grad_b W_ba = -grad_a W_ab and u_b - u_a = -(u_a - u_b): the same sign at b.
     ngrad = (-g.gx, -g.gy)  # du (-g) = -(du g) exactly: two negations instead of four
-    cols = [g.weighted_sum(du * gk, vol) for du in g.differences(u) for gk in ngrad]
-    return np.stack(cols, axis=1).reshape(g.n, 2, 2)
+    cols = [g.weighted_sum(d * gk, vol) for d in du for gk in ngrad]
+    return np.stack(cols, axis=1).reshape(g.n, len(du), 2)
+
+
+# The correction is applied where det M >= this. In the bulk M = I (det 1);
+# det M is about 1/2 in a flat surface's outer layer, 1/4 on a disk's rim and
+# 0.12 in a lattice's square corner (0.08 with positions jittered by 0.2 dx,
+# tests/test_operators.py). Below it (debris of a few particles, particles on
+# a line) M is nearly singular and the difference form is kept.
+CORRECTION_MIN_DET = 0.02
+
+
+def gradient_correction(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
+    """The kernel-gradient correction (Randles & Libersky 1996; Bonet & Lok
+    1999) of the difference form, (n_owned, 2, 2): M^-1 for the moment matrix
+    M^{kj}_a = -sum_b V_b r_ab^k d_j W_ab (the difference-form gradient of the
+    position, I with full support), so that (grad u) M^-1 is exact for every
+    linear u; the identity where det M < CORRECTION_MIN_DET."""
+    m = _difference_gradient(g, [g.rx, g.ry], vol)
+    a, b, c, d = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
+    det = a * d - b * c
+    ok = det >= CORRECTION_MIN_DET
+    inv = np.broadcast_to(np.eye(2), m.shape).copy()
+    inv[ok] = np.stack([d[ok], -b[ok], -c[ok], a[ok]], axis=1).reshape(-1, 2, 2) / det[ok, None, None]
+    return inv
+
+
+def field_gradient(g: PairGeometry, a: np.ndarray, vol: np.ndarray, corrected: bool = False) -> np.ndarray:
+    """Difference form (d_j a^i)_a = -sum_b V_b (a_a - a_b)^i d_j W_ab of a
+    field's k components a (n, k), (n_owned, k, 2); V = m / rho [m^2]. Zero
+    for a uniform field; with ``corrected`` times :func:`gradient_correction`,
+    exact for a linear field at every particle whose neighbours span the
+    plane (surfaces and corners too)."""
+    grad = _difference_gradient(g, g.differences(a), vol)
+    return grad @ gradient_correction(g, vol) if corrected else grad
+
+
+def velocity_gradient(g: PairGeometry, u: np.ndarray, vol: np.ndarray,
+                      corrected: bool = False) -> np.ndarray:
+    """(du^i/dx^j)_a [1/s] (n_owned, 2, 2) of the velocity u [m/s] (n, 2):
+    :func:`field_gradient`, the difference form of step 2 (docs/METHOD.md)."""
+    return field_gradient(g, u, vol, corrected)
 
 
 def continuity(g: PairGeometry, u: np.ndarray, rho: np.ndarray, vol: np.ndarray,
@@ -139,10 +182,10 @@ def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray
     else:
         tx = qs[0] * g.gx + qs[2] * g.gy
         ty = qs[2] * g.gx + qs[1] * g.gy
-    return _antisymmetric_sum(g, tx, ty, m)
+    return antisymmetric_sum(g, tx, ty, m)
 
 
-def _antisymmetric_sum(g: PairGeometry, tx: np.ndarray, ty: np.ndarray, m: np.ndarray) -> np.ndarray:
+def antisymmetric_sum(g: PairGeometry, tx: np.ndarray, ty: np.ndarray, m: np.ndarray) -> np.ndarray:
     """sum_b m_b t_ab for a pair vector t_ab odd in the pair (grad_b W_ba =
     -grad_a W_ab), as (n_owned, 2): equal and opposite pair terms m_a m_b t_ab."""
     return np.stack([g.weighted_sum(t, m, -1.0) for t in (tx, ty)], axis=1)
@@ -191,7 +234,7 @@ def pressure_velocity(g: PairGeometry, p: np.ndarray, rho: np.ndarray, m: np.nda
     rs = g.sum_ends(rho) if rho_sum is None else rho_sum
     pi, pj = g.ends(p) if p_ends is None else p_ends
     t = (-4.0 * dt) * (pi + pj) / (rs * rs)
-    return _antisymmetric_sum(g, t * g.gx, t * g.gy, m)
+    return antisymmetric_sum(g, t * g.gx, t * g.gy, m)
 
 
 def laplacian_weights(g: PairGeometry, m: np.ndarray, rho: np.ndarray, *,

@@ -11,6 +11,11 @@ Choices the method leaves open (see docs/METHOD.md):
   rho~ = rho0 (1 + delta) this is rho0 (1 + delta) / (1 + r delta) with the
   relaxation r (rho0 to the solver tolerance for r = 1), positive for any
   compression; free-surface (P = 0) particles are set to rho0;
+- the kernel: the cubic spline (E7) or a Wendland function (``kernel``), and
+  the stress rate's velocity gradient with the kernel-gradient correction
+  (``gradient_correction``, operators.gradient_correction) or without
+  (the difference form of step 2, docs/METHOD.md);
+- particle shifting after the step (``shifting``, sphpetsc.shifting), off by default;
 - S_zz in the yield function: optional (``szz_in_yield``), off as in E5;
 - the pair coefficient of E21: the PPE's density average 4 / (rho_a + rho_b)^2
   (``pressure_gradient = "consistent"``, the default) or E21's
@@ -33,8 +38,9 @@ from dataclasses import dataclass
 import numpy as np
 from mpi4py import MPI
 
+from . import kernel
 from . import operators as op
-from . import stress
+from . import shifting, stress
 from .errors import SimulationError
 from .neighbours import SupportCut
 from .parallel.manager import ParticleManager
@@ -54,6 +60,9 @@ class StepParams:
     dim: int
     pressure_gradient: str = "consistent"  # the form of E21 (operators.pressure_velocity)
     relaxation: float = 0.5  # share of the density error E20 removes per step (config default)
+    kernel: str = "cubic_spline"  # the smoothing kernel (kernel.KERNELS)
+    gradient_correction: bool = False  # the stress rate's velocity gradient corrected (operators.gradient_correction)
+    shifting: float = 0.0  # the shifting coefficient A (sphpetsc.shifting; 0: no shifting)
 
 
 @dataclass
@@ -120,6 +129,7 @@ class ProjectionScheme:
         self.y0 = np.asarray(y0, dtype=float)
         self.params = params
         self.relation = relation
+        self.smoothing = kernel.KERNELS[params.kernel]
         self.ppe = PressureSolver(comm)
         self.cut: SupportCut | None = None
         self.cuts_before = 0  # support cuts of the pair lists before the current one
@@ -157,6 +167,21 @@ class ProjectionScheme:
             return self.params.relaxation * m * (rho1 - rho0) / (rho0 * dt * dt), None
         return self.relation.ppe_terms(m, rho1, rho0, mat, dt)
 
+    def shift(self, p: Particles, g: op.PairGeometry, frozen: np.ndarray, dt: float) -> None:
+        """Particle shifting (sphpetsc.shifting) after a step of ``dt`` [s] with
+        the pair geometry ``g`` at x~: the owned particles not ``frozen`` (the
+        free surface) move and carry their fields; ghosts updated. Collective."""
+        mgr, n = self.manager, p.n_owned
+        mgr.update_ghosts(p, ["eps_p"])
+        c_shear = np.sqrt(self.mu[p.mat[:n]] / p.rho0[:n])
+        vol = p.m / p.rho
+        dr = shifting.shift_vectors(g, vol, p.h, self.params.shifting * p.h[:n] * c_shear * dt, frozen)
+        moved = shifting.shifted_fields(g, {k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, vol, dr)
+        for name, value in moved.items():
+            p.arrays[name][:n] = value
+        p.x[:n] += dr
+        mgr.update_ghosts(p, ["x", *shifting.SHIFTED_FIELDS])
+
     def step(self, p: Particles, dt: float) -> StepInfo:
         """Advance ``p`` in place from t - dt to t. Collective."""
         mgr, n, prm = self.manager, p.n_owned, self.params
@@ -174,9 +199,9 @@ class ProjectionScheme:
             # The pairs within the kernel support, with a margin for the move to
             # x~ (a larger reach is checked below).
             margin = step_reach(u1, dt)
-            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut)
+            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut, self.smoothing)
         with event("SPH velocity gradient"):
-            grad_u = op.velocity_gradient(g0, u1, vol)
+            grad_u = op.velocity_gradient(g0, u1, vol, prm.gradient_correction)
         with event("SPH stress update"):
             rate = stress.jaumann_rate(p.S[:n], grad_u, mu)
             s_new, deps = stress.radial_return(p.S[:n] + dt * rate, y0, mu, prm.szz_in_yield)
@@ -195,7 +220,7 @@ class ProjectionScheme:
             reach = 2.0 * dt * largest_norm(u2)  # the largest change of a pair distance
             short = not mgr.holds(reach)  # the pair list may miss pairs at x~ (stops the run below)
             if reach > margin:  # the margin was too small: take a wider one
-                g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach, self.cut)
+                g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach, self.cut, self.smoothing)
             du2 = g0.differences(u2)
             g1 = g0.moved(du2, dt)  # pair geometry at x~ (same h)
         with event("SPH continuity"):
@@ -232,6 +257,9 @@ class ProjectionScheme:
         mgr.update_ghosts(p, ["u", "rho"])
         # E23 and E13 on owned particles and ghosts alike (bitwise-equal copies).
         x += 0.5 * dt * (u + u_old)  # E23
+        if prm.shifting > 0.0:
+            with event("SPH shifting"):
+                self.shift(p, g1, dirichlet[:n], dt)
         h[:] = p.h0 * (p.rho0 / rho) ** (1.0 / prm.dim)  # E13
         counts = np.array([np.count_nonzero(dirichlet[:n]), short], dtype=np.int64)
         self.comm.Allreduce(MPI.IN_PLACE, counts, op=MPI.SUM)

@@ -97,7 +97,8 @@ class Simulation:
                             free_surface_threshold=num.free_surface_threshold,
                             szz_in_yield=num.szz_in_yield, dim=num.dim,
                             pressure_gradient=num.pressure_gradient,
-                            relaxation=num.projection_relaxation)
+                            relaxation=num.projection_relaxation, kernel=num.kernel,
+                            gradient_correction=num.gradient_correction, shifting=num.shifting)
         self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,

@@ -119,6 +119,7 @@ def test_defaults():
     assert (n.free_surface_threshold, n.skin_over_dx, n.szz_in_yield, n.gravity) == (1.9, 0.5, False, (0.0, 0.0))
     assert n.pressure_gradient == "consistent" and n.projection_relaxation == 0.5
     assert n.projection == "incompressible" and n.pressure_density == "linear"
+    assert n.kernel == "cubic_spline" and n.gradient_correction is False
     assert case.name == "case" and case.source == "<dict>"
     o = case.output
     assert (o.directory, o.times, o.every, o.progress_every, o.vtu, o.checkpoint_every) == \

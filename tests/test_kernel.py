@@ -1,8 +1,13 @@
-"""Cubic-spline kernel (E7, E9): normalisation, support, derivative."""
+"""Smoothing kernels (E7, E9; Wendland C2/C4): normalisation, support,
+derivative, and the Fourier-transform sign that decides the pairing mode."""
 import numpy as np
 import pytest
+from scipy.special import j0
 
 from sphpetsc import kernel
+
+# Every kernel with every dimension it supports.
+KERNEL_DIMS = [(name, dim) for name, k in kernel.KERNELS.items() for dim in sorted(k.KAPPA)]
 
 
 def _lattice_r(dim: int, n: int = 8) -> np.ndarray:
@@ -11,54 +16,82 @@ def _lattice_r(dim: int, n: int = 8) -> np.ndarray:
     return np.sqrt(sum(a * a for a in grids)).ravel()
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("name,dim", KERNEL_DIMS)
 @pytest.mark.parametrize("h_over_dx", [2.0, 2.5])
-def test_lattice_sum_is_one(dim, h_over_dx):
-    # sum_b W(r_ab) dx^nu over a unit lattice (dx = 1) around an interior point.
-    total = kernel.w(_lattice_r(dim), h_over_dx, dim).sum()
-    assert abs(total - 1.0) < 1e-3
+def test_lattice_sum_is_one(name, dim, h_over_dx):
+    # sum_b W(r_ab) dx^nu over a unit lattice (dx = 1) around an interior point:
+    # within 1e-3 for the cubic spline; the Wendland functions' larger central
+    # value biases the sum up (Dehnen & Aly 2012: 1.2e-3 for C2 in 2D at h = 2 dx).
+    total = kernel.KERNELS[name].w(_lattice_r(dim), h_over_dx, dim).sum()
+    assert abs(total - 1.0) < (1e-3 if name == "cubic_spline" else 2e-3)
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_lattice_sum_at_benchmark_ratio(dim):
-    # At h = 1.5 dx (the benchmark) the lattice error of the cubic spline is a few 1e-3.
-    total = kernel.w(_lattice_r(dim), 1.5, dim).sum()
-    assert abs(total - 1.0) < 5e-3
+@pytest.mark.parametrize("name,dim", KERNEL_DIMS)
+def test_lattice_sum_at_benchmark_ratio(name, dim):
+    # At h = 1.5 dx (the benchmark) the lattice error is a few 1e-3 (C2 in 2D: 5.1e-3).
+    total = kernel.KERNELS[name].w(_lattice_r(dim), 1.5, dim).sum()
+    assert abs(total - 1.0) < (5e-3 if name == "cubic_spline" else 6e-3)
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_continuum_normalisation(dim):
+@pytest.mark.parametrize("name,dim", KERNEL_DIMS)
+def test_continuum_normalisation(name, dim):
     # integral of W over R^dim = 1 (radial quadrature).
     h = 0.7
     r = np.linspace(0.0, 2 * h, 200001)
     shell = {1: 2.0, 2: 2 * np.pi * r, 3: 4 * np.pi * r**2}[dim]
-    assert np.trapz(kernel.w(r, h, dim) * shell, r) == pytest.approx(1.0, rel=1e-8)
+    assert np.trapz(kernel.KERNELS[name].w(r, h, dim) * shell, r) == pytest.approx(1.0, rel=1e-8)
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_zero_outside_support(dim):
+@pytest.mark.parametrize("name,dim", KERNEL_DIMS)
+def test_zero_outside_support(name, dim):
+    k = kernel.KERNELS[name]
     h = 0.3
     r = np.array([2 * h, 2 * h * (1 + 1e-12), 3 * h, 10 * h])
-    assert np.all(kernel.w(r, h, dim) == 0.0)
-    assert np.all(kernel.dwdr(r, h, dim) == 0.0)
+    assert np.all(k.w(r, h, dim) == 0.0)
+    assert np.all(k.dwdr(r, h, dim) == 0.0)
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_derivative_matches_finite_difference(dim):
+@pytest.mark.parametrize("name,dim", KERNEL_DIMS)
+def test_derivative_matches_finite_difference(name, dim):
+    k = kernel.KERNELS[name]
     h = 1.3e-4
     r = np.linspace(0.01 * h, 1.99 * h, 397)
     eps = 1e-7 * h
-    fd = (kernel.w(r + eps, h, dim) - kernel.w(r - eps, h, dim)) / (2 * eps)
-    scale = np.abs(kernel.dwdr(r, h, dim)).max()
-    assert np.abs(kernel.dwdr(r, h, dim) - fd).max() < 1e-6 * scale
-    assert np.all(kernel.dwdr(r, h, dim) <= 0.0)
+    fd = (k.w(r + eps, h, dim) - k.w(r - eps, h, dim)) / (2 * eps)
+    scale = np.abs(k.dwdr(r, h, dim)).max()
+    assert np.abs(k.dwdr(r, h, dim) - fd).max() < 1e-6 * scale
+    assert np.all(k.dwdr(r, h, dim) <= 0.0)
 
 
-def test_grad_factor_with_a_shared_scale_is_bitwise_the_same():
+@pytest.mark.parametrize("name", list(kernel.KERNELS))
+def test_grad_factor_with_a_shared_scale_is_bitwise_the_same(name):
     # Pairs whose h_ab did not change share kappa / h^(dim+2) (the geometry at x~).
+    k = kernel.KERNELS[name]
     rng = np.random.default_rng(3)
     h = rng.uniform(1e-4, 2e-4, 500)
     r = rng.uniform(0.0, 2.2, 500) * h
-    for dim in (1, 2, 3):
-        assert np.array_equal(kernel.grad_factor(r, h, dim, kernel.grad_scale(h, dim)),
-                              kernel.grad_factor(r, h, dim))
+    for dim in k.KAPPA:
+        assert np.array_equal(k.grad_factor(r, h, dim, k.grad_scale(h, dim)), k.grad_factor(r, h, dim))
+
+
+def test_unsupported_dimension_is_refused():
+    with pytest.raises(ValueError, match="wendland_c2 kernel supports dimensions"):
+        kernel.KERNELS["wendland_c2"].w(np.ones(3), 1.0, 1)
+
+
+def _fourier_2d(name: str, kh: np.ndarray) -> np.ndarray:
+    """The 2D Fourier transform (Hankel transform of order 0) of W(r, h = 1)."""
+    r = np.linspace(0.0, 2.0, 20001)
+    w = kernel.KERNELS[name].w(r, 1.0, 2)
+    return np.array([np.trapz(w * j0(k * r) * 2 * np.pi * r, r) for k in kh])
+
+
+def test_pairing_mode_is_the_cubic_splines_negative_fourier_transform():
+    # Dehnen & Aly (2012): a kernel whose Fourier transform goes negative has a
+    # pairing mode; Wendland functions are positive definite in their dimension.
+    # Independent of the code: the 2D cubic spline dips to about -6.4e-4 near
+    # k h = 7.3 (quadrature error ~1e-7 here).
+    kh = np.linspace(0.1, 40.0, 800)
+    assert _fourier_2d("cubic_spline", kh).min() < -5e-4
+    for name in ("wendland_c2", "wendland_c4"):
+        assert _fourier_2d(name, kh).min() > -1e-6

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from sphpetsc import kernel
 from sphpetsc import operators as op
 from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, on_full_list
 
@@ -46,6 +47,46 @@ def test_difference_gradient_exact_for_linear_fields(comm):
     assert np.abs(M[inner] - np.eye(2)).max() < 1e-2  # measured: 6.7e-3 on the diagonal
     off = np.abs(M[inner][:, 0, 1]).max()
     assert off < 1e-12  # by the lattice's symmetry
+
+
+def _surface_layer(p, n_side, dx):
+    """Owned particles of the outermost lattice row or column of an n x n block."""
+    half = (n_side - 1) / 2 * dx
+    return np.any(np.abs(p.x[: p.n_owned]) > half - 0.5 * dx, axis=1)
+
+
+@pytest.mark.parametrize("smoothing", list(kernel.KERNELS))
+@pytest.mark.parametrize("shape,jitter", [("block", 0.0), ("block", 0.2), ("disk", 0.1)])
+def test_corrected_gradient_exact_for_linear_fields_at_every_particle(comm, smoothing, shape, jitter):
+    # The kernel-gradient correction: (grad u) M^-1 = A for u = A x + c at every
+    # particle, surfaces and corners included, for every kernel, on a lattice
+    # and on jittered particles; the difference form alone falls short at the
+    # surface (the truncated support).
+    n_side = 20
+    mgr, p = distribute(comm, lattice_block(n_side, DX, jitter=jitter, disk=shape == "disk"), 0.5 * DX)
+    A = np.array([[3.0, -1.5], [0.7, 2.0]]) * 1e5  # 1/s
+    u = p.x @ A.T + np.array([10.0, -4.0])
+    vol = p.m / p.rho
+    g = op.PairGeometry(mgr.pairs, p.x, p.h, smoothing=kernel.KERNELS[smoothing])
+    corrected = op.velocity_gradient(g, u, vol, corrected=True)
+    assert np.abs(corrected - A).max() < 1e-10 * np.abs(A).max()
+    assert np.abs(op.velocity_gradient(g, np.full_like(u, 7.0), vol, corrected=True)).max() == 0.0
+    if shape == "block" and jitter == 0.0 and comm.allreduce(p.n_owned) == n_side * n_side:
+        plain = op.velocity_gradient(g, u, vol)
+        outer = _surface_layer(p, n_side, DX)
+        ratio = comm.allreduce(np.min(np.diagonal(plain[outer] / A, axis1=1, axis2=2), initial=np.inf), op=MPI.MIN)
+        assert ratio < 0.75  # the outermost layer sees well under the true gradient (about half of it)
+
+
+def test_gradient_correction_keeps_the_difference_form_where_the_moment_is_singular(comm):
+    # Particles on one line: M has rank 1 (det 0), so the correction is the identity there.
+    if comm.size > 1:
+        pytest.skip("a single row of particles: one rank")
+    lat = lattice_block(6, DX)
+    keep = np.abs(lat["x"][:, 1] - lat["x"][0, 1]) < 1e-12
+    mgr, p = distribute(comm, {k: v[keep] for k, v in lat.items()}, 0.5 * DX)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    assert np.array_equal(op.gradient_correction(g, p.m / p.rho), np.broadcast_to(np.eye(2), (p.n_owned, 2, 2)))
 
 
 def test_symmetric_gradient_and_divergence_linear(comm):

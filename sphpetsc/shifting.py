@@ -1,0 +1,67 @@
+"""Particle shifting: the Fickian form of Lind et al. (2012), for a solid.
+
+After each step every particle not on a free surface moves down the gradient
+of the particle concentration C_a = sum_b V_b W_ab,
+
+    dr_a = -D_a grad C_a,   grad C_a = sum_b V_b grad_a W_ab,
+    D_a  = A h_a c_s dt,
+
+so particles drift from where they crowd to where they are sparse, and a
+pair closer than its neighbours is pushed apart. ``A`` is
+``numerics.shifting`` (0: off). The diffusivity scales with the shear-wave
+speed c_s = sqrt(mu / rho0) and the step, so the shift per unit time does not
+depend on dt, and not with the particle speed (Lind's D = A h |u| dt), which
+would shift a translating body; A c_s dt / h <= 1/2 keeps the explicit
+diffusion stable. Each shift is capped at ``MAX_SHIFT_OVER_H`` h_a. Free-surface
+particles (the Dirichlet rows of the PPE) are not shifted: their concentration
+gradient is the surface's normal, and shifting along it would spread the body.
+
+The fields a particle carries are moved with it to first order,
+f(x + dr) = f(x) + dr . grad f, with the corrected difference-form gradient
+(operators.field_gradient): u, S, eps_p and rho. Mass stays exact; momentum
+and energy change by the shift's interpolation error (docs/METHOD.md, section 6).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import operators as op
+
+#: the largest shift of a step, in units of the particle's smoothing length
+MAX_SHIFT_OVER_H = 0.05
+
+#: the fields moved with a shifted particle (its first-order Taylor expansion)
+SHIFTED_FIELDS = ("u", "S", "eps_p", "rho")
+
+
+def concentration_gradient(g: op.PairGeometry, vol: np.ndarray) -> np.ndarray:
+    """grad C_a = sum_b V_b grad_a W_ab [1/m] (n_owned, 2): zero on a
+    regular lattice, pointing into the body at a free surface."""
+    return op.antisymmetric_sum(g, g.gx, g.gy, vol)
+
+
+def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivity: np.ndarray,
+                  frozen: np.ndarray) -> np.ndarray:
+    """dr_a = -D_a grad C_a [m] (n_owned, 2) for the diffusivities ``diffusivity``
+    [m^2] of the owned particles, capped at MAX_SHIFT_OVER_H h_a; zero where ``frozen``."""
+    dr = -diffusivity[:, None] * concentration_gradient(g, vol)
+    size = np.hypot(dr[:, 0], dr[:, 1])
+    cap = MAX_SHIFT_OVER_H * h[: g.n]
+    over = size > cap
+    dr[over] *= (cap[over] / size[over])[:, None]
+    dr[frozen] = 0.0
+    return dr
+
+
+def shifted_fields(g: op.PairGeometry, fields: dict[str, np.ndarray], vol: np.ndarray,
+                   dr: np.ndarray) -> dict[str, np.ndarray]:
+    """The owned particles' ``fields`` (ghosts current) at x + dr:
+    f + dr . grad f with the corrected difference-form gradient."""
+    correction = op.gradient_correction(g, vol)
+    out = {}
+    for name, f in fields.items():
+        column = f.reshape(len(f), -1)
+        grad = op.field_gradient(g, column, vol) @ correction  # (n, k, 2)
+        moved = column[: g.n] + np.einsum("akj,aj->ak", grad, dr)
+        out[name] = moved.reshape(f[: g.n].shape)
+    return out

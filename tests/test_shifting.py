@@ -1,0 +1,81 @@
+"""Particle shifting (sphpetsc.shifting): no shift on a regular lattice, a
+crowded pair pushed apart, fields carried exactly for linear fields, and the
+case setting's checks."""
+import numpy as np
+import pytest
+
+from sphpetsc import operators as op
+from sphpetsc import shifting
+from sphpetsc.config import case_from_dict
+from sphpetsc.errors import CaseError
+from sph_setup import distribute, gather_by_gid, lattice_block
+
+DX = 1e-4
+
+
+def _setup(comm, lat):
+    mgr, p = distribute(comm, lat, 0.5 * DX)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    return mgr, p, g, p.m / p.rho
+
+
+def test_no_shift_inside_a_regular_lattice(comm):
+    mgr, p, g, vol = _setup(comm, lattice_block(20, DX))
+    grad_c = shifting.concentration_gradient(g, vol)
+    inner = np.all(np.abs(p.x[: p.n_owned]) < 9.5 * DX - 3.5 * DX, axis=1)
+    assert np.abs(grad_c[inner]).max() < 1e-9 / DX  # zero by the lattice's symmetry
+    # at the surface it points into the body (x . grad C < 0)
+    outer = np.any(np.abs(p.x[: p.n_owned]) > 9.0 * DX, axis=1)
+    assert np.all(np.einsum("ak,ak->a", p.x[: p.n_owned][outer], grad_c[outer]) < 0)
+
+
+def test_a_crowded_pair_is_pushed_apart(comm):
+    # Two neighbours in the middle of a lattice moved to 0.3 dx apart: the shift
+    # moves each away from the other (along the pair), and no more than the cap.
+    lat = lattice_block(16, DX)
+    x = lat["x"]
+    a, b = sorted(np.flatnonzero(np.hypot(x[:, 0], x[:, 1] - 0.5 * DX) < 0.6 * DX)[:2])
+    mid = 0.5 * (x[a] + x[b])
+    x[a], x[b] = mid + 0.15 * (x[a] - mid) / np.linalg.norm(x[a] - mid) * DX, \
+        mid + 0.15 * (x[b] - mid) / np.linalg.norm(x[b] - mid) * DX
+    mgr, p, g, vol = _setup(comm, lat)
+    n = p.n_owned
+    h = p.h
+    dr = shifting.shift_vectors(g, vol, h, np.full(n, 0.1 * DX * DX), np.zeros(n, bool))
+    dr_all = gather_by_gid(comm, p, dr, len(x))
+    if comm.rank == 0:
+        sep = x[a] - x[b]
+        assert np.dot(dr_all[a] - dr_all[b], sep) > 0  # apart
+        assert np.linalg.norm(dr_all, axis=1).max() <= shifting.MAX_SHIFT_OVER_H * 1.5 * DX * (1 + 1e-12)
+    frozen = shifting.shift_vectors(g, vol, h, np.full(n, 0.1 * DX * DX), np.ones(n, bool))
+    assert np.all(frozen == 0.0)
+
+
+def test_shifted_fields_are_exact_for_linear_fields(comm):
+    mgr, p, g, vol = _setup(comm, lattice_block(16, DX, jitter=0.2))
+    A = np.array([[3.0, -1.5], [0.7, 2.0]]) * 1e5
+    u = p.x @ A.T + 10.0
+    s = np.stack([p.x @ [1e12, 2e12], p.x @ [-3e12, 5e11], p.x @ [7e11, 1e11]], axis=1)
+    rng = np.random.default_rng(5)
+    dr = 0.05 * DX * rng.uniform(-1, 1, (p.n_owned, 2))
+    moved = shifting.shifted_fields(g, {"u": u, "S": s}, vol, dr)
+    x1 = p.x[: p.n_owned] + dr
+    assert np.abs(moved["u"] - (x1 @ A.T + 10.0)).max() < 1e-10 * np.abs(u).max()
+    exact = np.stack([x1 @ [1e12, 2e12], x1 @ [-3e12, 5e11], x1 @ [7e11, 1e11]], axis=1)
+    assert np.abs(moved["S"] - exact).max() < 1e-10 * np.abs(s).max()
+
+
+def _case(**numerics):
+    return {"numerics": {"dx": 1e-4, "dt": 1e-9, "t_end": 1e-6, **numerics},
+            "bodies": [{"name": "b", "shape": "disk", "material": "aluminium", "centre": [0, 0],
+                        "radius": 1e-3, "velocity": [0, 0]}]}
+
+
+def test_shifting_setting_and_its_checks():
+    assert case_from_dict(_case()).numerics.shifting == 0.0
+    assert case_from_dict(_case(shifting=1.0)).numerics.shifting == 1.0
+    with pytest.raises(CaseError, match=r"^numerics.shifting: must be in \[0, 10\]"):
+        case_from_dict(_case(shifting=-1.0))
+    # aluminium: c_s = 3148 m/s, h0 = 0.15 mm: A c_s dt / h0 = 0.52 at A = 10, dt = 2.5 ns
+    with pytest.raises(CaseError, match=r"^numerics.shifting: A c_s dt / h0 = 0.525 for materials.aluminium"):
+        case_from_dict(_case(shifting=10.0, dt=2.5e-9))
