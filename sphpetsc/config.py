@@ -13,9 +13,11 @@ TOML layout::
                       free_surface_threshold skin_over_dx szz_in_yield gravity
                       pressure_gradient projection projection_relaxation
                       pressure_density kernel gradient_correction shifting
+                      surface_pressure
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
-    [[bodies]]        name shape material velocity + centre radius (disk)
-                                                   | lower upper (rectangle)
+    [[bodies]]        name shape material velocity rotation radial
+                      + centre radius (disk) | lower upper (rectangle)
+                      | centre inner_radius outer_radius (annulus)
     [domain]          lower upper                            (default: see Domain)
     [measure]         projectile target flyer shock_times    (default: see Measure)
     [output]          directory times every progress_every vtu checkpoint_every
@@ -56,16 +58,19 @@ Vec2 = tuple[float, float]
 
 SECTIONS: tuple[str, ...] = ("case", "numerics", "materials", "bodies", "domain",
                              "measure", "output", "petsc")
-SHAPES: tuple[str, ...] = ("disk", "rectangle")
+SHAPES: tuple[str, ...] = ("disk", "rectangle", "annulus")
 
 CASE_KEYS = ("name",)
 NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_dt", "cfl", "dt_max",
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
                  "pressure_gradient", "projection", "projection_relaxation", "pressure_density",
-                 "kernel", "gradient_correction", "shifting")
-BODY_COMMON_KEYS = ("name", "shape", "material", "velocity")
-BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper")}
-BODY_KEYS = BODY_COMMON_KEYS + BODY_SHAPE_KEYS["disk"] + BODY_SHAPE_KEYS["rectangle"]
+                 "kernel", "gradient_correction", "shifting", "surface_pressure")
+BODY_COMMON_KEYS = ("name", "shape", "material", "velocity", "rotation", "radial")
+BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper"),
+                   "annulus": ("centre", "inner_radius", "outer_radius")}
+BODY_KEYS = BODY_COMMON_KEYS + ("centre", "radius", "lower", "upper", "inner_radius", "outer_radius")
+ROTATION_KEYS = ("centre", "omega")
+RADIAL_KEYS = ("centre", "speed", "radius")
 DOMAIN_KEYS = ("lower", "upper")
 MEASURE_BODY_KEYS = ("projectile", "target", "flyer")
 MEASURE_KEYS = MEASURE_BODY_KEYS + ("shock_times",)
@@ -80,6 +85,8 @@ PETSC_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 H_OVER_DX_RANGE = (1.0, 3.0)
 #: the largest ``numerics.shifting`` coefficient
 MAX_SHIFTING = 10.0
+#: the values of ``numerics.surface_pressure`` (the first is the default; projection.surface_pressure)
+SURFACE_PRESSURES: tuple[str, ...] = ("zero", "traction_free")
 #: the values of ``numerics.projection`` (the first is the default)
 PROJECTIONS: tuple[str, ...] = ("incompressible", "compressible")
 
@@ -116,6 +123,7 @@ class Numerics:
     kernel: str = "cubic_spline"  # the smoothing kernel: "cubic_spline" (E7) | "wendland_c2" | "wendland_c4"
     gradient_correction: bool = False  # the stress rate's velocity gradient with the kernel-gradient correction
     shifting: float = 0.0  # particle shifting's coefficient A (sphpetsc.shifting); 0: none
+    surface_pressure: str = "zero"  # the free surface's Dirichlet P: "zero" | "traction_free" (S_nn)
 
     @property
     def h0(self) -> float:
@@ -144,8 +152,11 @@ class Numerics:
 
 @dataclass(frozen=True, kw_only=True)
 class Body:
-    """A body: a disk (centre, radius) or a rectangle (lower, upper), in m;
-    velocity in m/s; material by name."""
+    """A body: a disk (centre, radius), a rectangle (lower, upper) or an
+    annulus (centre, inner_radius, outer_radius), in m; material by name.
+    Its initial velocity [m/s] is ``velocity`` plus, optionally, a rigid spin
+    ``rotation`` = (centre, omega [rad/s]) and the incompressible radial field
+    ``radial`` = (centre, speed, radius): u_r = -speed radius / r."""
 
     name: str
     shape: str
@@ -155,11 +166,20 @@ class Body:
     radius: Optional[float] = None
     lower: Optional[Vec2] = None
     upper: Optional[Vec2] = None
+    inner_radius: Optional[float] = None
+    outer_radius: Optional[float] = None
+    rotation: Optional[tuple[Vec2, float]] = None
+    radial: Optional[tuple[Vec2, float, float]] = None
+
+    @property
+    def reach(self) -> Optional[float]:
+        """The radius of a round body (a disk's, an annulus's outer one), None for a rectangle."""
+        return self.outer_radius if self.shape == "annulus" else self.radius
 
     def bbox(self) -> tuple[Vec2, Vec2]:
         """Bounding box ((xmin, ymin), (xmax, ymax)) of the geometric shape."""
-        if self.shape == "disk":
-            (cx, cy), r = self.centre, self.radius
+        if self.shape != "rectangle":
+            (cx, cy), r = self.centre, self.reach
             return (cx - r, cy - r), (cx + r, cy + r)
         return self.lower, self.upper
 
@@ -168,17 +188,20 @@ class Body:
         """Geometric area (m^2, per unit thickness)."""
         if self.shape == "disk":
             return math.pi * self.radius ** 2
+        if self.shape == "annulus":
+            return math.pi * (self.outer_radius ** 2 - self.inner_radius ** 2)
         return (self.upper[0] - self.lower[0]) * (self.upper[1] - self.lower[1])
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"name": self.name, "shape": self.shape, "material": self.material,
                              "velocity": list(self.velocity)}
-        if self.shape == "disk":
-            d["centre"] = list(self.centre)
-            d["radius"] = self.radius
-        else:
-            d["lower"] = list(self.lower)
-            d["upper"] = list(self.upper)
+        for key in BODY_SHAPE_KEYS[self.shape]:
+            value = getattr(self, key)
+            d[key] = list(value) if isinstance(value, tuple) else value
+        if self.rotation is not None:
+            d["rotation"] = {"centre": list(self.rotation[0]), "omega": self.rotation[1]}
+        if self.radial is not None:
+            d["radial"] = {"centre": list(self.radial[0]), "speed": self.radial[1], "radius": self.radial[2]}
         return d
 
 
@@ -429,12 +452,15 @@ def _parse_numerics(raw: Any) -> Numerics:
     if not 0 <= shift <= MAX_SHIFTING:
         raise fail(f"{p}.shifting", f"must be in [0, {MAX_SHIFTING:g}] (got {shift!r}); 0 (the default) "
                                     f"does not shift, 1 shifts by h c_s dt grad C per step")
+    surface = _one_of(t, "surface_pressure", p, SURFACE_PRESSURES, "is the method's P = 0; 'traction_free' "
+                                                                    "gives P = S_nn, a solid's free surface")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, dt_from=dt_from, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
                     gravity=gravity, pressure_gradient=grad, projection=projection,
                     projection_relaxation=relax, pressure_density=relation,
-                    kernel=smoothing, gradient_correction=correction, shifting=shift)
+                    kernel=smoothing, gradient_correction=correction, shifting=shift,
+                    surface_pressure=surface)
 
 
 def _one_of(t: Mapping, key: str, p: str, choices: Sequence[str], default_does: str) -> str:
@@ -515,9 +541,10 @@ def _parse_bodies(raw: Any, materials: Mapping[str, Material], dx: float) -> tup
                                      f"give each body a unique name")
         seen[name] = k
         p = f"bodies.{name}"
-        shape = _str(t, "shape", p, 'use "disk" or "rectangle"')
+        shapes = ", ".join(f'"{name}"' for name in SHAPES)
+        shape = _str(t, "shape", p, f"use one of {shapes}")
         if shape not in SHAPES:
-            raise fail(f"{p}.shape", f"unknown shape {quote(shape)}; use \"disk\" or \"rectangle\"")
+            raise fail(f"{p}.shape", f"unknown shape {quote(shape)}; use one of {shapes}")
         known = BODY_COMMON_KEYS + BODY_SHAPE_KEYS[shape]
         for key in t:
             if key not in known:
@@ -529,23 +556,56 @@ def _parse_bodies(raw: Any, materials: Mapping[str, Material], dx: float) -> tup
             raise fail(f"{p}.material", f"unknown material {quote(material)}; known: {', '.join(materials)}; "
                                         f"use one of those or define it in a [materials.NAME] table")
         velocity = _vec2(t, "velocity", p, "give [ux, uy] in m/s", (0.0, 0.0))
+        fields = {"rotation": _rotation(t, p), "radial": _radial(t, p)}
         if shape == "disk":
             centre = _vec2(t, "centre", p, "give the disk centre [x, y] in metres")
             radius = _positive(t, "radius", p, "give the disk radius in metres")
             body = Body(name=name, shape=shape, material=material, velocity=velocity,
-                        centre=centre, radius=radius)
+                        centre=centre, radius=radius, **fields)
+        elif shape == "annulus":
+            centre = _vec2(t, "centre", p, "give the annulus centre [x, y] in metres")
+            inner = _positive(t, "inner_radius", p, "give the inner radius in metres")
+            outer = _positive(t, "outer_radius", p, "give the outer radius in metres")
+            if not inner < outer:
+                raise fail(f"{p}.inner_radius", f"must be below outer_radius (got {inner!r} >= {outer!r}); "
+                                                f"swap them or fix one")
+            body = Body(name=name, shape=shape, material=material, velocity=velocity,
+                        centre=centre, inner_radius=inner, outer_radius=outer, **fields)
         else:
             lower = _vec2(t, "lower", p, "give the lower-left corner [x, y] in metres")
             upper = _vec2(t, "upper", p, "give the upper-right corner [x, y] in metres")
             _check_corners(lower, upper, f"{p}.upper", "lower", "swap or fix the corners")
             body = Body(name=name, shape=shape, material=material, velocity=velocity,
-                        lower=lower, upper=upper)
+                        lower=lower, upper=upper, **fields)
         for lo, hi in zip(*body.bbox()):
             if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(hi - lo)):
                 raise fail(p, "extent too large to represent; give coordinates in metres")
         check_body(body, dx)
         bodies.append(body)
     return tuple(bodies)
+
+
+def _rotation(t: Mapping, p: str) -> Optional[tuple[Vec2, float]]:
+    """A body's ``rotation = {centre, omega}`` (rigid spin, omega in rad/s), or None."""
+    if "rotation" not in t:
+        return None
+    q = f"{p}.rotation"
+    r = _table(t["rotation"], q, "write rotation = {centre = [x, y], omega = rad/s}")
+    _check_keys(r, ROTATION_KEYS, q)
+    return (_vec2(r, "centre", q, "give the spin centre [x, y] in metres"),
+            _float(r, "omega", q, "give the angular velocity in rad/s (counter-clockwise > 0)"))
+
+
+def _radial(t: Mapping, p: str) -> Optional[tuple[Vec2, float, float]]:
+    """A body's ``radial = {centre, speed, radius}`` (u_r = -speed radius / r), or None."""
+    if "radial" not in t:
+        return None
+    q = f"{p}.radial"
+    r = _table(t["radial"], q, "write radial = {centre = [x, y], speed = m/s, radius = m}")
+    _check_keys(r, RADIAL_KEYS, q)
+    return (_vec2(r, "centre", q, "give the collapse centre [x, y] in metres"),
+            _float(r, "speed", q, "give the inward speed at the radius in m/s (outward < 0)"),
+            _positive(r, "radius", q, "give the radius in metres where the inward speed is speed"))
 
 
 def _check_sound_speeds(bodies: Sequence[Body], materials: Mapping[str, Material]) -> None:
@@ -576,22 +636,24 @@ def _check_shifting(numerics: Numerics, bodies: Sequence[Body], materials: Mappi
 
 def _overlap_depth(a: Body, b: Body) -> float:
     """How far a and b interpenetrate (m); <= 0 when apart or touching."""
-    if a.shape == "rectangle" and b.shape == "disk":
+    if a.shape == "rectangle" and b.shape != "rectangle":
         a, b = b, a
-    if a.shape == "disk" and b.shape == "disk":
+    if b.shape != "rectangle":  # two round bodies (an annulus by its outer circle)
         d = math.hypot(a.centre[0] - b.centre[0], a.centre[1] - b.centre[1])
-        return a.radius + b.radius - d
-    if a.shape == "disk":  # disk a, rectangle b
+        return a.reach + b.reach - d
+    if a.shape != "rectangle":  # round a, rectangle b
         cx, cy = a.centre
         nx = min(max(cx, b.lower[0]), b.upper[0])
         ny = min(max(cy, b.lower[1]), b.upper[1])
-        return a.radius - math.hypot(cx - nx, cy - ny)
+        return a.reach - math.hypot(cx - nx, cy - ny)
     ox = min(a.upper[0], b.upper[0]) - max(a.lower[0], b.lower[0])
     oy = min(a.upper[1], b.upper[1]) - max(a.lower[1], b.lower[1])
     return min(ox, oy)
 
 
 def _size(b: Body) -> float:
+    if b.shape == "annulus":
+        return b.outer_radius - b.inner_radius
     if b.shape == "disk":
         return 2 * b.radius
     return min(b.upper[0] - b.lower[0], b.upper[1] - b.lower[1])

@@ -8,7 +8,13 @@ spacing:
   centre ``< radius`` (the lattice is symmetric about both axes through
   the centre);
 * rectangle: ``lower + ((i + 0.5) dx, (j + 0.5) dx)`` strictly inside
-  ``upper`` (a 2 mm x 50 mm plate at dx = 0.1 mm gives exactly 20 x 500).
+  ``upper`` (a 2 mm x 50 mm plate at dx = 0.1 mm gives exactly 20 x 500);
+* annulus: the disk lattice of ``outer_radius`` without its points closer
+  to the centre than ``inner_radius``.
+
+A body's velocity is its uniform ``velocity`` plus, when given, the rigid
+spin omega x (x - centre) of ``rotation`` and the radial field
+u = -speed radius (x - centre) / r^2 of ``radial`` (:func:`initial_velocity`).
 
 Two bodies that touch (e.g. a disk resting on a plate) therefore get
 particles exactly dx apart across the contact, never closer.
@@ -19,7 +25,8 @@ increasing y, x increasing within a row). Counting (:func:`lattice_count`,
 case validation in :mod:`sphpetsc.config` can use the same code cheaply.
 
 This module only reads the attributes ``name, shape, centre, radius,
-lower, upper, velocity, material`` of a body and ``numerics``, ``bodies``,
+lower, upper, inner_radius, outer_radius, velocity, rotation, radial,
+material`` of a body and ``numerics``, ``bodies``,
 ``materials`` and ``material_id`` of a case; it does not import
 :mod:`sphpetsc.config` (which imports it).
 """
@@ -106,6 +113,9 @@ def lattice_count(body: "Body", dx: float) -> int:
     try:
         if body.shape == "disk":
             return int(2 * 2 * _disk_half_rows(body.radius, dx).sum())
+        if body.shape == "annulus":  # the inner disk's points are a subset of the outer's (one lattice)
+            return int(2 * 2 * (_disk_half_rows(body.outer_radius, dx).sum()
+                                - _disk_half_rows(body.inner_radius, dx).sum()))
         if body.shape == "rectangle":
             nx, ny = _rect_counts(body, dx)
             return nx * ny
@@ -114,7 +124,8 @@ def lattice_count(body: "Body", dx: float) -> int:
             f"bodies.{body.name}: about {e.estimate:.3g} particles at dx={dx!r}, more than the "
             f"limit of {MAX_PARTICLES_PER_BODY:.0e} per body; increase numerics.dx or make the body smaller"
         ) from None
-    raise CaseError(f"bodies.{body.name}.shape: unknown shape {body.shape!r}; use \"disk\" or \"rectangle\"")
+    raise CaseError(f"bodies.{body.name}.shape: unknown shape {body.shape!r}; use \"disk\", \"rectangle\" "
+                    f"or \"annulus\"")
 
 
 def check_body(body: "Body", dx: float) -> int:
@@ -142,8 +153,17 @@ def body_points(body: "Body", dx: float) -> np.ndarray:
         pts[:, :, 0] = ox[None, :]
         pts[:, :, 1] = oy[:, None]
         return pts.reshape(-1, 2)
-    # disk: rows of increasing y: k = nrow-1 .. 0 below the centre, 0 .. nrow-1 above
-    c = _disk_half_rows(body.radius, dx)
+    if body.shape == "annulus":
+        pts = _disk_points(body.centre, body.outer_radius, dx)
+        cx, cy = body.centre
+        return pts[np.square(pts[:, 0] - cx) + np.square(pts[:, 1] - cy) >= body.inner_radius ** 2]
+    return _disk_points(body.centre, body.radius, dx)
+
+
+def _disk_points(centre: tuple[float, float], radius: float, dx: float) -> np.ndarray:
+    """The (N, 2) lattice points of a disk, row-major."""
+    # rows of increasing y: k = nrow-1 .. 0 below the centre, 0 .. nrow-1 above
+    c = _disk_half_rows(radius, dx)
     k = np.arange(c.size, dtype=np.int64)
     row_j = np.concatenate([-(k[::-1] + 1), k])          # j with offset (j + 0.5) dx
     row_c = np.concatenate([c[::-1], c])
@@ -153,17 +173,37 @@ def body_points(body: "Body", dx: float) -> np.ndarray:
     local = np.arange(total, dtype=np.int64) - np.repeat(starts, counts)
     i = local - np.repeat(row_c, counts)                  # -c .. c-1
     j = np.repeat(row_j, counts)
-    cx, cy = body.centre
+    cx, cy = centre
     pts = np.empty((total, 2), dtype=np.float64)
     pts[:, 0] = cx + (i + 0.5) * dx
     pts[:, 1] = cy + (j + 0.5) * dx
     return pts
 
 
+def initial_velocity(body: "Body", x: np.ndarray) -> np.ndarray:
+    """The (N, 2) initial velocity [m/s] of ``body`` at its points ``x`` [m]:
+    ``velocity`` + omega x (x - c) (``rotation``) + u_r = -speed radius / r
+    (``radial``: the incompressible collapse field, div u = 0)."""
+    u = np.tile(np.asarray(body.velocity, dtype=np.float64), (len(x), 1))
+    if body.rotation is not None:
+        (cx, cy), omega = body.rotation
+        u[:, 0] -= omega * (x[:, 1] - cy)
+        u[:, 1] += omega * (x[:, 0] - cx)
+    if body.radial is not None:
+        (cx, cy), speed, radius = body.radial
+        d = x - np.array([cx, cy])
+        r2 = np.einsum("ij,ij->i", d, d)
+        if np.any(r2 == 0.0):
+            raise CaseError(f"bodies.{body.name}.radial: a particle sits on the centre, where u_r = -speed "
+                            f"radius / r is infinite; move the centre off the lattice or use an annulus")
+        u -= (speed * radius / r2)[:, None] * d
+    return u
+
+
 def lattice(case: "Case") -> dict[str, np.ndarray]:
     """Particles of all bodies of ``case``.
 
-    Keys: ``x`` (N, 2) m, ``u`` (N, 2) m/s (the body's velocity), ``m`` (N,)
+    Keys: ``x`` (N, 2) m, ``u`` (N, 2) m/s (:func:`initial_velocity`), ``m`` (N,)
     kg per unit thickness = rho0 dx^2, ``rho0`` (N,) kg/m^3, ``h0`` (N,) m =
     case.numerics.h0, ``mat`` (N,) int32 material id (index into
     case.materials), ``body`` (N,) int32 body index, ``gid`` (N,) int64 =
@@ -176,7 +216,7 @@ def lattice(case: "Case") -> dict[str, np.ndarray]:
         n = pts.shape[0]
         mid = case.material_id(body.material)
         xs.append(pts)
-        us.append(np.broadcast_to(np.asarray(body.velocity, dtype=np.float64), (n, 2)))
+        us.append(initial_velocity(body, pts))
         rhos.append(np.full(n, case.materials[mid].rho0, dtype=np.float64))
         mats.append(np.full(n, mid, dtype=np.int32))
         bids.append(np.full(n, b, dtype=np.int32))

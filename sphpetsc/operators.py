@@ -140,21 +140,22 @@ def gradient_correction(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     return inv
 
 
-def field_gradient(g: PairGeometry, a: np.ndarray, vol: np.ndarray, corrected: bool = False) -> np.ndarray:
+def field_gradient(g: PairGeometry, a: np.ndarray, vol: np.ndarray,
+                   correction: np.ndarray | None = None) -> np.ndarray:
     """Difference form (d_j a^i)_a = -sum_b V_b (a_a - a_b)^i d_j W_ab of a
     field's k components a (n, k), (n_owned, k, 2); V = m / rho [m^2]. Zero
-    for a uniform field; with ``corrected`` times :func:`gradient_correction`,
-    exact for a linear field at every particle whose neighbours span the
-    plane (surfaces and corners too)."""
+    for a uniform field; times ``correction`` (:func:`gradient_correction`,
+    (n_owned, 2, 2)) exact for a linear field at every particle whose
+    neighbours span the plane (surfaces and corners too)."""
     grad = _difference_gradient(g, g.differences(a), vol)
-    return grad @ gradient_correction(g, vol) if corrected else grad
+    return grad if correction is None else grad @ correction[: g.n]
 
 
 def velocity_gradient(g: PairGeometry, u: np.ndarray, vol: np.ndarray,
-                      corrected: bool = False) -> np.ndarray:
+                      correction: np.ndarray | None = None) -> np.ndarray:
     """(du^i/dx^j)_a [1/s] (n_owned, 2, 2) of the velocity u [m/s] (n, 2):
     :func:`field_gradient`, the difference form of step 2 (docs/METHOD.md)."""
-    return field_gradient(g, u, vol, corrected)
+    return field_gradient(g, u, vol, correction)
 
 
 def continuity(g: PairGeometry, u: np.ndarray, rho: np.ndarray, vol: np.ndarray,
@@ -168,6 +169,13 @@ def position_divergence(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     """div r = -sum_b V_b r_ab . grad_a W_ab: ``dim`` with full kernel support,
     smaller near a free surface (the free-surface criterion)."""
     return g.weighted_sum(-g.rdotg, vol)
+
+
+def concentration_gradient(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
+    """grad C_a = sum_b V_b grad_a W_ab [1/m] (n_owned, 2) of the particle
+    concentration C = sum_b V_b W_ab: zero on a regular lattice, pointing
+    into the body at a free surface (minus the outward normal there)."""
+    return antisymmetric_sum(g, g.gx, g.gy, vol)
 
 
 def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray) -> np.ndarray:
@@ -203,9 +211,27 @@ def divergence(g: PairGeometry, u: np.ndarray, rho: np.ndarray, m: np.ndarray) -
     return rho[: g.n] * g.weighted_sum(g.dot_grad(qx, qy), m, -1.0)
 
 
-def stress_divergence(g: PairGeometry, s: np.ndarray, rho: np.ndarray, m: np.ndarray) -> np.ndarray:
-    """E17: T_a = (1/rho div S)_a [m/s^2] from the deviatoric stress S (n, 3)."""
-    return symmetric_sum(g, s, rho, m)
+def stress_divergence(g: PairGeometry, s: np.ndarray, rho: np.ndarray, m: np.ndarray,
+                      correction: np.ndarray | None = None) -> np.ndarray:
+    """E17: T_a = (1/rho div S)_a [m/s^2] from the deviatoric stress S (n, 3).
+
+    With ``correction`` (n, 2, 2), the kernel-gradient correction C of every
+    particle (ghosts included) that the velocity gradient used: T_a =
+    sum_b m_b (S_a C_a^T / rho_a^2 + S_b C_b^T / rho_b^2) grad_a W_ab, the
+    partner of the corrected difference form (the work the stress does on
+    the particles is the stress power sum_a V_a S_a : (grad u)_a the stress
+    rate sees, to the same order as E17's with the uncorrected one), with
+    equal and opposite pair terms (momentum to round-off)."""
+    if correction is None:
+        return symmetric_sum(g, s, rho, m)
+    rho2 = rho * rho
+    sxx, syy, sxy = (c / rho2 for c in columns(s))
+    c = correction
+    # Q = S C^T / rho^2 per particle: Q_ik = sum_j S_ij C_kj
+    q = [sxx * c[:, 0, 0] + sxy * c[:, 0, 1], sxx * c[:, 1, 0] + sxy * c[:, 1, 1],
+         sxy * c[:, 0, 0] + syy * c[:, 0, 1], sxy * c[:, 1, 0] + syy * c[:, 1, 1]]
+    qxx, qxy, qyx, qyy = (g.sum_ends(np.ascontiguousarray(v)) for v in q)
+    return antisymmetric_sum(g, qxx * g.gx + qxy * g.gy, qyx * g.gx + qyy * g.gy, m)
 
 
 PRESSURE_GRADIENTS = ("consistent", "symmetric")

@@ -257,7 +257,8 @@ class PressureSolver:
               guess: np.ndarray, pairs: PairList | None = None,
               full_index: np.ndarray | None = None,
               near: Callable[[float], np.ndarray] | None = None,
-              diagonal: np.ndarray | None = None) -> np.ndarray:
+              diagonal: np.ndarray | None = None,
+              boundary: np.ndarray | None = None) -> np.ndarray:
         """Pressure [Pa] of the owned particles.
 
         ``w`` the pair weights on ``pairs``: the pattern's pair list by default,
@@ -271,11 +272,12 @@ class PressureSolver:
         it the preconditioner is built on the operator itself).
         ``diagonal`` (n_owned,) [-]: the compressible PPE's term c_a >= 0 added
         to the diagonal of the rows that are not Dirichlet ones (E27); None
-        for E20.
+        for E20. ``boundary`` (n_total,) [Pa]: the Dirichlet rows' pressures
+        (ghosts included; None: P = 0 there).
         """
         fresh = self.solves_since_setup % self.pc_reuse == 0
         with event("PPE assemble"):
-            self.assemble(w, dirichlet, rhs, guess, pairs, full_index, near, fresh, diagonal)
+            self.assemble(w, dirichlet, rhs, guess, pairs, full_index, near, fresh, diagonal, boundary)
         try:
             self._set_up(fresh)
             self.solves_since_setup += 1
@@ -315,7 +317,7 @@ class PressureSolver:
         self.ksp.setOperators(self.mat, self.mat)
         self._set_up(True)
         self.solves_since_setup = 1  # the next solves reuse this preconditioner
-        self._set_guess(guess, dirichlet)
+        self._set_guess(guess, dirichlet, self.boundary)
         with event("PPE solve"):
             self.ksp.solve(self.b, self.x)
         self.iterations += self.ksp.getIterationNumber()
@@ -325,7 +327,7 @@ class PressureSolver:
                  guess: np.ndarray, pairs: PairList | None = None,
                  full_index: np.ndarray | None = None,
                  near: Callable[[float], np.ndarray] | None = None, fresh: bool = True,
-                 diagonal: np.ndarray | None = None) -> None:
+                 diagonal: np.ndarray | None = None, boundary: np.ndarray | None = None) -> None:
         """The matrix, right-hand side and initial guess of one solve (the
         arguments of :meth:`solve`), without solving; with ``fresh`` (the
         preconditioner is built for this solve) and ``near`` also the near
@@ -333,6 +335,7 @@ class PressureSolver:
         the preconditioner)."""
         pairs = self.pairs if pairs is None else pairs
         self.last_system = (w, dirichlet, pairs, full_index, diagonal, near) if self.keep_last else None
+        self.boundary = boundary
         mat = self._matrix(w, dirichlet, pairs, full_index, diagonal=diagonal)
         use_near = near is not None and self.near_radius > 0.0
         pmat = self.pmat if use_near else None  # (None after a fallback: see _solve_on_operator)
@@ -344,12 +347,19 @@ class PressureSolver:
             if old is not None and old is not new:
                 old.destroy()
         self.mat, self.pmat = mat, pmat
-        self.b.array[:] = np.where(dirichlet[: self.n], 0.0, rhs)
-        self._set_guess(guess, dirichlet)
+        if boundary is None:
+            self.b.array[:] = np.where(dirichlet[: self.n], 0.0, rhs)
+        else:  # P = boundary on the Dirichlet rows, and their couplings moved to the free rows' right-hand side
+            known = np.where(dirichlet, boundary, 0.0)
+            moved = pairs.pair_sum(w, known, 1.0)  # sum_b w_ab P_b over the Dirichlet b
+            self.b.array[:] = np.where(dirichlet[: self.n], mat.getDiagonal().array * boundary[: self.n],
+                                       rhs + moved)
+        self._set_guess(guess, dirichlet, boundary)
 
-    def _set_guess(self, guess: np.ndarray, dirichlet: np.ndarray) -> None:
-        """The initial guess: ``guess`` [Pa], 0 on the Dirichlet rows."""
-        self.x.array[:] = np.where(dirichlet[: self.n], 0.0, guess)
+    def _set_guess(self, guess: np.ndarray, dirichlet: np.ndarray, boundary: np.ndarray | None = None) -> None:
+        """The initial guess: ``guess`` [Pa], the boundary pressure (0 by
+        default) on the Dirichlet rows."""
+        self.x.array[:] = np.where(dirichlet[: self.n], 0.0 if boundary is None else boundary[: self.n], guess)
 
     def near_operator(self, radius: float) -> PETSc.Mat:
         """The near operator of radius ``radius`` [h_ab] of the last system

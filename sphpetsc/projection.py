@@ -5,7 +5,9 @@ x, u, rho, h, S, m, rho0, h0 and mat are current, and so they are on return.
 Choices the method leaves open (see docs/METHOD.md):
 - free surface: particles whose position divergence (operators.position_divergence
   at x~) is below ``free_surface_threshold`` and that are not compressed get
-  Dirichlet rows P = 0 (see :func:`free_surface`);
+  Dirichlet rows P = 0 (see :func:`free_surface`), or with
+  ``surface_pressure = "traction_free"`` P = S_nn, so that the solid's
+  surface carries no normal stress (:func:`surface_pressure`);
 - density after the step: rho~ corrected by the projection with the PPE's own
   operator, rho^{n+1} = rho~ / (1 - dt^2 L_E12(P)); where a PPE row holds and
   rho~ = rho0 (1 + delta) this is rho0 (1 + delta) / (1 + r delta) with the
@@ -63,6 +65,7 @@ class StepParams:
     kernel: str = "cubic_spline"  # the smoothing kernel (kernel.KERNELS)
     gradient_correction: bool = False  # the stress rate's velocity gradient corrected (operators.gradient_correction)
     shifting: float = 0.0  # the shifting coefficient A (sphpetsc.shifting; 0: no shifting)
+    surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; surface_pressure())
 
 
 @dataclass
@@ -97,6 +100,16 @@ def step_reach(u1: np.ndarray, dt: float) -> float:
 # A surface particle compressed by more than this (relative) is projected, not
 # held at P = 0; the margin keeps round-off from flipping surfaces at rest.
 SURFACE_COMPRESSION = 1e-3
+
+
+def surface_pressure(g: op.PairGeometry, vol: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The pressure [Pa] (n_owned,) that makes a free surface traction free,
+    sigma_nn = -P + S_nn = 0: S_nn = n . S . n with the outward normal
+    n = -grad C / |grad C| (operators.concentration_gradient; 0 where grad C = 0)."""
+    grad_c = op.concentration_gradient(g, vol)
+    size = np.hypot(grad_c[:, 0], grad_c[:, 1])
+    n = -grad_c / np.where(size > 0.0, size, 1.0)[:, None]
+    return stress.normal_stress(s[: g.n], n)
 
 
 def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
@@ -167,6 +180,14 @@ class ProjectionScheme:
             return self.params.relaxation * m * (rho1 - rho0) / (rho0 * dt * dt), None
         return self.relation.ppe_terms(m, rho1, rho0, mat, dt)
 
+    def correction(self, g: op.PairGeometry, vol: np.ndarray) -> np.ndarray:
+        """The kernel-gradient correction (operators.gradient_correction) of
+        every particle, ghosts included (n_total, 2, 2). Collective."""
+        c = np.empty((len(vol), 2, 2))
+        c[: g.n] = op.gradient_correction(g, vol)
+        self.manager.update_arrays([c.reshape(len(vol), 4)], g.n)
+        return c
+
     def shift(self, p: Particles, g: op.PairGeometry, frozen: np.ndarray, dt: float) -> None:
         """Particle shifting (sphpetsc.shifting) after a step of ``dt`` [s] with
         the pair geometry ``g`` at x~: the owned particles not ``frozen`` (the
@@ -201,7 +222,8 @@ class ProjectionScheme:
             margin = step_reach(u1, dt)
             g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut, self.smoothing)
         with event("SPH velocity gradient"):
-            grad_u = op.velocity_gradient(g0, u1, vol, prm.gradient_correction)
+            correction = self.correction(g0, vol) if prm.gradient_correction else None
+            grad_u = op.velocity_gradient(g0, u1, vol, correction)
         with event("SPH stress update"):
             rate = stress.jaumann_rate(p.S[:n], grad_u, mu)
             s_new, deps = stress.radial_return(p.S[:n] + dt * rate, y0, mu, prm.szz_in_yield)
@@ -212,7 +234,7 @@ class ProjectionScheme:
         # the pair geometry at x~.
         with event("SPH stress divergence"):
             u2 = u1.copy()
-            u2[:n] += dt * op.stress_divergence(g0, p.S, rho, m)
+            u2[:n] += dt * op.stress_divergence(g0, p.S, rho, m, correction)
         mgr.update_arrays([u2], n)
 
         # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection.
@@ -235,9 +257,14 @@ class ProjectionScheme:
             w = op.laplacian_weights(g1, m, rho1, rho_sum=rho_sum)  # E12 with rho~ in the weights
         rho0 = p.rho0[:n]
         rhs, diagonal = self.ppe_terms(m[:n], rho1[:n], rho0, mat, dt)
+        boundary = None
+        if prm.surface_pressure == "traction_free":  # P = S_nn on the free surface
+            boundary = np.zeros(len(rho), dtype=float)
+            boundary[:n] = surface_pressure(g1, vol, p.S)
+            mgr.update_arrays([boundary], n)
         p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n], g1.pairs, g1.full_index,
                                  near=lambda c: g1.r < c * g1.hij,  # the preconditioner's near operator
-                                 diagonal=diagonal)
+                                 diagonal=diagonal, boundary=boundary)
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):
             p_ends = g1.ends(p.P)  # for E21 and the density update
@@ -252,7 +279,7 @@ class ProjectionScheme:
             # compressible relation's density where P != 0 (E28);
             # on the free surface (P = 0) rho = rho0, which both constraints give there.
             rho[:n] = rho1[:n] / (1.0 - dt * dt * op.weighted_laplacian(g1, w, p.P, m, a_ends=p_ends))
-            rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]
+            rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]  # (also with the traction-free surface's P = S_nn)
         u[:n] = u2[:n] + u_hat  # E22
         mgr.update_ghosts(p, ["u", "rho"])
         # E23 and E13 on owned particles and ghosts alike (bitwise-equal copies).

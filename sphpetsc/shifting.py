@@ -3,7 +3,7 @@
 After each step every particle not on a free surface moves down the gradient
 of the particle concentration C_a = sum_b V_b W_ab,
 
-    dr_a = -D_a grad C_a,   grad C_a = sum_b V_b grad_a W_ab,
+    dr_a = -D_a grad C_a,   grad C_a = sum_b V_b grad_a W_ab (operators.concentration_gradient),
     D_a  = A h_a c_s dt,
 
 so particles drift from where they crowd to where they are sparse, and a
@@ -34,17 +34,11 @@ MAX_SHIFT_OVER_H = 0.05
 SHIFTED_FIELDS = ("u", "S", "eps_p", "rho")
 
 
-def concentration_gradient(g: op.PairGeometry, vol: np.ndarray) -> np.ndarray:
-    """grad C_a = sum_b V_b grad_a W_ab [1/m] (n_owned, 2): zero on a
-    regular lattice, pointing into the body at a free surface."""
-    return op.antisymmetric_sum(g, g.gx, g.gy, vol)
-
-
 def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivity: np.ndarray,
                   frozen: np.ndarray) -> np.ndarray:
     """dr_a = -D_a grad C_a [m] (n_owned, 2) for the diffusivities ``diffusivity``
     [m^2] of the owned particles, capped at MAX_SHIFT_OVER_H h_a; zero where ``frozen``."""
-    dr = -diffusivity[:, None] * concentration_gradient(g, vol)
+    dr = -diffusivity[:, None] * op.concentration_gradient(g, vol)
     size = np.hypot(dr[:, 0], dr[:, 1])
     cap = MAX_SHIFT_OVER_H * h[: g.n]
     over = size > cap
@@ -61,7 +55,7 @@ def shifted_fields(g: op.PairGeometry, fields: dict[str, np.ndarray], vol: np.nd
     out = {}
     for name, f in fields.items():
         column = f.reshape(len(f), -1)
-        grad = op.field_gradient(g, column, vol) @ correction  # (n, k, 2)
+        grad = op.field_gradient(g, column, vol, correction)  # (n, k, 2)
         moved = column[: g.n] + np.einsum("akj,aj->ak", grad, dr)
         out[name] = moved.reshape(f[: g.n].shape)
     return out

@@ -98,7 +98,8 @@ class Simulation:
                             szz_in_yield=num.szz_in_yield, dim=num.dim,
                             pressure_gradient=num.pressure_gradient,
                             relaxation=num.projection_relaxation, kernel=num.kernel,
-                            gradient_correction=num.gradient_correction, shifting=num.shifting)
+                            gradient_correction=num.gradient_correction, shifting=num.shifting,
+                            surface_pressure=num.surface_pressure)
         self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,

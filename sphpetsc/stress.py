@@ -56,3 +56,11 @@ def radial_return(s: np.ndarray, y0: np.ndarray, mu: np.ndarray,
     deps = np.zeros_like(q)
     deps[over] = (np.sqrt(1.5 * q[over]) - y0[over]) / (3.0 * mu[over])
     return s * f[:, None], deps
+
+
+def normal_stress(s: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """n . S . n [Pa] of the deviatoric stress S (Voigt, (k, 3)) on planes of
+    unit normal n (k, 2): the pressure that makes the traction-free surface's
+    normal stress -P + S_nn zero."""
+    nx, ny = n[:, 0], n[:, 1]
+    return s[:, 0] * nx * nx + s[:, 1] * ny * ny + 2.0 * s[:, 2] * nx * ny

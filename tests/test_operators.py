@@ -68,9 +68,9 @@ def test_corrected_gradient_exact_for_linear_fields_at_every_particle(comm, smoo
     u = p.x @ A.T + np.array([10.0, -4.0])
     vol = p.m / p.rho
     g = op.PairGeometry(mgr.pairs, p.x, p.h, smoothing=kernel.KERNELS[smoothing])
-    corrected = op.velocity_gradient(g, u, vol, corrected=True)
+    corrected = op.velocity_gradient(g, u, vol, op.gradient_correction(g, vol))
     assert np.abs(corrected - A).max() < 1e-10 * np.abs(A).max()
-    assert np.abs(op.velocity_gradient(g, np.full_like(u, 7.0), vol, corrected=True)).max() == 0.0
+    assert np.abs(op.velocity_gradient(g, np.full_like(u, 7.0), vol, op.gradient_correction(g, vol))).max() == 0.0
     if shape == "block" and jitter == 0.0 and comm.allreduce(p.n_owned) == n_side * n_side:
         plain = op.velocity_gradient(g, u, vol)
         outer = _surface_layer(p, n_side, DX)
@@ -410,3 +410,36 @@ def test_row_major_order_is_lexsort_for_narrow_and_wide_matrices():
         indptr, got_cols, perm = row_major_order(rows, cols, (500, n_cols))
         assert np.array_equal(perm, order) and np.array_equal(got_cols, cols[order])
         assert np.array_equal(indptr, np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=500))]))
+
+
+@pytest.mark.parametrize("corrected", [False, True])
+def test_stress_divergence_is_the_partner_of_the_velocity_gradient(comm, corrected):
+    # At one density the work the stress does on the particles, sum m u . T, is
+    # minus the stress power sum V S : grad u that the stress rate sees (E17
+    # with the difference form; the corrected divergence with the corrected
+    # gradient), for any u and S, to round-off; and the pair terms are equal
+    # and opposite (total force zero).
+    mgr, p = distribute(comm, lattice_block(14, DX, jitter=0.2, disk=True), 0.5 * DX)
+    rng = np.random.default_rng(11 + comm.rank)
+    n = p.n_owned
+    u = np.zeros((p.n_total, 2))
+    s = np.zeros((p.n_total, 3))
+    u[:n] = rng.normal(0.0, 100.0, (n, 2))
+    s[:n] = rng.normal(0.0, 1e8, (n, 3))
+    mgr.update_arrays([u, s], n)
+    vol = p.m / p.rho
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    correction = None
+    if corrected:
+        correction = np.empty((p.n_total, 2, 2))
+        correction[:n] = op.gradient_correction(g, vol)
+        mgr.update_arrays([correction.reshape(p.n_total, 4)], n)
+    t = op.stress_divergence(g, s, p.rho, p.m, correction)
+    grad = op.velocity_gradient(g, u, vol, correction)
+    sxx, syy, sxy = s[:n, 0], s[:n, 1], s[:n, 2]
+    power = np.sum(vol[:n] * (sxx * grad[:, 0, 0] + syy * grad[:, 1, 1] + sxy * (grad[:, 0, 1] + grad[:, 1, 0])))
+    work = np.sum(p.m[:n] * np.einsum("ak,ak->a", u[:n], t))
+    power, work = comm.allreduce(power), comm.allreduce(work)
+    assert abs(work + power) < 1e-12 * np.sum(comm.allreduce(np.sum(np.abs(p.m[:n, None] * u[:n] * t))))
+    force = comm.allreduce(np.sum(p.m[:n, None] * t, axis=0))
+    assert np.abs(force).max() < 1e-12 * comm.allreduce(np.sum(np.abs(p.m[:n, None] * t)))

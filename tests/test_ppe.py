@@ -380,3 +380,21 @@ def test_compressible_diagonal_term_keeps_the_matrix_symmetric_positive_definite
     _, tiny = solver_of(1e-12 * c)
     big = comm.allreduce(float(np.abs(plain).max(initial=0.0)), op=MPI.MAX)
     assert np.abs(tiny - plain).max() < 1e-7 * big
+
+
+def test_dirichlet_pressures_set_the_boundary_and_are_carried_inside(comm):
+    # Without a source the PPE is a discrete Laplace problem: a uniform boundary
+    # pressure gives that pressure everywhere, and the boundary rows hold their
+    # values exactly (the traction-free surface's P = S_nn, projection.surface_pressure).
+    mgr, p, w, fixed, rhs, exact, n_global = _disk_problem(comm, 24)
+    solver = PressureSolver(comm)
+    solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+    boundary = np.full(p.n_total, 3.0e8)
+    pressure = solver.solve(w, fixed, np.zeros(p.n_owned), np.zeros(p.n_owned), boundary=boundary)
+    n = p.n_owned
+    assert np.array_equal(pressure[fixed[:n]], boundary[:n][fixed[:n]])
+    assert np.abs(pressure - 3.0e8).max() < 1e-6 * 3.0e8
+    # The boundary values add to the source's solution (the problem is linear).
+    plain = solver.solve(w, fixed, rhs, np.zeros(n))
+    both = solver.solve(w, fixed, rhs, np.zeros(n), boundary=boundary)
+    assert np.abs(both - (plain + 3.0e8)).max() < 1e-6 * np.abs(plain).max()

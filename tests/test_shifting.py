@@ -21,7 +21,7 @@ def _setup(comm, lat):
 
 def test_no_shift_inside_a_regular_lattice(comm):
     mgr, p, g, vol = _setup(comm, lattice_block(20, DX))
-    grad_c = shifting.concentration_gradient(g, vol)
+    grad_c = op.concentration_gradient(g, vol)
     inner = np.all(np.abs(p.x[: p.n_owned]) < 9.5 * DX - 3.5 * DX, axis=1)
     assert np.abs(grad_c[inner]).max() < 1e-9 / DX  # zero by the lattice's symmetry
     # at the surface it points into the body (x . grad C < 0)

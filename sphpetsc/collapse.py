@@ -1,0 +1,71 @@
+"""The collapse of an annulus under the radial field u_r = -A / r: the strain
+its particles' positions imply and the plastic work in closed form.
+
+The field is incompressible (div u = 0) and in plane strain a pure shear in
+the (r, theta) axes of each particle, which do not turn: a particle that
+moved from r0 to r has the hoop log strain ln(r / r0) = -(radial strain), so
+its equivalent strain is
+
+    eps_eq = (2 / sqrt 3) |ln(r / r0)|,
+
+and area conservation gives every particle the same s0 - s, s = r^2. A
+rigid-perfectly-plastic annulus (yield stress Y, S_zz = 0 in this flow, so
+E5 with or without S_zz) dissipates per unit depth, while its inner radius
+goes from a0 to a (outer radius b, b^2 - a^2 = c fixed),
+
+    W(a) = (pi Y / sqrt 3) [F(a0^2) - F(a^2)],   F(s) = (s + c) ln(s + c) - s ln s,
+
+the integral of Y eps_eq over the annulus (the plastic work depends on the
+geometry only, not on how fast it collapses). The elastic strain, about
+Y / (sqrt 3 mu) = 0.6 % for aluminium, is neglected.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def position_strain(x0: np.ndarray, x: np.ndarray, centre) -> np.ndarray:
+    """eps_eq = (2 / sqrt 3) |ln(r / r0)| [-] per particle from its first and
+    current positions x0, x (n, 2) [m] about ``centre``."""
+    c = np.asarray(centre, dtype=float)
+    return (2.0 / math.sqrt(3.0)) * np.abs(np.log(np.hypot(*(x - c).T) / np.hypot(*(x0 - c).T)))
+
+
+def plastic_work(y0: float, inner0: float, outer0: float, inner: float) -> float:
+    """W [J/m] of the annulus (inner0, outer0) [m] of yield stress ``y0`` [Pa]
+    collapsed to the inner radius ``inner`` [m] (the module docstring)."""
+    c = outer0 * outer0 - inner0 * inner0
+
+    def f(s: float) -> float:
+        return (s + c) * math.log(s + c) - s * math.log(s)
+
+    return math.pi * y0 / math.sqrt(3.0) * (f(inner0 * inner0) - f(inner * inner))
+
+
+def collapse_check(x0: np.ndarray, x: np.ndarray, eps_p: np.ndarray, vol0: np.ndarray, centre,
+                   y0: float, inner0: float, outer0: float) -> dict:
+    """The collapse of the annulus (inner0, outer0) [m] about ``centre``, from
+    its particles' first and current positions x0, x [m], accumulated
+    plastic strain ``eps_p`` and first volumes ``vol0`` [m^2]:
+
+    - ``inner_radius_m``: a from area conservation, a^2 = a0^2 - median(r0^2 - r^2);
+    - ``area_change_spread``: the spread (max - min) of r0^2 - r^2 over
+      its median (0 for an incompressible collapse);
+    - ``plastic_strain_over_positions``: sum V eps_p / sum V eps_eq(positions);
+    - ``plastic_work_J_per_m``: sum V Y eps_p (the run's plastic work), and
+      ``plastic_work_closed_form_J_per_m``: W(a). The particles' own sum of
+      Y eps_eq(positions) approaches it as dx falls (an exact collapse of
+      the lattice: 2.3 % below at dx = a0 / 8, 0.7 % at a0 / 16, 0.3 % at a0 / 32).
+    """
+    c = np.asarray(centre, dtype=float)
+    ds = np.sum(np.square(x0 - c), axis=1) - np.sum(np.square(x - c), axis=1)
+    shrink = float(np.median(ds))
+    inner = math.sqrt(inner0 * inner0 - shrink)
+    strain = position_strain(x0, x, c)
+    return {"inner_radius_m": inner,
+            "area_change_spread": float((ds.max() - ds.min()) / shrink) if shrink else 0.0,
+            "plastic_strain_over_positions": float(np.sum(vol0 * eps_p) / np.sum(vol0 * strain)),
+            "plastic_work_J_per_m": float(np.sum(vol0 * y0 * eps_p)),
+            "plastic_work_closed_form_J_per_m": plastic_work(y0, inner0, outer0, inner)}
