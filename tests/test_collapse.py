@@ -83,3 +83,63 @@ def test_annulus_lattice_and_the_initial_velocity_fields():
 def test_bad_annulus_or_velocity_field_is_one_line(body, says):
     with pytest.raises(CaseError, match=says):
         case_from_dict(_case(body))
+
+
+def test_a_collapsing_annulus_dissipates_close_to_what_its_deformation_implies(comm, mpi_tmp_path):
+    # The case file's collapse at 0.5 mm (8 rows across the wall) with the
+    # corrected gradient and one free-surface row, 1 us at 1 ns: the plastic work
+    # is at least 3/4 of the closed form of the inner radius it reached
+    # (measured 0.80; 0.67 with the defaults, which strain the two surface rows
+    # on each side to half of what their positions imply; the target is 0.95:
+    # docs/METHOD.md 6.5), and the energy never rises.
+    from sphpetsc.config import load_case
+    from sphpetsc.simulation import Simulation
+    from sph_setup import REPO
+
+    case = load_case(REPO / "cases" / "annulus_collapse.toml", [
+        "numerics.dx=5e-4", "numerics.dt=1e-9", "numerics.t_end=1e-6", "numerics.gradient_correction=true",
+        "numerics.free_surface_threshold=1.5", f"output.directory={mpi_tmp_path}"])
+    sim = Simulation(comm, case, mpi_tmp_path)
+
+    def gathered():
+        p, n = sim.particles, sim.particles.n_owned
+        parts = comm.allgather((p.gid[:n].copy(), p.x[:n].copy(), p.eps_p[:n].copy()))
+        gid, x, eps = (np.concatenate([q[k] for q in parts]) for k in range(3))
+        order = np.argsort(gid)
+        return x[order], eps[order]
+
+    x0, _ = gathered()
+    energies = []
+    for _ in range(10):
+        for _ in range(100):
+            sim.advance(1e-9)
+        energies.append(sim.total_energy())
+    x, eps_p = gathered()
+    out = collapse.collapse_check(x0, x, eps_p, np.full(len(x0), 2.5e-7), (0.0, 0.0), Y0, A0, B0)
+    assert 3.5e-3 < out["inner_radius_m"] < 3.9e-3  # 300 m/s inwards, slowing
+    assert 0.75 < out["plastic_work_J_per_m"] / out["plastic_work_closed_form_J_per_m"] < 1.02
+    assert max(energies) <= sim.energy0
+
+
+def test_collapse_report_of_a_short_run(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from sph_setup import REPO, mpi_env
+
+    run = tmp_path / "ring"
+    made = subprocess.run([sys.executable, "-m", "sphpetsc", "run", str(REPO / "cases" / "annulus_collapse.toml"),
+                           "--out", str(run), "--set", "numerics.dx=5e-4", "--set", "numerics.dt=1e-9", "--set",
+                           "numerics.t_end=5e-8", "--set", "output.every=2.5e-8", "--set", "numerics.kernel=wendland_c2"],
+                          env=mpi_env(), capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    assert made.returncode == 0, made.stderr[-2000:]
+    report = [sys.executable, str(REPO / "drivers" / "collapse_report.py")]
+    text = subprocess.run([*report, str(run)], env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert text.returncode == 0, text.stderr[-2000:]
+    assert "| ring | kernel = wendland_c2 | 0.5 | 0.05 |" in text.stdout
+    figures = json.loads(subprocess.run([*report, str(run), "--json"], env=mpi_env(), capture_output=True,
+                                        text=True, timeout=60).stdout)["ring"]
+    assert A0 - 5e-8 * 300.0 * 1.01 < figures["inner_radius_m"] < A0  # moved in by about 300 m/s x 50 ns
+    bad = subprocess.run([*report, str(tmp_path)], env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and bad.stderr.startswith("collapse_report.py: error:"), bad.stderr
