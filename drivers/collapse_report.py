@@ -2,7 +2,8 @@
 """The annulus collapse (cases/annulus_collapse.toml) of finished runs against
 its closed form, as a Markdown table.
 
-    python drivers/collapse_report.py runs/annulus_collapse [RUN ...] [--json]
+    python drivers/collapse_report.py runs/annulus_collapse [RUN ...] [--save DIR] [--json]
+    python drivers/collapse_report.py docs/data/collapse      # the kept summaries (the table of docs/VALIDATION.md)
 
 Per run, at its last snapshot (sphpetsc/collapse.py): the settings that
 differ from the defaults, dx, the inner radius, the accumulated plastic
@@ -10,7 +11,9 @@ strain over the strain the particles' positions imply (all particles, and
 the outermost two rows of particles at each surface), the plastic work over
 its closed form for that inner radius, the spread of the particles' area
 change, and the energy (kinetic + elastic + plastic work) at the end over
-the start; then the command of each run.
+the start; then the command of each run. Each argument is a run directory,
+a summary JSON file that ``--save DIR`` wrote (DIR/<run>.json) or a
+directory of them.
 """
 from __future__ import annotations
 
@@ -83,12 +86,31 @@ def table(rows: list[tuple[str, dict]]) -> str:
     return "\n".join(out)
 
 
+def load(paths: list[Path]) -> list[tuple[str, dict]]:
+    """(name, figures) of each argument: a run directory, a summary file or a
+    directory of summary files (in name order)."""
+    out = []
+    for path in paths:
+        if path.is_file():
+            out.append((path.stem, json.loads(path.read_text())))
+        elif path.is_dir() and not any(path.glob("snap_*.h5")) and any(path.glob("*.json")):
+            out.extend((f.stem, json.loads(f.read_text())) for f in sorted(path.glob("*.json")))
+        else:
+            out.append((path.name, report(path)))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = driver_parser(__doc__)
-    ap.add_argument("runs", nargs="+", type=Path, help="finished run directories of the annulus collapse")
+    ap.add_argument("runs", nargs="+", type=Path, help="run directories, summary files or directories of them")
+    ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's figures as DIR/<run>.json")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = ap.parse_args(argv)
-    rows = [(run.name, report(run)) for run in args.runs]
+    rows = load(args.runs)
+    if args.save:
+        args.save.mkdir(parents=True, exist_ok=True)
+        for name, r in rows:
+            (args.save / f"{name}.json").write_text(json.dumps(r, indent=1) + "\n")
     print(json.dumps(dict(rows), indent=2) if args.json else table(rows))
     return 0
 

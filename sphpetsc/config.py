@@ -585,27 +585,31 @@ def _parse_bodies(raw: Any, materials: Mapping[str, Material], dx: float) -> tup
     return tuple(bodies)
 
 
+def _velocity_field(t: Mapping, key: str, p: str, keys: Sequence[str], form: str) -> Optional[Mapping]:
+    """A body's optional velocity-field table ``p.key`` with exactly ``keys``
+    checked for unknown keys (None when absent); ``form`` shows how to write it."""
+    if key not in t:
+        return None
+    r = _table(t[key], f"{p}.{key}", f"write {key} = {form}")
+    _check_keys(r, keys, f"{p}.{key}")
+    return r
+
+
 def _rotation(t: Mapping, p: str) -> Optional[tuple[Vec2, float]]:
     """A body's ``rotation = {centre, omega}`` (rigid spin, omega in rad/s), or None."""
-    if "rotation" not in t:
-        return None
+    r = _velocity_field(t, "rotation", p, ROTATION_KEYS, "{centre = [x, y], omega = rad/s}")
     q = f"{p}.rotation"
-    r = _table(t["rotation"], q, "write rotation = {centre = [x, y], omega = rad/s}")
-    _check_keys(r, ROTATION_KEYS, q)
-    return (_vec2(r, "centre", q, "give the spin centre [x, y] in metres"),
-            _float(r, "omega", q, "give the angular velocity in rad/s (counter-clockwise > 0)"))
+    return None if r is None else (_vec2(r, "centre", q, "give the spin centre [x, y] in metres"),
+                                   _float(r, "omega", q, "give the angular velocity in rad/s (counter-clockwise > 0)"))
 
 
 def _radial(t: Mapping, p: str) -> Optional[tuple[Vec2, float, float]]:
     """A body's ``radial = {centre, speed, radius}`` (u_r = -speed radius / r), or None."""
-    if "radial" not in t:
-        return None
+    r = _velocity_field(t, "radial", p, RADIAL_KEYS, "{centre = [x, y], speed = m/s, radius = m}")
     q = f"{p}.radial"
-    r = _table(t["radial"], q, "write radial = {centre = [x, y], speed = m/s, radius = m}")
-    _check_keys(r, RADIAL_KEYS, q)
-    return (_vec2(r, "centre", q, "give the collapse centre [x, y] in metres"),
-            _float(r, "speed", q, "give the inward speed at the radius in m/s (outward < 0)"),
-            _positive(r, "radius", q, "give the radius in metres where the inward speed is speed"))
+    return None if r is None else (_vec2(r, "centre", q, "give the collapse centre [x, y] in metres"),
+                                   _float(r, "speed", q, "give the inward speed at the radius in m/s (outward < 0)"),
+                                   _positive(r, "radius", q, "give the radius in metres where the inward speed is speed"))
 
 
 def _check_sound_speeds(bodies: Sequence[Body], materials: Mapping[str, Material]) -> None:

@@ -141,5 +141,10 @@ def test_collapse_report_of_a_short_run(tmp_path):
     figures = json.loads(subprocess.run([*report, str(run), "--json"], env=mpi_env(), capture_output=True,
                                         text=True, timeout=60).stdout)["ring"]
     assert A0 - 5e-8 * 300.0 * 1.01 < figures["inner_radius_m"] < A0  # moved in by about 300 m/s x 50 ns
-    bad = subprocess.run([*report, str(tmp_path)], env=mpi_env(), capture_output=True, text=True, timeout=60)
+    kept = tmp_path / "kept"
+    subprocess.run([*report, str(run), "--save", str(kept)], env=mpi_env(), check=True, capture_output=True, timeout=60)
+    again = subprocess.run([*report, str(kept)], env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert again.returncode == 0 and again.stdout == text.stdout
+    bad = subprocess.run([*report, str(tmp_path / "nothing")], env=mpi_env(), capture_output=True, text=True,
+                         timeout=60)
     assert bad.returncode == 2 and bad.stderr.startswith("collapse_report.py: error:"), bad.stderr
