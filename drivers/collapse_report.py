@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphpetsc.cli import driver_parser
+from sphpetsc.cli import report_driver
 
 #: the settings beside the method, with their defaults (docs/METHOD.md section 6)
 SETTINGS = (("kernel", "cubic_spline"), ("gradient_correction", False), ("shifting", 0.0),
@@ -86,33 +86,8 @@ def table(rows: list[tuple[str, dict]]) -> str:
     return "\n".join(out)
 
 
-def load(paths: list[Path]) -> list[tuple[str, dict]]:
-    """(name, figures) of each argument: a run directory, a summary file or a
-    directory of summary files (in name order)."""
-    out = []
-    for path in paths:
-        if path.is_file():
-            out.append((path.stem, json.loads(path.read_text())))
-        elif path.is_dir() and not any(path.glob("snap_*.h5")) and any(path.glob("*.json")):
-            out.extend((f.stem, json.loads(f.read_text())) for f in sorted(path.glob("*.json")))
-        else:
-            out.append((path.name, report(path)))
-    return out
-
-
 def main(argv: list[str] | None = None) -> int:
-    ap = driver_parser(__doc__)
-    ap.add_argument("runs", nargs="+", type=Path, help="run directories, summary files or directories of them")
-    ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's figures as DIR/<run>.json")
-    ap.add_argument("--json", action="store_true", help="print the figures as JSON")
-    args = ap.parse_args(argv)
-    rows = load(args.runs)
-    if args.save:
-        args.save.mkdir(parents=True, exist_ok=True)
-        for name, r in rows:
-            (args.save / f"{name}.json").write_text(json.dumps(r, indent=1) + "\n")
-    print(json.dumps(dict(rows), indent=2) if args.json else table(rows))
-    return 0
+    return report_driver(__doc__, report, table, argv)
 
 
 if __name__ == "__main__":

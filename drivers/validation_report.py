@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphpetsc.cli import driver_parser
+from sphpetsc.cli import report_driver
 
 SUMMARY_KEYS = ("case", "projection", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
@@ -98,24 +98,6 @@ def kinetic_energy(fields: dict, case: dict, dx: float) -> float:
     return float(0.5 * np.sum(rho0 * dx * dx * np.einsum("ij,ij->i", fields["u"], fields["u"])))
 
 
-def load(paths: list[Path]) -> list[tuple[str, dict]]:
-    """(name, summary) of each argument: a run directory, a summary file or a
-    directory of summary files (in name order)."""
-    out = []
-    for path in paths:
-        if path.is_file():
-            out.append((path.stem, json.loads(path.read_text())))
-        elif any(path.glob("snap_*.h5")):
-            out.append((path.name, report(path)))
-        elif any(path.glob("*.json")):
-            out.extend((f.stem, json.loads(f.read_text())) for f in sorted(path.glob("*.json")))
-        else:
-            from sphpetsc.errors import CaseError
-
-            raise CaseError(f"{path}: neither a run directory (snap_*.h5) nor validation summaries (*.json)")
-    return out
-
-
 def _dt(r: dict) -> str:
     """The time step in ns, with its changes (``numerics.dt_from``)."""
     text = f"{r['dt_s'] * 1e9:g}"
@@ -158,18 +140,7 @@ def tables(rows: list[tuple[str, dict]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = driver_parser(__doc__)
-    ap.add_argument("runs", nargs="+", type=Path, help="run directories, summary files or directories of them")
-    ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's summary as DIR/<name>.json")
-    ap.add_argument("--json", action="store_true", help="print the summaries as JSON instead of the tables")
-    args = ap.parse_args(argv)
-    rows = load(args.runs)
-    if args.save:
-        args.save.mkdir(parents=True, exist_ok=True)
-        for name, r in rows:
-            (args.save / f"{name}.json").write_text(json.dumps({k: r[k] for k in SUMMARY_KEYS}, indent=1) + "\n")
-    print(json.dumps(dict(rows), indent=2) if args.json else tables(rows))
-    return 0
+    return report_driver(__doc__, report, tables, argv, SUMMARY_KEYS)
 
 
 if __name__ == "__main__":

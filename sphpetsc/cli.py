@@ -59,6 +59,49 @@ def driver_parser(doc: str) -> argparse.ArgumentParser:
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
+def load_kept(paths: Sequence[Path], report: Callable[[Path], dict]) -> list[tuple[str, dict]]:
+    """(name, summary) of each argument of a report driver: a run directory
+    (``report(run)`` of its snapshots), a summary file that the driver's
+    ``--save`` wrote, or a directory of such files (in name order)."""
+    out = []
+    for path in map(Path, paths):
+        if path.is_file():
+            out.append((path.stem, json.loads(path.read_text())))
+        elif any(path.glob("snap_*.h5")):
+            out.append((path.name, report(path)))
+        elif any(path.glob("*.json")):
+            out.extend((f.stem, json.loads(f.read_text())) for f in sorted(path.glob("*.json")))
+        else:
+            raise CaseError(f"{path}: neither a run directory (snap_*.h5) nor kept summaries (*.json)")
+    return out
+
+
+def save_kept(rows: Sequence[tuple[str, dict]], directory: Path, keys: Sequence[str] | None = None) -> None:
+    """Keep each summary as ``directory/<name>.json`` (only ``keys`` if given)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, r in rows:
+        kept = r if keys is None else {k: r[k] for k in keys}
+        (directory / f"{name}.json").write_text(json.dumps(kept, indent=1) + "\n")
+
+
+def report_driver(doc: str, report: Callable[[Path], dict], table: Callable[[list], str],
+                  argv: Sequence[str] | None = None, keys: Sequence[str] | None = None) -> int:
+    """The main of a report driver (validation_report.py, collapse_report.py):
+    RUN... (run directories, kept summaries or directories of them:
+    :func:`load_kept`), ``--save DIR`` (:func:`save_kept` of ``keys``) and
+    ``--json``; prints ``table(rows)`` or the summaries as JSON."""
+    ap = driver_parser(doc)
+    ap.add_argument("runs", nargs="+", type=Path, help="run directories, summary files or directories of them")
+    ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's summary as DIR/<name>.json")
+    ap.add_argument("--json", action="store_true", help="print the summaries as JSON instead of the table")
+    args = ap.parse_args(argv)
+    rows = load_kept(args.runs, report)
+    if args.save:
+        save_kept(rows, args.save, keys)
+    print(json.dumps(dict(rows), indent=2) if args.json else table(rows))
+    return 0
+
+
 def _fail(message: str, status: int, rank: int = 0, prog: str = "sphpetsc") -> NoReturn:
     if rank == 0:
         print(f"{prog}: error: {message}", file=sys.stderr, flush=True)
