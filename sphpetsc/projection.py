@@ -5,12 +5,19 @@ x, u, rho, h, S, m, rho0, h0 and mat are current, and so they are on return.
 Choices the method leaves open (see docs/METHOD.md):
 - free surface: particles whose position divergence (operators.position_divergence
   at x~) is below ``free_surface_threshold`` and that are not compressed get
-  Dirichlet rows P = 0 (see :func:`free_surface`);
+  Dirichlet rows P = 0 (see :func:`free_surface`), or with
+  ``surface_pressure = "traction_free"`` P = S_nn, so that the solid's
+  surface carries no normal stress (:func:`surface_pressure`);
 - density after the step: rho~ corrected by the projection with the PPE's own
   operator, rho^{n+1} = rho~ / (1 - dt^2 L_E12(P)); where a PPE row holds and
   rho~ = rho0 (1 + delta) this is rho0 (1 + delta) / (1 + r delta) with the
   relaxation r (rho0 to the solver tolerance for r = 1), positive for any
   compression; free-surface (P = 0) particles are set to rho0;
+- the kernel: the cubic spline (E7) or a Wendland function (``kernel``), and
+  the stress rate's velocity gradient with the kernel-gradient correction
+  (``gradient_correction``, operators.gradient_correction) or without
+  (the difference form of step 2, docs/METHOD.md);
+- particle shifting after the step (``shifting``, sphpetsc.shifting), off by default;
 - S_zz in the yield function: optional (``szz_in_yield``), off as in E5;
 - the pair coefficient of E21: the PPE's density average 4 / (rho_a + rho_b)^2
   (``pressure_gradient = "consistent"``, the default) or E21's
@@ -33,8 +40,9 @@ from dataclasses import dataclass
 import numpy as np
 from mpi4py import MPI
 
+from . import kernel
 from . import operators as op
-from . import stress
+from . import shifting, stress
 from .errors import SimulationError
 from .neighbours import SupportCut
 from .parallel.manager import ParticleManager
@@ -54,6 +62,10 @@ class StepParams:
     dim: int
     pressure_gradient: str = "consistent"  # the form of E21 (operators.pressure_velocity)
     relaxation: float = 0.5  # share of the density error E20 removes per step (config default)
+    kernel: str = "cubic_spline"  # the smoothing kernel (kernel.KERNELS)
+    gradient_correction: bool = False  # the stress rate's velocity gradient corrected (operators.gradient_correction)
+    shifting: float = 0.0  # the shifting coefficient A (sphpetsc.shifting; 0: no shifting)
+    surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; surface_pressure())
 
 
 @dataclass
@@ -90,6 +102,16 @@ def step_reach(u1: np.ndarray, dt: float) -> float:
 SURFACE_COMPRESSION = 1e-3
 
 
+def surface_pressure(g: op.PairGeometry, vol: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The pressure [Pa] (n_owned,) that makes a free surface traction free,
+    sigma_nn = -P + S_nn = 0: S_nn = n . S . n with the outward normal
+    n = -grad C / |grad C| (operators.concentration_gradient; 0 where grad C = 0)."""
+    grad_c = op.concentration_gradient(g, vol)
+    size = np.hypot(grad_c[:, 0], grad_c[:, 1])
+    n = -grad_c / np.where(size > 0.0, size, 1.0)[:, None]
+    return stress.normal_stress(s[: g.n], n)
+
+
 def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
                  rho0: np.ndarray, threshold: float, dim: int = 2) -> np.ndarray:
     """Owned particles that get the Dirichlet condition P = 0: position
@@ -120,6 +142,7 @@ class ProjectionScheme:
         self.y0 = np.asarray(y0, dtype=float)
         self.params = params
         self.relation = relation
+        self.smoothing = kernel.KERNELS[params.kernel]
         self.ppe = PressureSolver(comm)
         self.cut: SupportCut | None = None
         self.cuts_before = 0  # support cuts of the pair lists before the current one
@@ -157,6 +180,29 @@ class ProjectionScheme:
             return self.params.relaxation * m * (rho1 - rho0) / (rho0 * dt * dt), None
         return self.relation.ppe_terms(m, rho1, rho0, mat, dt)
 
+    def correction(self, g: op.PairGeometry, vol: np.ndarray) -> np.ndarray:
+        """The kernel-gradient correction (operators.gradient_correction) of
+        every particle, ghosts included (n_total, 2, 2). Collective."""
+        c = np.empty((len(vol), 2, 2))
+        c[: g.n] = op.gradient_correction(g, vol)
+        self.manager.update_arrays([c.reshape(len(vol), 4)], g.n)
+        return c
+
+    def shift(self, p: Particles, g: op.PairGeometry, frozen: np.ndarray, dt: float) -> None:
+        """Particle shifting (sphpetsc.shifting) after a step of ``dt`` [s] with
+        the pair geometry ``g`` at x~: the owned particles not ``frozen`` (the
+        free surface) move and carry their fields; ghosts updated. Collective."""
+        mgr, n = self.manager, p.n_owned
+        mgr.update_ghosts(p, ["eps_p"])
+        c_shear = np.sqrt(self.mu[p.mat[:n]] / p.rho0[:n])
+        vol = p.m / p.rho
+        dr = shifting.shift_vectors(g, vol, p.h, self.params.shifting * p.h[:n] * c_shear * dt, frozen)
+        moved = shifting.shifted_fields(g, {k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, vol, dr)
+        for name, value in moved.items():
+            p.arrays[name][:n] = value
+        p.x[:n] += dr
+        mgr.update_ghosts(p, ["x", *shifting.SHIFTED_FIELDS])
+
     def step(self, p: Particles, dt: float) -> StepInfo:
         """Advance ``p`` in place from t - dt to t. Collective."""
         mgr, n, prm = self.manager, p.n_owned, self.params
@@ -174,9 +220,10 @@ class ProjectionScheme:
             # The pairs within the kernel support, with a margin for the move to
             # x~ (a larger reach is checked below).
             margin = step_reach(u1, dt)
-            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut)
+            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut, self.smoothing)
         with event("SPH velocity gradient"):
-            grad_u = op.velocity_gradient(g0, u1, vol)
+            correction = self.correction(g0, vol) if prm.gradient_correction else None
+            grad_u = op.velocity_gradient(g0, u1, vol, correction)
         with event("SPH stress update"):
             rate = stress.jaumann_rate(p.S[:n], grad_u, mu)
             s_new, deps = stress.radial_return(p.S[:n] + dt * rate, y0, mu, prm.szz_in_yield)
@@ -187,7 +234,7 @@ class ProjectionScheme:
         # the pair geometry at x~.
         with event("SPH stress divergence"):
             u2 = u1.copy()
-            u2[:n] += dt * op.stress_divergence(g0, p.S, rho, m)
+            u2[:n] += dt * op.stress_divergence(g0, p.S, rho, m, correction)
         mgr.update_arrays([u2], n)
 
         # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection.
@@ -195,7 +242,7 @@ class ProjectionScheme:
             reach = 2.0 * dt * largest_norm(u2)  # the largest change of a pair distance
             short = not mgr.holds(reach)  # the pair list may miss pairs at x~ (stops the run below)
             if reach > margin:  # the margin was too small: take a wider one
-                g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach, self.cut)
+                g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach, self.cut, self.smoothing)
             du2 = g0.differences(u2)
             g1 = g0.moved(du2, dt)  # pair geometry at x~ (same h)
         with event("SPH continuity"):
@@ -210,9 +257,14 @@ class ProjectionScheme:
             w = op.laplacian_weights(g1, m, rho1, rho_sum=rho_sum)  # E12 with rho~ in the weights
         rho0 = p.rho0[:n]
         rhs, diagonal = self.ppe_terms(m[:n], rho1[:n], rho0, mat, dt)
+        boundary = None
+        if prm.surface_pressure == "traction_free":  # P = S_nn on the free surface
+            boundary = np.zeros(len(rho), dtype=float)
+            boundary[:n] = surface_pressure(g1, vol, p.S)
+            mgr.update_arrays([boundary], n)
         p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n], g1.pairs, g1.full_index,
                                  near=lambda c: g1.r < c * g1.hij,  # the preconditioner's near operator
-                                 diagonal=diagonal)
+                                 diagonal=diagonal, boundary=boundary)
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):
             p_ends = g1.ends(p.P)  # for E21 and the density update
@@ -227,11 +279,14 @@ class ProjectionScheme:
             # compressible relation's density where P != 0 (E28);
             # on the free surface (P = 0) rho = rho0, which both constraints give there.
             rho[:n] = rho1[:n] / (1.0 - dt * dt * op.weighted_laplacian(g1, w, p.P, m, a_ends=p_ends))
-            rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]
+            rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]  # (also with the traction-free surface's P = S_nn)
         u[:n] = u2[:n] + u_hat  # E22
         mgr.update_ghosts(p, ["u", "rho"])
         # E23 and E13 on owned particles and ghosts alike (bitwise-equal copies).
         x += 0.5 * dt * (u + u_old)  # E23
+        if prm.shifting > 0.0:
+            with event("SPH shifting"):
+                self.shift(p, g1, dirichlet[:n], dt)
         h[:] = p.h0 * (p.rho0 / rho) ** (1.0 / prm.dim)  # E13
         counts = np.array([np.count_nonzero(dirichlet[:n]), short], dtype=np.int64)
         self.comm.Allreduce(MPI.IN_PLACE, counts, op=MPI.SUM)
