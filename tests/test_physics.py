@@ -277,8 +277,8 @@ def test_health_check_passes_finite_fields_whose_sum_overflows(comm, mpi_tmp_pat
 class _AllPairs(op.PairGeometry):
     """The pair geometry without the cut to the support (every Verlet pair)."""
 
-    def __init__(self, pairs, x, h, dim=2, margin=None, cut=None):
-        super().__init__(pairs, x, h, dim)
+    def __init__(self, pairs, x, h, dim=2, margin=None, cut=None, smoothing=op.kernel.CUBIC_SPLINE):
+        super().__init__(pairs, x, h, dim, smoothing=smoothing)
 
 
 def test_step_on_the_cut_pair_list_is_bitwise_the_step_on_all_pairs(comm, mpi_tmp_path, monkeypatch):
