@@ -58,11 +58,9 @@ def report(run: Path) -> dict:
     vol0 = np.full(len(x0), dx * dx)
     y0 = case["materials"][ring["material"]]["Y0"]
     a0, b0 = ring["inner_radius"], ring["outer_radius"]
-    out = collapse.collapse_check(x0, x, eps_p, vol0, ring["centre"], y0, a0, b0)
     r0 = np.hypot(*(x0 - ring["centre"]).T)
-    surface = (r0 < a0 + 2 * dx) | (r0 > b0 - 2 * dx)
-    strain = collapse.position_strain(x0, x, ring["centre"])
-    out["surface_strain_over_positions"] = float(np.sum(eps_p[surface]) / np.sum(strain[surface]))
+    surface = (r0 < a0 + 2 * dx) | (r0 > b0 - 2 * dx)  # the outermost two rows of particles at each surface
+    out = collapse.collapse_check(x0, x, eps_p, vol0, ring["centre"], y0, a0, b0, surface)
     metrics = json.loads((run / "metrics.json").read_text()) if (run / "metrics.json").exists() else {}
     out.update(t_s=t, dx_m=dx, settings=settings_of(num), command=metrics.get("command", "-"),
                energy_end_over_start=metrics.get("energy_end_over_start"),

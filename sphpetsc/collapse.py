@@ -45,7 +45,7 @@ def plastic_work(y0: float, inner0: float, outer0: float, inner: float) -> float
 
 
 def collapse_check(x0: np.ndarray, x: np.ndarray, eps_p: np.ndarray, vol0: np.ndarray, centre,
-                   y0: float, inner0: float, outer0: float) -> dict:
+                   y0: float, inner0: float, outer0: float, surface: np.ndarray | None = None) -> dict:
     """The collapse of the annulus (inner0, outer0) [m] about ``centre``, from
     its particles' first and current positions x0, x [m], accumulated
     plastic strain ``eps_p`` and first volumes ``vol0`` [m^2]:
@@ -53,7 +53,9 @@ def collapse_check(x0: np.ndarray, x: np.ndarray, eps_p: np.ndarray, vol0: np.nd
     - ``inner_radius_m``: a from area conservation, a^2 = a0^2 - median(r0^2 - r^2);
     - ``area_change_spread``: the spread (max - min) of r0^2 - r^2 over
       its median (0 for an incompressible collapse);
-    - ``plastic_strain_over_positions``: sum V eps_p / sum V eps_eq(positions);
+    - ``plastic_strain_over_positions``: sum V eps_p / sum V eps_eq(positions),
+      and with a bool mask ``surface`` the same over those particles alone
+      (``surface_strain_over_positions``);
     - ``plastic_work_J_per_m``: sum V Y eps_p (the run's plastic work), and
       ``plastic_work_closed_form_J_per_m``: W(a). The particles' own sum of
       Y eps_eq(positions) approaches it as dx falls (an exact collapse of
@@ -64,8 +66,12 @@ def collapse_check(x0: np.ndarray, x: np.ndarray, eps_p: np.ndarray, vol0: np.nd
     shrink = float(np.median(ds))
     inner = math.sqrt(inner0 * inner0 - shrink)
     strain = position_strain(x0, x, c)
-    return {"inner_radius_m": inner,
-            "area_change_spread": float((ds.max() - ds.min()) / shrink) if shrink else 0.0,
-            "plastic_strain_over_positions": float(np.sum(vol0 * eps_p) / np.sum(vol0 * strain)),
-            "plastic_work_J_per_m": float(np.sum(vol0 * y0 * eps_p)),
-            "plastic_work_closed_form_J_per_m": plastic_work(y0, inner0, outer0, inner)}
+    out = {"inner_radius_m": inner,
+           "area_change_spread": float((ds.max() - ds.min()) / shrink) if shrink else 0.0,
+           "plastic_strain_over_positions": float(np.sum(vol0 * eps_p) / np.sum(vol0 * strain)),
+           "plastic_work_J_per_m": float(np.sum(vol0 * y0 * eps_p)),
+           "plastic_work_closed_form_J_per_m": plastic_work(y0, inner0, outer0, inner)}
+    if surface is not None:
+        out["surface_strain_over_positions"] = float(np.sum(vol0[surface] * eps_p[surface])
+                                                     / np.sum(vol0[surface] * strain[surface]))
+    return out
