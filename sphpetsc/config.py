@@ -10,7 +10,7 @@ TOML layout::
 
     [case]            name                                   (default: file stem)
     [numerics]        dim dx h_over_dx dt dt_from t_end adaptive_dt cfl dt_max
-                      free_surface_threshold skin_over_dx szz_in_yield gravity
+                      free_surface_threshold free_surface_test skin_over_dx szz_in_yield gravity
                       pressure_gradient projection projection_relaxation
                       pressure_density kernel gradient_correction shifting
                       surface_pressure
@@ -64,7 +64,7 @@ CASE_KEYS = ("name",)
 NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_dt", "cfl", "dt_max",
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
                  "pressure_gradient", "projection", "projection_relaxation", "pressure_density",
-                 "kernel", "gradient_correction", "shifting", "surface_pressure")
+                 "kernel", "gradient_correction", "shifting", "surface_pressure", "free_surface_test")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity", "rotation", "radial")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper"),
                    "annulus": ("centre", "inner_radius", "outer_radius")}
@@ -87,6 +87,8 @@ H_OVER_DX_RANGE = (1.0, 3.0)
 MAX_SHIFTING = 10.0
 #: the values of ``numerics.surface_pressure`` (the first is the default; projection.surface_pressure)
 SURFACE_PRESSURES: tuple[str, ...] = ("zero", "traction_free")
+#: the values of ``numerics.free_surface_test`` (the first is the default; projection.free_surface)
+FREE_SURFACE_TESTS: tuple[str, ...] = ("divergence", "truncated_support")
 #: the values of ``numerics.projection`` (the first is the default)
 PROJECTIONS: tuple[str, ...] = ("incompressible", "compressible")
 
@@ -124,6 +126,7 @@ class Numerics:
     gradient_correction: bool = False  # the stress rate's velocity gradient with the kernel-gradient correction
     shifting: float = 0.0  # particle shifting's coefficient A (sphpetsc.shifting); 0: none
     surface_pressure: str = "zero"  # the free surface's Dirichlet P: "zero" | "traction_free" (S_nn)
+    free_surface_test: str = "divergence"  # "divergence" (div r) | "truncated_support" (div r and the kernel sum)
 
     @property
     def h0(self) -> float:
@@ -454,13 +457,16 @@ def _parse_numerics(raw: Any) -> Numerics:
                                     f"does not shift, 1 shifts by h c_s dt grad C per step")
     surface = _one_of(t, "surface_pressure", p, SURFACE_PRESSURES, "is the method's P = 0; 'traction_free' "
                                                                     "gives P = S_nn, a solid's free surface")
+    surface_test = _one_of(t, "free_surface_test", p, FREE_SURFACE_TESTS,
+                           "marks div r < free_surface_threshold; 'truncated_support' also asks for a "
+                           "kernel sum below one, so that crowded (paired) particles are not surface ones")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, dt_from=dt_from, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
                     gravity=gravity, pressure_gradient=grad, projection=projection,
                     projection_relaxation=relax, pressure_density=relation,
                     kernel=smoothing, gradient_correction=correction, shifting=shift,
-                    surface_pressure=surface)
+                    surface_pressure=surface, free_surface_test=surface_test)
 
 
 def _one_of(t: Mapping, key: str, p: str, choices: Sequence[str], default_does: str) -> str:

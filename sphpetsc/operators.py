@@ -171,6 +171,17 @@ def position_divergence(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     return g.weighted_sum(-g.rdotg, vol)
 
 
+def kernel_sum(g: PairGeometry, vol: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Gamma_a = sum_b V_b W_ab + V_a W_aa [-] (n_owned,), the self term with
+    h_a: about 1 with a full kernel support (1.003 on a square lattice at
+    h = 1.5 dx with the cubic spline), short of 1 where the support is cut by
+    a free surface (0.73 on a flat surface layer, 0.975 beneath), and above 1
+    where the particles crowd closer than their volumes (a close pair)."""
+    n = g.n
+    w = g.kernel.w(g.r, g.hij, g.dim)
+    return g.weighted_sum(w, vol) + vol[:n] * g.kernel.w(np.zeros(n), h[:n], g.dim)
+
+
 def concentration_gradient(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     """grad C_a = sum_b V_b grad_a W_ab [1/m] (n_owned, 2) of the particle
     concentration C = sum_b V_b W_ab: zero on a regular lattice, pointing

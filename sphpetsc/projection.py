@@ -4,7 +4,8 @@ The particle arrays hold owned particles then ghosts; at entry the ghosts of
 x, u, rho, h, S, m, rho0, h0 and mat are current, and so they are on return.
 Choices the method leaves open (see docs/METHOD.md):
 - free surface: particles whose position divergence (operators.position_divergence
-  at x~) is below ``free_surface_threshold`` and that are not compressed get
+  at x~) is below ``free_surface_threshold`` (with ``free_surface_test =
+  "truncated_support"`` and whose kernel sum is below one) and that are not compressed get
   Dirichlet rows P = 0 (see :func:`free_surface`), or with
   ``surface_pressure = "traction_free"`` P = S_nn, so that the solid's
   surface carries no normal stress (:func:`surface_pressure`);
@@ -66,6 +67,7 @@ class StepParams:
     gradient_correction: bool = False  # the stress rate's velocity gradient corrected (operators.gradient_correction)
     shifting: float = 0.0  # the shifting coefficient A (sphpetsc.shifting; 0: no shifting)
     surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; surface_pressure())
+    free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (free_surface())
 
 
 @dataclass
@@ -113,16 +115,25 @@ def surface_pressure(g: op.PairGeometry, vol: np.ndarray, s: np.ndarray) -> np.n
 
 
 def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
-                 rho0: np.ndarray, threshold: float, dim: int = 2) -> np.ndarray:
+                 rho0: np.ndarray, threshold: float, dim: int = 2,
+                 h: np.ndarray | None = None) -> np.ndarray:
     """Owned particles that get the Dirichlet condition P = 0: position
     divergence below ``threshold`` (truncated kernel support) and not
     compressed (rho <= rho0 (1 + SURFACE_COMPRESSION)), so two surfaces being
     pushed together (a contact) are projected like the bulk; and, compressed
     or not, every particle with less than half a full neighbourhood
-    (div r < dim / 2: corners, debris), whose PPE row would be nearly empty."""
+    (div r < dim / 2: corners, debris), whose PPE row would be nearly empty.
+
+    With the smoothing lengths ``h`` (``free_surface_test =
+    "truncated_support"``) the first rule also asks for a kernel sum below
+    one (operators.kernel_sum): a close pair adds little to div r (r_ab .
+    grad W_ab -> 0) and pushes it below the threshold although the support
+    is full; its kernel sum is above one, a cut support's below."""
     n = g.n
     divr = op.position_divergence(g, vol)
     surface = (divr < threshold) & (rho[:n] <= rho0[:n] * (1.0 + SURFACE_COMPRESSION))
+    if h is not None:
+        surface &= op.kernel_sum(g, vol, h) < 1.0
     return surface | (divr < 0.5 * dim)
 
 
@@ -249,7 +260,8 @@ class ProjectionScheme:
             rho1 = rho.copy()
             rho1[:n] += dt * op.continuity(g1, u2, rho, vol, du2)
             free = np.zeros(len(rho), dtype=float)
-            free[:n] = free_surface(g1, vol, rho1, p.rho0, prm.free_surface_threshold, prm.dim)
+            free[:n] = free_surface(g1, vol, rho1, p.rho0, prm.free_surface_threshold, prm.dim,
+                                    h if prm.free_surface_test == "truncated_support" else None)
         mgr.update_arrays([rho1, free], n)
         dirichlet = free > 0.5
         with event("PPE assemble"):

@@ -99,7 +99,8 @@ class Simulation:
                             pressure_gradient=num.pressure_gradient,
                             relaxation=num.projection_relaxation, kernel=num.kernel,
                             gradient_correction=num.gradient_correction, shifting=num.shifting,
-                            surface_pressure=num.surface_pressure)
+                            surface_pressure=num.surface_pressure,
+                            free_surface_test=num.free_surface_test)
         self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,

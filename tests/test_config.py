@@ -120,6 +120,7 @@ def test_defaults():
     assert n.pressure_gradient == "consistent" and n.projection_relaxation == 0.5
     assert n.projection == "incompressible" and n.pressure_density == "linear"
     assert n.kernel == "cubic_spline" and n.gradient_correction is False
+    assert (n.surface_pressure, n.free_surface_test, n.shifting) == ("zero", "divergence", 0.0)
     assert case.name == "case" and case.source == "<dict>"
     o = case.output
     assert (o.directory, o.times, o.every, o.progress_every, o.vtu, o.checkpoint_every) == \
@@ -206,6 +207,9 @@ def test_overrides_do_not_mutate_input():
     ("numerics.dx=-1e-4", "numerics.dx"),
     ("numerics.dt=abc", "numerics.dt"),
     ("numerics.h_over_dx=5", "numerics.h_over_dx"),
+    ("numerics.kernel=gaussian", "numerics.kernel"),
+    ("numerics.surface_pressure=none", "numerics.surface_pressure"),
+    ("numerics.free_surface_test=kernel_sum", "numerics.free_surface_test"),
     ("bodies.ball.radius=true", "bodies.ball.radius"),
     ("bodies.ball.material=unobtainium", "bodies.ball.material"),
     ("bodies.ball.lower=[0, 0]", "bodies.ball.lower"),

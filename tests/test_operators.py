@@ -6,6 +6,7 @@ from mpi4py import MPI
 
 from sphpetsc import kernel
 from sphpetsc import operators as op
+from sphpetsc.projection import free_surface
 from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, on_full_list
 
 DX = 1e-4
@@ -443,3 +444,37 @@ def test_stress_divergence_is_the_partner_of_the_velocity_gradient(comm, correct
     assert abs(work + power) < 1e-12 * np.sum(comm.allreduce(np.sum(np.abs(p.m[:n, None] * u[:n] * t))))
     force = comm.allreduce(np.sum(p.m[:n, None] * t, axis=0))
     assert np.abs(force).max() < 1e-12 * comm.allreduce(np.sum(np.abs(p.m[:n, None] * t)))
+
+
+def test_kernel_sum_tells_a_cut_support_from_a_close_pair(comm):
+    # A 16 x 16 lattice with one particle moved to 0.1 dx of its neighbour.
+    n_side = 16
+    lat = lattice_block(n_side, DX)
+    k = (n_side // 2) * n_side + n_side // 2  # a bulk particle; k + 1 is its neighbour at +dx in y
+    lat["x"][k, 1] += 0.9 * DX
+    mgr, p = distribute(comm, lat, 0.5 * DX)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    vol = p.m / p.rho
+    n_global = n_side * n_side
+    gamma = gather_by_gid(comm, p, op.kernel_sum(g, vol, p.h), n_global).reshape(n_side, n_side)
+    mid = n_side // 4  # a column away from the pair and the corners
+    # A flat surface layer and the one beneath are short of one (0.730, 0.975),
+    # the lattice's bulk is 1.003 and the close pair's ends are above 1.05.
+    assert gamma[mid, 0] == pytest.approx(0.730, abs=1e-3)
+    assert gamma[mid, 1] == pytest.approx(0.975, abs=1e-3)
+    assert gamma[mid, n_side // 2] == pytest.approx(1.003, abs=1e-3)
+    assert gamma.ravel()[[k, k + 1]].min() > 1.05
+    # The divergence test alone takes the pair for a free surface (div r 1.88,
+    # below 1.9); with the kernel sum it keeps the surface layers and not the pair.
+    flags = {}
+    for test, h in (("divergence", None), ("truncated_support", p.h)):
+        fixed = free_surface(g, vol, p.rho, p.rho0, 1.9, 2, h).astype(float)
+        flags[test] = gather_by_gid(comm, p, fixed, n_global) > 0.5
+    assert flags["divergence"][[k, k + 1]].all()
+    assert not flags["truncated_support"][[k, k + 1]].any()
+    others = np.ones(n_global, dtype=bool)
+    others[[k, k + 1]] = False
+    assert np.array_equal(flags["divergence"][others], flags["truncated_support"][others])
+    layers = flags["truncated_support"].reshape(n_side, n_side)
+    assert layers[:, [0, 1, -2, -1]].all() and layers[[0, 1, -2, -1], :].all()
+    assert not layers[2:-2, 2:-2].any()
