@@ -24,17 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from sphpetsc.cli import report_driver
-
-#: the settings beside the method, with their defaults (docs/METHOD.md section 6)
-SETTINGS = (("kernel", "cubic_spline"), ("gradient_correction", False), ("shifting", 0.0),
-            ("surface_pressure", "zero"), ("free_surface_threshold", 1.9))
-
-
-def settings_of(numerics: dict) -> str:
-    """The settings of ``numerics`` that differ from their defaults, or 'defaults'."""
-    changed = [f"{key} = {numerics[key]}" for key, default in SETTINGS if numerics.get(key, default) != default]
-    return ", ".join(changed) or "defaults"
-
+from sphpetsc.config import changed_settings
 
 def report(run: Path) -> dict:
     """The collapse figures of one finished run directory. Serial."""
@@ -62,7 +52,7 @@ def report(run: Path) -> dict:
     surface = (r0 < a0 + 2 * dx) | (r0 > b0 - 2 * dx)  # the outermost two rows of particles at each surface
     out = collapse.collapse_check(x0, x, eps_p, vol0, ring["centre"], y0, a0, b0, surface)
     metrics = json.loads((run / "metrics.json").read_text()) if (run / "metrics.json").exists() else {}
-    out.update(t_s=t, dx_m=dx, settings=settings_of(num), command=metrics.get("command", "-"),
+    out.update(t_s=t, dx_m=dx, settings=changed_settings(num), command=metrics.get("command", "-"),
                energy_end_over_start=metrics.get("energy_end_over_start"),
                energy_max_over_start=metrics.get("energy_max_over_start"))
     return out

@@ -29,6 +29,7 @@ import math
 import re
 import tomllib
 from dataclasses import dataclass, field
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
@@ -467,6 +468,20 @@ def _parse_numerics(raw: Any) -> Numerics:
                     projection_relaxation=relax, pressure_density=relation,
                     kernel=smoothing, gradient_correction=correction, shifting=shift,
                     surface_pressure=surface, free_surface_test=surface_test)
+
+
+#: the settings beside the method (docs/METHOD.md section 6 and 4.3)
+METHOD_SETTINGS = ("kernel", "gradient_correction", "shifting", "surface_pressure",
+                   "free_surface_threshold", "free_surface_test")
+
+
+def changed_settings(numerics: Mapping) -> str:
+    """The :data:`METHOD_SETTINGS` of a ``numerics`` dict (a run's resolved
+    case) that differ from their defaults, as 'key = value, ...', or 'defaults'."""
+    defaults = {f.name: f.default for f in dataclass_fields(Numerics)}
+    changed = [f"{key} = {numerics[key]}" for key in METHOD_SETTINGS
+               if numerics.get(key, defaults[key]) != defaults[key]]
+    return ", ".join(changed) or "defaults"
 
 
 def _one_of(t: Mapping, key: str, p: str, choices: Sequence[str], default_does: str) -> str:

@@ -373,16 +373,23 @@ def particle_order(x: np.ndarray, body: np.ndarray, dx: float, link: float) -> d
     from scipy.spatial import cKDTree
 
     x = np.asarray(x, dtype=float).reshape(-1, 2)
-    body = np.asarray(body)
-    counted = np.zeros(len(x), dtype=bool)
-    for b in np.unique(body):
-        mine = body == b
-        counted[mine] = big_clusters(x[mine], link, max(1, int(np.ceil(ORDER_MIN_CLUSTER * mine.sum()))))
+    counted = counted_particles(x, body, link)
     if len(x) < 2 or not counted.any():
         return dict.fromkeys(ORDER_METRICS)
     nearest = cKDTree(x).query(x[counted], k=2)[0][:, 1] / dx
     return {"share_nearest_below_half_dx": float(np.mean(nearest < 0.5)),
             "min_pair_distance_over_dx": float(nearest.min())}
+
+
+def counted_particles(x: np.ndarray, body: np.ndarray, link: float) -> np.ndarray:
+    """(N,) bool: the particles of clusters (linked closer than ``link`` [m])
+    that hold at least ORDER_MIN_CLUSTER of their body (not debris). Serial."""
+    body = np.asarray(body)
+    counted = np.zeros(len(x), dtype=bool)
+    for b in np.unique(body):
+        mine = body == b
+        counted[mine] = big_clusters(x[mine], link, max(1, int(np.ceil(ORDER_MIN_CLUSTER * mine.sum()))))
+    return counted
 
 
 def particle_order_of(fields: dict[str, np.ndarray], case: dict) -> dict:
@@ -391,6 +398,47 @@ def particle_order_of(fields: dict[str, np.ndarray], case: dict) -> dict:
     num = _get(case, "numerics", "case")
     dx = float(_get(num, "dx", "numerics"))
     return particle_order(fields["x"], fields["body"], dx, 2.0 * float(_get(num, "h_over_dx", "numerics")) * dx)
+
+
+#: the classes of :func:`pairing_by_row`: projected rows, and the Dirichlet
+#: (P = 0) rows with a full kernel support (kernel sum >= 1) or a cut one
+ROW_CLASSES = ("projected", "dirichlet_full_support", "dirichlet_cut_support")
+
+
+def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
+    """Where the close pairs of a snapshot are. Serial.
+
+    The counted particles (:func:`counted_particles`) of ``fields`` (x, h,
+    rho, mat, body, P) of the resolved ``case`` dict split into
+    :data:`ROW_CLASSES`: P != 0 (projected), and P = 0 (a Dirichlet row of
+    the PPE) with the kernel sum (operators.kernel_sum, volumes rho0 dx^2 /
+    rho) at least one, a full support, or below it, a support cut by a free
+    surface. Per class ``share_<class>`` of the counted particles and
+    ``close_<class>``, the share of the class whose nearest neighbour is
+    closer than dx/2 (None for an empty class)."""
+    from scipy.spatial import cKDTree
+
+    from . import kernel
+    from . import operators as op
+    from .neighbours import PairList
+
+    num = _get(case, "numerics", "case")
+    dx = float(_get(num, "dx", "numerics"))
+    x, h = np.asarray(fields["x"], dtype=float), np.asarray(fields["h"], dtype=float)
+    rho0 = np.array([float(m["rho0"]) for m in _get(case, "materials", "case").values()])
+    vol = rho0[fields["mat"]] * dx * dx / fields["rho"]
+    g = op.PairGeometry(PairList(x, len(x), 2.0 * float(h.max())), x, h, 2,
+                        smoothing=kernel.KERNELS[num.get("kernel", "cubic_spline")])
+    full = op.kernel_sum(g, vol, h) >= 1.0
+    dirichlet = np.asarray(fields["P"]) == 0.0
+    counted = counted_particles(x, fields["body"], 2.0 * float(_get(num, "h_over_dx", "numerics")) * dx)
+    close = cKDTree(x).query(x, k=2)[0][:, 1] < 0.5 * dx
+    out = {}
+    for name, member in zip(ROW_CLASSES, (~dirichlet, dirichlet & full, dirichlet & ~full)):
+        member = member & counted
+        out[f"share_{name}"] = float(member.sum() / max(counted.sum(), 1))
+        out[f"close_{name}"] = float(close[member].mean()) if member.any() else None
+    return out
 
 
 def particle_order_history(outdir: Path | str) -> list[list[float]]:

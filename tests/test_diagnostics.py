@@ -291,3 +291,28 @@ def test_particle_order_counts_pairs_of_the_bodies_not_their_debris():
     two = dg.particle_order(debris, np.r_[body, [1, 1]], 1.0, 2.0)
     assert two["share_nearest_below_half_dx"] == pytest.approx(2 / 402)
     assert two["min_pair_distance_over_dx"] == pytest.approx(0.1)
+
+
+def test_pairing_by_row_puts_each_pair_in_its_row_class():
+    # A 20 x 20 lattice (dx = 1, h = 1.5) with the PPE's Dirichlet rows where
+    # the kernel support is cut (the two outer layers: kernel sum 0.73 and
+    # 0.975) and one close pair in the bulk, also held at P = 0 (the divergence
+    # test's mistake): a full support, kernel sum above 1. Of 400 particles, 144
+    # are in the outer layers, 2 are the pair and 254 projected; only the pair is paired.
+    n = 20
+    g = np.arange(float(n))
+    x = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    k = 10 * n + 10
+    x[k, 1] += 0.9  # 0.1 from particle k + 1
+    edge = (np.minimum(x[:, 0], n - 1 - x[:, 0]) < 1.5) | (np.minimum(x[:, 1], n - 1 - x[:, 1]) < 1.5)
+    pressure = np.where(edge, 0.0, 1e8)
+    pressure[[k, k + 1]] = 0.0
+    fields = {"x": x, "h": np.full(len(x), 1.5), "rho": np.full(len(x), 1000.0), "mat": np.zeros(len(x), int),
+              "body": np.zeros(len(x), int), "P": pressure}
+    case = {"numerics": {"dx": 1.0, "h_over_dx": 1.5}, "materials": {"m": {"rho0": 1000.0}}}
+    rows = dg.pairing_by_row(fields, case)
+    assert rows["share_dirichlet_cut_support"] == pytest.approx(144 / 400)
+    assert rows["share_dirichlet_full_support"] == pytest.approx(2 / 400)
+    assert rows["share_projected"] == pytest.approx(254 / 400)
+    assert rows["close_dirichlet_full_support"] == 1.0
+    assert rows["close_dirichlet_cut_support"] == rows["close_projected"] == 0.0

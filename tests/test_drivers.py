@@ -269,6 +269,20 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     again = subprocess.run([*history, str(kept_run), "--history", "--every", "1e-7"], env=mpi_env(),
                            capture_output=True, text=True, timeout=60)
     assert again.returncode == 0 and again.stdout == hist.stdout, again.stderr[-2000:]
+    # The pairing report of the same run: rows at 0.3 us (the snapshot nearest 1 us, also the last), whose
+    # classes add up to all counted particles; the same table again from its kept summary.
+    pairing = [sys.executable, str(REPO / "drivers" / "pairing_report.py")]
+    first = subprocess.run([*pairing, str(run), "--save", str(tmp_path / "pairs")], env=mpi_env(),
+                           capture_output=True, text=True, timeout=60)
+    assert first.returncode == 0, first.stderr[-2000:]
+    rows = json.loads((tmp_path / "pairs" / "impact.json").read_text())["snapshots"]
+    assert [r["t_s"] for r in rows] == [pytest.approx(3e-7)]
+    assert sum(rows[0][f"share_{c}"] for c in ("projected", "dirichlet_full_support", "dirichlet_cut_support")) \
+        == pytest.approx(1.0)
+    assert "| impact | 0.3 | " in first.stdout and "numerics.dx=5e-4" in first.stdout
+    again = subprocess.run([*pairing, str(tmp_path / "pairs")], env=mpi_env(), capture_output=True, text=True,
+                           timeout=60)
+    assert again.returncode == 0 and again.stdout == first.stdout
     bad = subprocess.run([*report, str(tmp_path / "nothing")], env=mpi_env(), capture_output=True, text=True,
                          timeout=60)
     assert bad.returncode == 2 and "neither a run directory" in bad.stderr

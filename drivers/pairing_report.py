@@ -1,0 +1,78 @@
+#!/usr/bin/env python3
+"""Where the close pairs of finished runs are, as a Markdown table.
+
+    python drivers/pairing_report.py runs/howell_ball_al_al_coarse [RUN ...] [--save DIR] [--json]
+    python drivers/pairing_report.py docs/data/pairing        # the kept summaries (the table of docs/VALIDATION.md)
+
+Per run, at the snapshot nearest 1 us and at the last one
+(diagnostics.pairing_by_row, over the particles of clusters of at least 1 %
+of their body): the share of particles whose nearest neighbour is closer
+than dx/2, and the particles split into the PPE's projected rows (P != 0)
+and its Dirichlet rows (P = 0) with a full kernel support (kernel sum >= 1:
+no free surface cuts it) or a cut one, each class as its share of the
+particles and the share of it that is paired (nearest < dx/2). Then the
+settings that differ from the defaults and the command of each run. Each
+argument is a run directory, a summary JSON file that ``--save DIR`` wrote
+(DIR/<run>.json) or a directory of them.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from sphpetsc.cli import report_driver
+from sphpetsc.config import changed_settings
+
+#: the early time [s] of the report (the centre-pressure time of the benchmark)
+EARLY = 1e-6
+
+
+def report(run: Path) -> dict:
+    """The pairing figures of one finished run directory. Serial."""
+    from sphpetsc import diagnostics, io
+    from sphpetsc.errors import CaseError
+
+    snaps = io.list_snapshots(run)
+    if not snaps:
+        raise CaseError(f"{run}: no snapshots (snap_*.h5); run the case first")
+    times = [io.snapshot_info(s)["time"] for s in snaps]
+    early = min(range(len(snaps)), key=lambda k: abs(times[k] - EARLY))
+    out: dict = {"snapshots": []}
+    for k in sorted({early, len(snaps) - 1}):
+        t, fields, meta = io.read_snapshot(snaps[k])
+        row = {"t_s": t, **diagnostics.particle_order_of(fields, meta["case"]),
+               **diagnostics.pairing_by_row(fields, meta["case"])}
+        out["snapshots"].append(row)
+    metrics = json.loads((run / "metrics.json").read_text()) if (run / "metrics.json").exists() else {}
+    out.update(settings=changed_settings(meta["case"]["numerics"]), command=metrics.get("command", "-"))
+    return out
+
+
+def _pct(v: float | None) -> str:
+    return "-" if v is None else f"{100 * v:.1f} %"
+
+
+def table(rows: list[tuple[str, dict]]) -> str:
+    """The Markdown table of the runs, then each run's settings and command."""
+    from sphpetsc.diagnostics import ROW_CLASSES
+
+    head = " | ".join(f"{c.replace('_', ' ')}: share / paired" for c in ROW_CLASSES)
+    out = [f"| run | t (us) | nearest < dx/2 | {head} |", "|---" * (3 + len(ROW_CLASSES)) + "|"]
+    for name, r in rows:
+        for s in r["snapshots"]:
+            cells = " | ".join(f"{_pct(s['share_' + c])} / {_pct(s['close_' + c])}" for c in ROW_CLASSES)
+            out.append(f"| {name} | {s['t_s'] * 1e6:g} | {_pct(s['share_nearest_below_half_dx'])} | {cells} |")
+    out += ["", "Settings and commands:", ""]
+    out += [f"- {name} ({r['settings']}): `{r['command']}`" for name, r in rows]
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return report_driver(__doc__, report, table, argv)
+
+
+if __name__ == "__main__":
+    from sphpetsc.cli import run_driver
+
+    sys.exit(run_driver(main))
