@@ -478,3 +478,30 @@ def test_kernel_sum_tells_a_cut_support_from_a_close_pair(comm):
     layers = flags["truncated_support"].reshape(n_side, n_side)
     assert layers[:, [0, 1, -2, -1]].all() and layers[[0, 1, -2, -1], :].all()
     assert not layers[2:-2, 2:-2].any()
+
+
+def test_pairing_mode_is_invisible_to_continuity_and_the_velocity_gradient(comm):
+    # The pairing mode: alternate columns of a lattice move towards each other,
+    # u_x = +v on even columns, -v on odd ones. By the lattice's mirror symmetry
+    # about each particle, E14's divergence and the difference-form velocity
+    # gradient of this field are zero at every bulk particle: neither the PPE's
+    # density nor the stress rate resists the pairs. The kernel sum (the
+    # summation density) and the concentration gradient see them.
+    n_side, v = 24, 100.0
+    lat = lattice_block(n_side, DX)
+    column = np.rint(lat["x"][:, 0] / DX + (n_side - 1) / 2).astype(int)
+    lat["u"][:, 0] = np.where(column % 2 == 0, v, -v)
+    mgr, p = distribute(comm, lat, 0.5 * DX)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    vol = p.m / p.rho
+    inner = _interior(p, n_side, DX)
+    scale = RHO0 * v / DX  # the size of one pair's term of E14
+    assert np.abs(op.continuity(g, p.u, p.rho, vol)[inner]).max(initial=0.0) < 1e-12 * scale
+    assert np.abs(op.velocity_gradient(g, p.u, vol)[inner]).max(initial=0.0) < 1e-12 * v / DX
+    # Moved 0.2 dx along the mode (pairs 0.6 dx apart): the kernel sum rises, grad C is nonzero.
+    moved = g.moved(g.differences(p.u), 0.2 * DX / v)
+    before, after = op.kernel_sum(g, vol, p.h)[inner], op.kernel_sum(moved, vol, p.h)[inner]
+    if inner.any():
+        assert after.min() > before.max() + 0.005  # 1.0102 against 1.0034
+        h_grad_c = [np.hypot(*op.concentration_gradient(geo, vol)[inner].T) * 1.5 * DX for geo in (g, moved)]
+        assert h_grad_c[0].max() < 1e-12 and h_grad_c[1].min() > 0.04  # 0 on the lattice, 0.047 in pairs
