@@ -13,7 +13,7 @@ TOML layout::
                       free_surface_threshold free_surface_test skin_over_dx szz_in_yield gravity
                       pressure_gradient projection projection_relaxation
                       pressure_density kernel gradient_correction shifting
-                      surface_pressure
+                      surface_pressure density_invariance
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
     [[bodies]]        name shape material velocity rotation radial
                       + centre radius (disk) | lower upper (rectangle)
@@ -65,7 +65,8 @@ CASE_KEYS = ("name",)
 NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_dt", "cfl", "dt_max",
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
                  "pressure_gradient", "projection", "projection_relaxation", "pressure_density",
-                 "kernel", "gradient_correction", "shifting", "surface_pressure", "free_surface_test")
+                 "kernel", "gradient_correction", "shifting", "surface_pressure", "free_surface_test",
+                 "density_invariance")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity", "rotation", "radial")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper"),
                    "annulus": ("centre", "inner_radius", "outer_radius")}
@@ -128,6 +129,7 @@ class Numerics:
     shifting: float = 0.0  # particle shifting's coefficient A (sphpetsc.shifting); 0: none
     surface_pressure: str = "zero"  # the free surface's Dirichlet P: "zero" | "traction_free" (S_nn)
     free_surface_test: str = "divergence"  # "divergence" (div r) | "truncated_support" (div r and the kernel sum)
+    density_invariance: float = 0.0  # share beta of the kernel sum's excess removed per step by moving positions; 0: off
 
     @property
     def h0(self) -> float:
@@ -461,18 +463,24 @@ def _parse_numerics(raw: Any) -> Numerics:
     surface_test = _one_of(t, "free_surface_test", p, FREE_SURFACE_TESTS,
                            "marks div r < free_surface_threshold; 'truncated_support' also asks for a "
                            "kernel sum below one, so that crowded (paired) particles are not surface ones")
+    invariance = _float(t, "density_invariance", p, "the share of the kernel sum's excess removed per step "
+                                                    "(0: none), e.g. 0.1", 0.0)
+    if not 0 <= invariance <= 1:
+        raise fail(f"{p}.density_invariance", f"must be in [0, 1] (got {invariance!r}); 0 (the default) does "
+                                              f"not correct the positions, 0.1 removes a tenth of the excess per step")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, dt_from=dt_from, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
                     gravity=gravity, pressure_gradient=grad, projection=projection,
                     projection_relaxation=relax, pressure_density=relation,
                     kernel=smoothing, gradient_correction=correction, shifting=shift,
-                    surface_pressure=surface, free_surface_test=surface_test)
+                    surface_pressure=surface, free_surface_test=surface_test,
+                    density_invariance=invariance)
 
 
 #: the settings beside the method (docs/METHOD.md section 6 and 4.3)
 METHOD_SETTINGS = ("kernel", "gradient_correction", "shifting", "surface_pressure",
-                   "free_surface_threshold", "free_surface_test")
+                   "free_surface_threshold", "free_surface_test", "density_invariance")
 
 
 def changed_settings(numerics: Mapping) -> str:

@@ -60,6 +60,17 @@ class Kernel:
         return np.asarray(r, dtype=float) * self.grad_factor(r, h, dim)
 
 
+    def lattice_sum(self, h_over_dx: float, dim: int = 2) -> float:
+        """sum_b V_b W_ab [-] at a particle of an infinite square lattice of
+        spacing dx (V = dx^dim) with h = ``h_over_dx`` dx, itself included:
+        the kernel sum (operators.kernel_sum) a full support gives there
+        (1.0034 for the 2D cubic spline at h = 1.5 dx)."""
+        reach = int(np.ceil(2.0 * h_over_dx))
+        axis = np.arange(-reach, reach + 1, dtype=float)
+        r = np.sqrt(sum(c * c for c in np.meshgrid(*[axis] * dim, indexing="ij")))
+        return float(np.sum(self.w(r, h_over_dx, dim)))
+
+
 class CubicSpline(Kernel):
     """E7: f = 1 - 3/2 q^2 + 3/4 q^3 (q < 1), 1/4 (2 - q)^3 (1 <= q < 2)."""
 

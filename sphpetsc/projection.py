@@ -19,6 +19,8 @@ Choices the method leaves open (see docs/METHOD.md):
   (``gradient_correction``, operators.gradient_correction) or without
   (the difference form of step 2, docs/METHOD.md);
 - particle shifting after the step (``shifting``, sphpetsc.shifting), off by default;
+- density invariance after the step (``density_invariance``, E29-E30,
+  :meth:`ProjectionScheme.restore_positions`), off by default;
 - S_zz in the yield function: optional (``szz_in_yield``), off as in E5;
 - the pair coefficient of E21: the PPE's density average 4 / (rho_a + rho_b)^2
   (``pressure_gradient = "consistent"``, the default) or E21's
@@ -68,6 +70,8 @@ class StepParams:
     shifting: float = 0.0  # the shifting coefficient A (sphpetsc.shifting; 0: no shifting)
     surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; surface_pressure())
     free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (free_surface())
+    density_invariance: float = 0.0  # beta of E29-E30 (restore_positions); 0: off
+    h_over_dx: float = 1.5  # h0 / dx of the lattice (E29's Gamma_lattice)
 
 
 @dataclass
@@ -154,6 +158,7 @@ class ProjectionScheme:
         self.params = params
         self.relation = relation
         self.smoothing = kernel.KERNELS[params.kernel]
+        self.lattice_sum = self.smoothing.lattice_sum(params.h_over_dx, params.dim)  # E29's Gamma_lattice
         self.ppe = PressureSolver(comm)
         self.cut: SupportCut | None = None
         self.cuts_before = 0  # support cuts of the pair lists before the current one
@@ -203,12 +208,40 @@ class ProjectionScheme:
         """Particle shifting (sphpetsc.shifting) after a step of ``dt`` [s] with
         the pair geometry ``g`` at x~: the owned particles not ``frozen`` (the
         free surface) move and carry their fields; ghosts updated. Collective."""
+        n = p.n_owned
+        c_shear = np.sqrt(self.mu[p.mat[:n]] / p.rho0[:n])
+        dr = shifting.shift_vectors(g, p.m / p.rho, p.h, self.params.shifting * p.h[:n] * c_shear * dt, frozen)
+        self.displace(p, g, dr)
+
+    def restore_positions(self, p: Particles, g: op.PairGeometry, dirichlet: np.ndarray, dt: float) -> None:
+        """Density invariance (Hu & Adams 2007, E29-E30; ``density_invariance`` = beta):
+        a second PPE with the same operator (E12 at x^{n+1}, pair geometry ``g``)
+        and Dirichlet rows, whose source is the kernel sum's excess over the
+        lattice's (operators.kernel_sum: the summation density of the
+        positions, which sees the pairing mode E14 cannot), and a move of the
+        positions, not the velocities, that removes the share beta of it:
+
+            E12(Q)_a = -beta (Gamma_a / Gamma_lattice - 1) / dt^2          (E29)
+            dr_a = dt u^(Q)_a   (E21 with Q for P; div dr = -beta excess)   (E30)
+
+        capped like a shift; the fields move with the particles. Collective."""
+        mgr, n, prm = self.manager, p.n_owned, self.params
+        m, rho = p.m, p.rho
+        excess = op.kernel_sum(g, m / rho, p.h) / self.lattice_sum - 1.0
+        w = op.laplacian_weights(g, m, rho)
+        q = np.zeros(len(rho))
+        q[:n] = self.ppe.solve(w, dirichlet, prm.density_invariance * m[:n] * excess / (dt * dt), np.zeros(n),
+                               g.pairs, g.full_index, near=lambda c: g.r < c * g.hij)
+        mgr.update_arrays([q], n)
+        dr = dt * op.pressure_velocity(g, q, rho, m, dt, prm.pressure_gradient)
+        self.displace(p, g, shifting.capped(dr, p.h))
+
+    def displace(self, p: Particles, g: op.PairGeometry, dr: np.ndarray) -> None:
+        """Move the owned particles by ``dr`` [m] (n_owned, 2) with their fields
+        (shifting.shifted_fields with the pair geometry ``g``); ghosts updated. Collective."""
         mgr, n = self.manager, p.n_owned
         mgr.update_ghosts(p, ["eps_p"])
-        c_shear = np.sqrt(self.mu[p.mat[:n]] / p.rho0[:n])
-        vol = p.m / p.rho
-        dr = shifting.shift_vectors(g, vol, p.h, self.params.shifting * p.h[:n] * c_shear * dt, frozen)
-        moved = shifting.shifted_fields(g, {k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, vol, dr)
+        moved = shifting.shifted_fields(g, {k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, p.m / p.rho, dr)
         for name, value in moved.items():
             p.arrays[name][:n] = value
         p.x[:n] += dr
@@ -277,6 +310,7 @@ class ProjectionScheme:
         p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n], g1.pairs, g1.full_index,
                                  near=lambda c: g1.r < c * g1.hij,  # the preconditioner's near operator
                                  diagonal=diagonal, boundary=boundary)
+        iterations = self.ppe.iterations
         mgr.update_ghosts(p, ["P"])
         with event("SPH pressure velocity"):
             p_ends = g1.ends(p.P)  # for E21 and the density update
@@ -296,6 +330,9 @@ class ProjectionScheme:
         mgr.update_ghosts(p, ["u", "rho"])
         # E23 and E13 on owned particles and ghosts alike (bitwise-equal copies).
         x += 0.5 * dt * (u + u_old)  # E23
+        if prm.density_invariance > 0.0:
+            with event("SPH density invariance"):
+                self.restore_positions(p, g0.moved(g0.differences(0.5 * (u + u_old)), dt), dirichlet, dt)
         if prm.shifting > 0.0:
             with event("SPH shifting"):
                 self.shift(p, g1, dirichlet[:n], dt)
@@ -306,4 +343,4 @@ class ProjectionScheme:
             raise SimulationError("the step brought particles closer than the pair list allows (its skin "
                                   "plus the reach of a step): decrease numerics.dt or increase "
                                   "numerics.skin_over_dx")
-        return StepInfo(self.ppe.iterations, int(counts[0]), float(np.max(np.abs(rate), initial=0.0)))
+        return StepInfo(iterations, int(counts[0]), float(np.max(np.abs(rate), initial=0.0)))

@@ -38,12 +38,18 @@ def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivit
                   frozen: np.ndarray) -> np.ndarray:
     """dr_a = -D_a grad C_a [m] (n_owned, 2) for the diffusivities ``diffusivity``
     [m^2] of the owned particles, capped at MAX_SHIFT_OVER_H h_a; zero where ``frozen``."""
-    dr = -diffusivity[:, None] * op.concentration_gradient(g, vol)
+    dr = capped(-diffusivity[:, None] * op.concentration_gradient(g, vol), h)
+    dr[frozen] = 0.0
+    return dr
+
+
+def capped(dr: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The shifts ``dr`` [m] (n, 2) of particles of smoothing length ``h``
+    [m] (n or more), each cut to at most MAX_SHIFT_OVER_H h_a (in place)."""
     size = np.hypot(dr[:, 0], dr[:, 1])
-    cap = MAX_SHIFT_OVER_H * h[: g.n]
+    cap = MAX_SHIFT_OVER_H * h[: len(dr)]
     over = size > cap
     dr[over] *= (cap[over] / size[over])[:, None]
-    dr[frozen] = 0.0
     return dr
 
 

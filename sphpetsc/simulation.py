@@ -100,7 +100,8 @@ class Simulation:
                             relaxation=num.projection_relaxation, kernel=num.kernel,
                             gradient_correction=num.gradient_correction, shifting=num.shifting,
                             surface_pressure=num.surface_pressure,
-                            free_surface_test=num.free_surface_test)
+                            free_surface_test=num.free_surface_test,
+                            density_invariance=num.density_invariance, h_over_dx=num.h_over_dx)
         self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,

@@ -1,0 +1,75 @@
+"""Density invariance (E29-E30, ProjectionScheme.restore_positions): the
+lattice's kernel sum, a close pair moved apart by the position correction,
+a lattice left where it is, and the case setting's checks."""
+import numpy as np
+import pytest
+
+from sphpetsc import kernel
+from sphpetsc import operators as op
+from sphpetsc.config import case_from_dict
+from sphpetsc.errors import CaseError
+from sphpetsc.projection import ProjectionScheme, StepParams, free_surface
+from sph_setup import distribute, gather_by_gid, lattice_block, ppe_options
+
+DX = 1e-4
+N_SIDE = 16
+
+
+def test_lattice_sum_is_the_kernel_sum_of_a_lattice_bulk():
+    # The infinite lattice's sum against the direct sum at the middle of a large patch.
+    for smoothing in kernel.KERNELS.values():
+        g = np.arange(-6.0, 7.0)
+        r = np.hypot(*np.meshgrid(g, g, indexing="ij"))
+        assert smoothing.lattice_sum(1.5) == pytest.approx(float(np.sum(smoothing.w(r, 1.5))), rel=1e-14)
+        assert 1.0 < smoothing.lattice_sum(1.5) < 1.006
+    assert kernel.CUBIC_SPLINE.lattice_sum(1.5) == pytest.approx(1.00344, abs=1e-5)
+
+
+def _corrected(comm, lat, beta):
+    """(positions before, positions after one restore_positions of beta, by gid; the kernel sums before, after)."""
+    mgr, p = distribute(comm, lat, 0.5 * DX)
+    params = StepParams(gravity=(0.0, 0.0), free_surface_threshold=1.9, szz_in_yield=False, dim=2,
+                        free_surface_test="truncated_support", density_invariance=beta)
+    scheme = ProjectionScheme(comm, mgr, np.array([27.6e9]), np.array([0.3e9]), params)
+    scheme.structure_changed()
+    n, n_global = p.n_owned, len(lat["x"])
+    vol = p.m / p.rho
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    dirichlet = np.zeros(p.n_total)
+    dirichlet[:n] = free_surface(g, vol, p.rho, p.rho0, 1.9, 2, p.h)
+    mgr.update_arrays([dirichlet], n)
+    before = gather_by_gid(comm, p, p.x[:n], n_global), gather_by_gid(comm, p, op.kernel_sum(g, vol, p.h), n_global)
+    scheme.restore_positions(p, g, dirichlet > 0.5, 1e-9)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    after = gather_by_gid(comm, p, p.x[:n], n_global), gather_by_gid(comm, p, op.kernel_sum(g, p.m / p.rho, p.h),
+                                                                      n_global)
+    return before, after
+
+
+def test_a_close_pair_is_moved_apart_and_a_lattice_is_not_moved(comm):
+    with ppe_options([("ppe_ksp_rtol", "1e-10")]):
+        # A lattice: its bulk is at the lattice sum and its outer layers are Dirichlet rows: nothing moves.
+        (x0, _), (x1, _) = _corrected(comm, lattice_block(N_SIDE, DX), 0.5)
+        assert np.abs(x1 - x0).max() < 1e-9 * DX
+        # A pair 0.3 dx apart in the bulk: its kernel sums' excess (4.8 and 7.9 %) falls (to 3.4 and 6.1 %), and it moves apart.
+        lat = lattice_block(N_SIDE, DX)
+        k = (N_SIDE // 2) * N_SIDE + N_SIDE // 2  # k + 1 is its neighbour at +dx in y
+        lat["x"][k, 1] += 0.7 * DX
+        (x0, s0), (x1, s1) = _corrected(comm, lat, 0.5)
+    lattice = kernel.CUBIC_SPLINE.lattice_sum(1.5)
+    e0, e1 = s0[[k, k + 1]] / lattice - 1.0, s1[[k, k + 1]] / lattice - 1.0
+    assert e0.min() > 0.04 and np.all(e1 < 0.8 * e0)
+    assert np.linalg.norm(x1[k + 1] - x1[k]) > np.linalg.norm(x0[k + 1] - x0[k])
+    assert np.abs(x1 - x0).max() <= 0.05 * 1.5 * DX * (1 + 1e-12)  # the shift's cap
+
+
+def test_density_invariance_setting_and_its_checks():
+    base = {"numerics": {"dx": 1e-4, "dt": 1e-9, "t_end": 1e-6},
+            "bodies": [{"name": "b", "shape": "disk", "material": "aluminium", "centre": [0, 0], "radius": 1e-3}]}
+    assert case_from_dict(base).numerics.density_invariance == 0.0
+    base["numerics"]["density_invariance"] = 0.1
+    assert case_from_dict(base).numerics.density_invariance == 0.1
+    for bad in (-0.1, 1.5, "yes"):
+        base["numerics"]["density_invariance"] = bad
+        with pytest.raises(CaseError, match=r"^numerics\.density_invariance: "):
+            case_from_dict(base)
