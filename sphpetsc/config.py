@@ -13,7 +13,7 @@ TOML layout::
                       free_surface_threshold free_surface_test skin_over_dx szz_in_yield gravity
                       pressure_gradient projection projection_relaxation
                       pressure_density kernel gradient_correction shifting
-                      surface_pressure density_invariance
+                      surface_pressure density_invariance artificial_stress
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
     [[bodies]]        name shape material velocity rotation radial
                       + centre radius (disk) | lower upper (rectangle)
@@ -66,7 +66,7 @@ NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_d
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
                  "pressure_gradient", "projection", "projection_relaxation", "pressure_density",
                  "kernel", "gradient_correction", "shifting", "surface_pressure", "free_surface_test",
-                 "density_invariance")
+                 "density_invariance", "artificial_stress")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity", "rotation", "radial")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper"),
                    "annulus": ("centre", "inner_radius", "outer_radius")}
@@ -130,6 +130,7 @@ class Numerics:
     surface_pressure: str = "zero"  # the free surface's Dirichlet P: "zero" | "traction_free" (S_nn)
     free_surface_test: str = "divergence"  # "divergence" (div r) | "truncated_support" (div r and the kernel sum)
     density_invariance: float = 0.0  # share beta of the kernel sum's excess removed per step by moving positions; 0: off
+    artificial_stress: float = 0.0  # epsilon of Monaghan's artificial stress (E31), e.g. 0.3; 0: off
 
     @property
     def h0(self) -> float:
@@ -468,6 +469,10 @@ def _parse_numerics(raw: Any) -> Numerics:
     if not 0 <= invariance <= 1:
         raise fail(f"{p}.density_invariance", f"must be in [0, 1] (got {invariance!r}); 0 (the default) does "
                                               f"not correct the positions, 0.1 removes a tenth of the excess per step")
+    artificial = _float(t, "artificial_stress", p, "epsilon of Monaghan's artificial stress (0: none), e.g. 0.3", 0.0)
+    if not 0 <= artificial <= 1:
+        raise fail(f"{p}.artificial_stress", f"must be in [0, 1] (got {artificial!r}); 0 (the default) adds none, "
+                                             f"0.3 is Gray, Monaghan & Swift's value")
     return Numerics(dim=dim, dx=dx, h_over_dx=h_over_dx, dt=dt, dt_from=dt_from, t_end=t_end,
                     adaptive_dt=adaptive_dt, cfl=cfl, dt_max=dt_max,
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
@@ -475,12 +480,12 @@ def _parse_numerics(raw: Any) -> Numerics:
                     projection_relaxation=relax, pressure_density=relation,
                     kernel=smoothing, gradient_correction=correction, shifting=shift,
                     surface_pressure=surface, free_surface_test=surface_test,
-                    density_invariance=invariance)
+                    density_invariance=invariance, artificial_stress=artificial)
 
 
 #: the settings beside the method (docs/METHOD.md section 6 and 4.3)
 METHOD_SETTINGS = ("kernel", "gradient_correction", "shifting", "surface_pressure",
-                   "free_surface_threshold", "free_surface_test", "density_invariance")
+                   "free_surface_threshold", "free_surface_test", "density_invariance", "artificial_stress")
 
 
 def changed_settings(numerics: Mapping) -> str:

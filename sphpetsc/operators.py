@@ -189,13 +189,17 @@ def concentration_gradient(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     return antisymmetric_sum(g, g.gx, g.gy, vol)
 
 
-def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray) -> np.ndarray:
+def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray,
+                  pair_weight: np.ndarray | None = None) -> np.ndarray:
     """sum_b m_b (A_a/rho_a^2 + A_b/rho_b^2) . grad_a W_ab for a scalar A (n,)
     -> (n_owned, 2), or a symmetric 2D tensor in Voigt form A = (xx, yy, xy) (n, 3)
-    -> (n_owned, 2) contracted over its second index (E17)."""
+    -> (n_owned, 2) contracted over its second index (E17); each pair's term
+    times ``pair_weight`` (per pair) if given (E31's f_ab^n)."""
     rho2 = rho * rho
     comps = [a] if a.ndim == 1 else columns(a)
     qs = [g.sum_ends(c / rho2) for c in comps]  # A_a/rho_a^2 + A_b/rho_b^2 per component
+    if pair_weight is not None:
+        qs = [q * pair_weight for q in qs]
     if a.ndim == 1:
         tx, ty = qs[0] * g.gx, qs[0] * g.gy
     else:
@@ -243,6 +247,23 @@ def stress_divergence(g: PairGeometry, s: np.ndarray, rho: np.ndarray, m: np.nda
          sxy * c[:, 0, 0] + syy * c[:, 0, 1], sxy * c[:, 1, 0] + syy * c[:, 1, 1]]
     qxx, qxy, qyx, qyy = (g.sum_ends(np.ascontiguousarray(v)) for v in q)
     return antisymmetric_sum(g, qxx * g.gx + qxy * g.gy, qyx * g.gx + qyy * g.gy, m)
+
+
+#: the exponent n of E31's f_ab^n (Gray, Monaghan & Swift 2001)
+ARTIFICIAL_STRESS_EXPONENT = 4
+
+
+def artificial_stress_acceleration(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray,
+                                   spacing: float) -> np.ndarray:
+    """E31: sum_b m_b f_ab^n (A_a/rho_a^2 + A_b/rho_b^2) . grad_a W_ab [m/s^2]
+    (n_owned, 2) for the artificial stresses A (stress.artificial_stress, (n, 3)
+    [Pa]), f_ab = W(r_ab, h_ab) / W(``spacing``, h_ab) with the initial
+    particle spacing [m] and n = ARTIFICIAL_STRESS_EXPONENT: a repulsion of
+    particles under tension that grows as they close in (f_ab = 1 at the
+    lattice's spacing, 5.8 at half of it with the cubic spline at h = 1.5 dx),
+    with equal and opposite pair terms."""
+    f = g.kernel.w(g.r, g.hij, g.dim) / g.kernel.w(np.full_like(g.r, spacing), g.hij, g.dim)
+    return symmetric_sum(g, a, rho, m, f ** ARTIFICIAL_STRESS_EXPONENT)
 
 
 PRESSURE_GRADIENTS = ("consistent", "symmetric")

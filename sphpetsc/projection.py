@@ -19,6 +19,7 @@ Choices the method leaves open (see docs/METHOD.md):
   (``gradient_correction``, operators.gradient_correction) or without
   (the difference form of step 2, docs/METHOD.md);
 - particle shifting after the step (``shifting``, sphpetsc.shifting), off by default;
+- Monaghan's artificial stress in the stress step (``artificial_stress``, E31), off by default;
 - density invariance after the step (``density_invariance``, E29-E30,
   :meth:`ProjectionScheme.restore_positions`), off by default;
 - S_zz in the yield function: optional (``szz_in_yield``), off as in E5;
@@ -72,6 +73,8 @@ class StepParams:
     free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (free_surface())
     density_invariance: float = 0.0  # beta of E29-E30 (restore_positions); 0: off
     h_over_dx: float = 1.5  # h0 / dx of the lattice (E29's Gamma_lattice)
+    artificial_stress: float = 0.0  # epsilon of E31 (Monaghan's artificial stress); 0: off
+    dx: float = 0.0  # the initial particle spacing [m] (E31's f_ab)
 
 
 @dataclass
@@ -278,7 +281,12 @@ class ProjectionScheme:
         # the pair geometry at x~.
         with event("SPH stress divergence"):
             u2 = u1.copy()
-            u2[:n] += dt * op.stress_divergence(g0, p.S, rho, m, correction)
+            accel = op.stress_divergence(g0, p.S, rho, m, correction)
+            if prm.artificial_stress > 0.0:  # E31 with the last step's pressure
+                mgr.update_ghosts(p, ["P"])
+                tension = stress.artificial_stress(p.S, p.P, prm.artificial_stress)
+                accel += op.artificial_stress_acceleration(g0, tension, rho, m, prm.dx)
+            u2[:n] += dt * accel
         mgr.update_arrays([u2], n)
 
         # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection.

@@ -101,7 +101,8 @@ class Simulation:
                             gradient_correction=num.gradient_correction, shifting=num.shifting,
                             surface_pressure=num.surface_pressure,
                             free_surface_test=num.free_surface_test,
-                            density_invariance=num.density_invariance, h_over_dx=num.h_over_dx)
+                            density_invariance=num.density_invariance, h_over_dx=num.h_over_dx,
+                            artificial_stress=num.artificial_stress, dx=num.dx)
         self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,

@@ -64,3 +64,22 @@ def normal_stress(s: np.ndarray, n: np.ndarray) -> np.ndarray:
     normal stress -P + S_nn zero."""
     nx, ny = n[:, 0], n[:, 1]
     return s[:, 0] * nx * nx + s[:, 1] * ny * ny + 2.0 * s[:, 2] * nx * ny
+
+
+def artificial_stress(s: np.ndarray, p: np.ndarray, epsilon: float) -> np.ndarray:
+    """Monaghan's artificial stress (Gray, Monaghan & Swift 2001), times rho^2:
+    A = -epsilon sum_k max(sigma_k, 0) e_k e_k^T [Pa] (Voigt, (n, 3)), the
+    tensile principal stresses sigma_k (directions e_k) of the in-plane total
+    stress sigma = -P I + S (S (n, 3), P (n,) [Pa]); zero under compression.
+    E31 puts A_a / rho_a^2 + A_b / rho_b^2 beside E17's stresses."""
+    sxx, syy, sxy = s[:, 0] - p, s[:, 1] - p, s[:, 2]
+    centre = 0.5 * (sxx + syy)
+    radius = np.hypot(0.5 * (sxx - syy), sxy)
+    theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # e_1 = (cos, sin): the larger principal stress
+    c, s1 = np.cos(theta), np.sin(theta)
+    t1, t2 = np.maximum(centre + radius, 0.0), np.maximum(centre - radius, 0.0)
+    out = np.empty_like(s)
+    out[:, 0] = -epsilon * (t1 * c * c + t2 * s1 * s1)
+    out[:, 1] = -epsilon * (t1 * s1 * s1 + t2 * c * c)
+    out[:, 2] = -epsilon * (t1 - t2) * c * s1
+    return out

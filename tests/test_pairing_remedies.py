@@ -1,10 +1,12 @@
-"""Density invariance (E29-E30, ProjectionScheme.restore_positions): the
-lattice's kernel sum, a close pair moved apart by the position correction,
-a lattice left where it is, and the case setting's checks."""
+"""Remedies for pairing beside the method: density invariance (E29-E30,
+ProjectionScheme.restore_positions: the lattice's kernel sum, a close pair
+moved apart by the position correction, a lattice left where it is) and
+Monaghan's artificial stress (E31: tension only, a pair under tension pushed
+apart with momentum kept, a lattice unmoved); the settings' checks."""
 import numpy as np
 import pytest
 
-from sphpetsc import kernel
+from sphpetsc import kernel, stress
 from sphpetsc import operators as op
 from sphpetsc.config import case_from_dict
 from sphpetsc.errors import CaseError
@@ -72,4 +74,54 @@ def test_density_invariance_setting_and_its_checks():
     for bad in (-0.1, 1.5, "yes"):
         base["numerics"]["density_invariance"] = bad
         with pytest.raises(CaseError, match=r"^numerics\.density_invariance: "):
+            case_from_dict(base)
+
+
+def test_artificial_stress_is_minus_epsilon_times_the_tensile_principal_part():
+    eps = 0.3
+    c, s = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+    e1, e2 = np.array([c, s]), np.array([-s, c])
+    # In-plane total stress -P I + S with principal values 2e8 (along e1) and -5e8 (along e2).
+    sigma = 2e8 * np.outer(e1, e1) - 5e8 * np.outer(e2, e2)
+    pressure = 1e8
+    dev = sigma + pressure * np.eye(2)  # S = sigma + P I
+    voigt = np.array([[dev[0, 0], dev[1, 1], dev[0, 1]]])
+    want = -eps * 2e8 * np.outer(e1, e1)
+    got = stress.artificial_stress(voigt, np.array([pressure]), eps)[0]
+    assert got == pytest.approx([want[0, 0], want[1, 1], want[0, 1]], abs=1e-6)
+    # All compressive, or isotropic tension T: zero, and -eps T I.
+    assert np.all(stress.artificial_stress(np.array([[1e8, -1e8, 5e7]]), np.array([1e9]), eps) == 0.0)
+    assert stress.artificial_stress(np.zeros((1, 3)), np.array([-1e8]), eps)[0] == pytest.approx([-3e7, -3e7, 0.0])
+
+
+def test_artificial_stress_pushes_a_pair_under_tension_apart_and_keeps_momentum(comm):
+    # A lattice under uniaxial tension sigma_xx = 1e8 Pa with a pair 0.5 dx apart along x in
+    # the bulk: E31 accelerates its ends apart; its pair terms are equal and opposite, so the
+    # total force is zero; the bulk far from the pair feels nothing (the lattice's symmetry).
+    lat = lattice_block(N_SIDE, DX)
+    k = (N_SIDE // 2) * N_SIDE + N_SIDE // 2
+    j = k + N_SIDE  # the neighbour at +dx in x (index = i N + j, x from i)
+    lat["x"][k, 0] += 0.5 * DX
+    mgr, p = distribute(comm, lat, 0.5 * DX)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    tension = stress.artificial_stress(np.tile([1e8, 0.0, 0.0], (p.n_total, 1)), np.zeros(p.n_total), 0.3)
+    acc = op.artificial_stress_acceleration(g, tension, p.rho, p.m, DX)
+    n, n_global = p.n_owned, len(lat["x"])
+    total = comm.allreduce(np.sum(p.m[:n, None] * acc, axis=0))
+    scale = comm.allreduce(float(np.abs(p.m[:n, None] * acc).sum()))
+    everyone = gather_by_gid(comm, p, acc, n_global)
+    assert scale > 0.0 and np.abs(total).max() < 1e-12 * scale
+    assert everyone[j, 0] - everyone[k, 0] > 0.0  # apart along the pair
+    x0 = lat["x"]
+    far = (np.hypot(*(x0 - x0[k]).T) > 4 * DX) & np.all(np.abs(x0) < (N_SIDE / 2 - 4) * DX, axis=1)
+    assert np.abs(everyone[far]).max() < 1e-9 * np.abs(everyone[[j, k]]).max()
+
+
+def test_artificial_stress_setting_and_its_checks():
+    base = {"numerics": {"dx": 1e-4, "dt": 1e-9, "t_end": 1e-6},
+            "bodies": [{"name": "b", "shape": "disk", "material": "aluminium", "centre": [0, 0], "radius": 1e-3}]}
+    assert case_from_dict(base).numerics.artificial_stress == 0.0
+    for bad in (-0.1, 2.0):
+        base["numerics"]["artificial_stress"] = bad
+        with pytest.raises(CaseError, match=r"^numerics\.artificial_stress: "):
             case_from_dict(base)
