@@ -10,7 +10,9 @@ of their body): the share of particles whose nearest neighbour is closer
 than dx/2, and the particles split into the PPE's projected rows (P != 0)
 and its Dirichlet rows (P = 0) with a full kernel support (kernel sum >= 1:
 no free surface cuts it) or a cut one, each class as its share of the
-particles and the share of it that is paired (nearest < dx/2). Then the
+particles and the share of it that is paired (nearest < dx/2); and the
+share of the paired and of all particles whose total normal stress along
+the axis to the nearest neighbour is tensile. Then the
 settings that differ from the defaults and the command of each run. Each
 argument is a run directory, a summary JSON file that ``--save DIR`` wrote
 (DIR/<run>.json) or a directory of them.
@@ -58,11 +60,13 @@ def table(rows: list[tuple[str, dict]]) -> str:
     from sphpetsc.diagnostics import ROW_CLASSES
 
     head = " | ".join(f"{c.replace('_', ' ')}: share / paired" for c in ROW_CLASSES)
-    out = [f"| run | t (us) | nearest < dx/2 | {head} |", "|---" * (3 + len(ROW_CLASSES)) + "|"]
+    out = [f"| run | t (us) | nearest < dx/2 | {head} | tension along the axis: paired / all |",
+           "|---" * (4 + len(ROW_CLASSES)) + "|"]
     for name, r in rows:
         for s in r["snapshots"]:
             cells = " | ".join(f"{_pct(s['share_' + c])} / {_pct(s['close_' + c])}" for c in ROW_CLASSES)
-            out.append(f"| {name} | {s['t_s'] * 1e6:g} | {_pct(s['share_nearest_below_half_dx'])} | {cells} |")
+            out.append(f"| {name} | {s['t_s'] * 1e6:g} | {_pct(s['share_nearest_below_half_dx'])} | {cells} | "
+                       f"{_pct(s['tensile_axis_paired'])} / {_pct(s['tensile_axis_all'])} |")
     out += ["", "Settings and commands:", ""]
     out += [f"- {name} ({r['settings']}): `{r['command']}`" for name, r in rows]
     return "\n".join(out)

@@ -415,7 +415,11 @@ def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
     rho) at least one, a full support, or below it, a support cut by a free
     surface. Per class ``share_<class>`` of the counted particles and
     ``close_<class>``, the share of the class whose nearest neighbour is
-    closer than dx/2 (None for an empty class)."""
+    closer than dx/2 (None for an empty class); ``tensile_axis_paired`` and
+    ``tensile_axis_all``: the share of the paired and of all counted
+    particles whose total normal stress -P + n.S.n along the axis n to the
+    nearest neighbour is tensile (the tensile instability's signature when
+    the first exceeds the second)."""
     from scipy.spatial import cKDTree
 
     from . import kernel
@@ -432,12 +436,21 @@ def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
     full = op.kernel_sum(g, vol, h) >= 1.0
     dirichlet = np.asarray(fields["P"]) == 0.0
     counted = counted_particles(x, fields["body"], 2.0 * float(_get(num, "h_over_dx", "numerics")) * dx)
-    close = cKDTree(x).query(x, k=2)[0][:, 1] < 0.5 * dx
+    distance, nearest = cKDTree(x).query(x, k=2)
+    close = distance[:, 1] < 0.5 * dx
     out = {}
     for name, member in zip(ROW_CLASSES, (~dirichlet, dirichlet & full, dirichlet & ~full)):
         member = member & counted
         out[f"share_{name}"] = float(member.sum() / max(counted.sum(), 1))
         out[f"close_{name}"] = float(close[member].mean()) if member.any() else None
+    # The total normal stress -P + n.S.n along the axis n to the nearest neighbour.
+    axis = x[nearest[:, 1]] - x
+    axis /= np.maximum(np.hypot(axis[:, 0], axis[:, 1]), 1e-300)[:, None]
+    from .stress import normal_stress
+
+    tensile = normal_stress(np.asarray(fields["S"], dtype=float), axis) - fields["P"] > 0.0
+    out["tensile_axis_paired"] = float(tensile[close & counted].mean()) if (close & counted).any() else None
+    out["tensile_axis_all"] = float(tensile[counted].mean()) if counted.any() else None
     return out
 
 

@@ -298,7 +298,8 @@ def test_pairing_by_row_puts_each_pair_in_its_row_class():
     # the kernel support is cut (the two outer layers: kernel sum 0.73 and
     # 0.975) and one close pair in the bulk, also held at P = 0 (the divergence
     # test's mistake): a full support, kernel sum above 1. Of 400 particles, 144
-    # are in the outer layers, 2 are the pair and 254 projected; only the pair is paired.
+    # are in the outer layers, 2 are the pair and 254 projected; only the pair is
+    # paired, and only it is in tension along the axis to its nearest neighbour.
     n = 20
     g = np.arange(float(n))
     x = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
@@ -307,8 +308,10 @@ def test_pairing_by_row_puts_each_pair_in_its_row_class():
     edge = (np.minimum(x[:, 0], n - 1 - x[:, 0]) < 1.5) | (np.minimum(x[:, 1], n - 1 - x[:, 1]) < 1.5)
     pressure = np.where(edge, 0.0, 1e8)
     pressure[[k, k + 1]] = 0.0
+    dev = np.zeros((len(x), 3))
+    dev[[k, k + 1], 1] = 1e8  # the pair in tension along its axis (y); everybody else is not
     fields = {"x": x, "h": np.full(len(x), 1.5), "rho": np.full(len(x), 1000.0), "mat": np.zeros(len(x), int),
-              "body": np.zeros(len(x), int), "P": pressure}
+              "body": np.zeros(len(x), int), "P": pressure, "S": dev}
     case = {"numerics": {"dx": 1.0, "h_over_dx": 1.5}, "materials": {"m": {"rho0": 1000.0}}}
     rows = dg.pairing_by_row(fields, case)
     assert rows["share_dirichlet_cut_support"] == pytest.approx(144 / 400)
@@ -316,3 +319,4 @@ def test_pairing_by_row_puts_each_pair_in_its_row_class():
     assert rows["share_projected"] == pytest.approx(254 / 400)
     assert rows["close_dirichlet_full_support"] == 1.0
     assert rows["close_dirichlet_cut_support"] == rows["close_projected"] == 0.0
+    assert rows["tensile_axis_paired"] == 1.0 and rows["tensile_axis_all"] == pytest.approx(2 / 400)
