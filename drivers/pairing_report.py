@@ -12,7 +12,11 @@ and its Dirichlet rows (P = 0) with a full kernel support (kernel sum >= 1:
 no free surface cuts it) or a cut one, each class as its share of the
 particles and the share of it that is paired (nearest < dx/2); and the
 share of the paired and of all particles whose total normal stress along
-the axis to the nearest neighbour is tensile. Then the
+the axis to the nearest neighbour is tensile. A second table bins the
+particles by their equivalent plastic strain (diagnostics.pairing_by_strain):
+the share paired and the median nearest distance beside the spacing a
+lattice deformed affinely by that strain (incompressible pure shear) has
+across its stretch. Then the
 settings that differ from the defaults and the command of each run. Each
 argument is a run directory, a summary JSON file that ``--save DIR`` wrote
 (DIR/<run>.json) or a directory of them.
@@ -44,7 +48,8 @@ def report(run: Path) -> dict:
     for k in sorted({early, len(snaps) - 1}):
         t, fields, meta = io.read_snapshot(snaps[k])
         row = {"t_s": t, **diagnostics.particle_order_of(fields, meta["case"]),
-               **diagnostics.pairing_by_row(fields, meta["case"])}
+               **diagnostics.pairing_by_row(fields, meta["case"]),
+               "by_strain": diagnostics.pairing_by_strain(fields, meta["case"])}
         out["snapshots"].append(row)
     metrics = json.loads((run / "metrics.json").read_text()) if (run / "metrics.json").exists() else {}
     out.update(settings=changed_settings(meta["case"]["numerics"]), command=metrics.get("command", "-"))
@@ -67,6 +72,14 @@ def table(rows: list[tuple[str, dict]]) -> str:
             cells = " | ".join(f"{_pct(s['share_' + c])} / {_pct(s['close_' + c])}" for c in ROW_CLASSES)
             out.append(f"| {name} | {s['t_s'] * 1e6:g} | {_pct(s['share_nearest_below_half_dx'])} | {cells} | "
                        f"{_pct(s['tensile_axis_paired'])} / {_pct(s['tensile_axis_all'])} |")
+    out += ["", "| run | t (us) | eps_p | share | nearest < dx/2 | nearest, median (dx) | "
+            "affine lattice spacing (dx) |", "|---" * 7 + "|"]
+    for name, r in rows:
+        for s in r["snapshots"]:
+            for b in s["by_strain"]:
+                bounds = f">= {b['eps_low']:g}" if b["eps_high"] is None else f"{b['eps_low']:g}-{b['eps_high']:g}"
+                out.append(f"| {name} | {s['t_s'] * 1e6:g} | {bounds} | {_pct(b['share'])} | {_pct(b['paired'])} | "
+                           f"{b['nearest_median_over_dx']:.2f} | {b['affine_spacing_over_dx']:.2f} |")
     out += ["", "Settings and commands:", ""]
     out += [f"- {name} ({r['settings']}): `{r['command']}`" for name, r in rows]
     return "\n".join(out)

@@ -454,6 +454,42 @@ def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
     return out
 
 
+#: the bins of equivalent plastic strain of :func:`pairing_by_strain`
+STRAIN_BINS = (0.0, 0.2, 0.5, 0.8, 1.2, 2.0, np.inf)
+
+
+def pairing_by_strain(fields: dict[str, np.ndarray], case: dict) -> list[dict]:
+    """Paired particles against the plastic strain they carry. Serial.
+
+    The counted particles (:func:`counted_particles`) of ``fields`` (x,
+    eps_p, body) in the :data:`STRAIN_BINS` of eps_p: per bin its bounds
+    (``eps_high`` None for the last, open one), its
+    share of the counted particles, the share whose nearest neighbour is
+    closer than dx/2, the median nearest distance over dx, and the spacing
+    over dx an affinely deformed square lattice has across the stretch of an
+    incompressible pure shear of the bin's median strain, exp(-(sqrt 3 / 2)
+    eps_p) (the principal stretches lambda and 1/lambda with eps_p =
+    (2 / sqrt 3) ln lambda)."""
+    from scipy.spatial import cKDTree
+
+    num = _get(case, "numerics", "case")
+    dx = float(_get(num, "dx", "numerics"))
+    x, eps = np.asarray(fields["x"], dtype=float), np.asarray(fields["eps_p"], dtype=float)
+    counted = counted_particles(x, fields["body"], 2.0 * float(_get(num, "h_over_dx", "numerics")) * dx)
+    nearest = cKDTree(x).query(x, k=2)[0][:, 1] / dx
+    rows = []
+    for low, high in zip(STRAIN_BINS[:-1], STRAIN_BINS[1:]):
+        member = counted & (eps >= low) & (eps < high)
+        if not member.any():
+            continue
+        rows.append({"eps_low": low, "eps_high": float(high) if np.isfinite(high) else None,
+                     "share": float(member.sum() / counted.sum()),
+                     "paired": float(np.mean(nearest[member] < 0.5)),
+                     "nearest_median_over_dx": float(np.median(nearest[member])),
+                     "affine_spacing_over_dx": float(np.exp(-0.5 * np.sqrt(3.0) * np.median(eps[member])))})
+    return rows
+
+
 def particle_order_history(outdir: Path | str) -> list[list[float]]:
     """[[t, share below dx/2, min distance / dx], ...] of every snapshot of a
     run directory (:func:`particle_order_of`). Serial."""

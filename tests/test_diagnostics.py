@@ -320,3 +320,19 @@ def test_pairing_by_row_puts_each_pair_in_its_row_class():
     assert rows["close_dirichlet_full_support"] == 1.0
     assert rows["close_dirichlet_cut_support"] == rows["close_projected"] == 0.0
     assert rows["tensile_axis_paired"] == 1.0 and rows["tensile_axis_all"] == pytest.approx(2 / 400)
+
+
+def test_pairing_by_strain_of_an_affinely_stretched_lattice_is_its_spacing():
+    # A 30 x 30 lattice (dx = 1) stretched by lambda = 1.6 along x and 1/1.6 along y
+    # (incompressible pure shear): every particle carries eps_p = (2/sqrt 3) ln 1.6 =
+    # 0.543, its nearest neighbour is 1/1.6 = 0.625 dx away, the affine spacing of
+    # that strain; at lambda = 2.5 (0.4 dx) every particle is paired.
+    g = np.arange(30.0)
+    for stretch, paired in ((1.6, 0.0), (2.5, 1.0)):
+        x = np.stack(np.meshgrid(g * stretch, g / stretch, indexing="ij"), axis=-1).reshape(-1, 2)
+        eps = np.full(len(x), 2.0 / np.sqrt(3.0) * np.log(stretch))
+        fields = {"x": x, "eps_p": eps, "body": np.zeros(len(x), int)}
+        rows = dg.pairing_by_strain(fields, {"numerics": {"dx": 1.0, "h_over_dx": 1.5}})
+        assert len(rows) == 1 and rows[0]["share"] == 1.0 and rows[0]["paired"] == paired
+        assert rows[0]["nearest_median_over_dx"] == pytest.approx(1.0 / stretch)
+        assert rows[0]["affine_spacing_over_dx"] == pytest.approx(1.0 / stretch)
