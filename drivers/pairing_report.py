@@ -13,7 +13,7 @@ no free surface cuts it) or a cut one, each class as its share of the
 particles and the share of it that is paired (nearest < dx/2); and the
 share of the paired and of all particles whose total normal stress along
 the axis to the nearest neighbour is tensile. A second table bins the
-particles by their equivalent plastic strain (diagnostics.pairing_by_strain):
+particles of the last snapshot by their equivalent plastic strain (diagnostics.pairing_by_strain):
 the share paired and the median nearest distance beside the spacing a
 lattice deformed affinely by that strain (incompressible pure shear) has
 across its stretch. Then the
@@ -75,11 +75,11 @@ def table(rows: list[tuple[str, dict]]) -> str:
     out += ["", "| run | t (us) | eps_p | share | nearest < dx/2 | nearest, median (dx) | "
             "affine lattice spacing (dx) |", "|---" * 7 + "|"]
     for name, r in rows:
-        for s in r["snapshots"]:
-            for b in s["by_strain"]:
-                bounds = f">= {b['eps_low']:g}" if b["eps_high"] is None else f"{b['eps_low']:g}-{b['eps_high']:g}"
-                out.append(f"| {name} | {s['t_s'] * 1e6:g} | {bounds} | {_pct(b['share'])} | {_pct(b['paired'])} | "
-                           f"{b['nearest_median_over_dx']:.2f} | {b['affine_spacing_over_dx']:.2f} |")
+        s = r["snapshots"][-1]
+        for b in s["by_strain"]:
+            bounds = f">= {b['eps_low']:g}" if b["eps_high"] is None else f"{b['eps_low']:g}-{b['eps_high']:g}"
+            out.append(f"| {name} | {s['t_s'] * 1e6:g} | {bounds} | {_pct(b['share'])} | {_pct(b['paired'])} | "
+                       f"{b['nearest_median_over_dx']:.2f} | {b['affine_spacing_over_dx']:.2f} |")
     out += ["", "Settings and commands:", ""]
     out += [f"- {name} ({r['settings']}): `{r['command']}`" for name, r in rows]
     return "\n".join(out)

@@ -505,3 +505,29 @@ def test_pairing_mode_is_invisible_to_continuity_and_the_velocity_gradient(comm)
         assert after.min() > before.max() + 0.005  # 1.0102 against 1.0034
         h_grad_c = [np.hypot(*op.concentration_gradient(geo, vol)[inner].T) * 1.5 * DX for geo in (g, moved)]
         assert h_grad_c[0].max() < 1e-12 and h_grad_c[1].min() > 0.04  # 0 on the lattice, 0.047 in pairs
+
+
+def test_a_stretched_lattice_loses_the_gradient_along_its_stretch(comm):
+    # A lattice deformed by an incompressible pure shear (stretches lambda along x, 1/lambda
+    # along y; eps_p = (2/sqrt 3) ln lambda), h unchanged (its density is): the
+    # difference-form gradient of x along x (M_xx) is 1 within 1 % up to lambda = 1.5 and
+    # falls to 0.75 at lambda = 2 (eps_p = 0.8, neighbours 0.5 dx apart across the stretch),
+    # where only one neighbour on each side is left inside the support along x; the
+    # corrected gradient is exact there too.
+    n_side = 30
+    results = {}
+    for stretch in (1.5, 2.0):
+        lat = lattice_block(n_side, DX)
+        lat["x"] = lat["x"] * [stretch, 1.0 / stretch]
+        mgr, p = distribute(comm, lat, 0.5 * DX)
+        g = op.PairGeometry(mgr.pairs, p.x, p.h)
+        vol = p.m / p.rho
+        x = p.x[: p.n_owned]
+        centre = np.all(np.abs(x) < [6 * DX * stretch, 6 * DX / stretch], axis=1)
+        m = op.field_gradient(g, p.x, vol)[centre]
+        exact = op.field_gradient(g, p.x, vol, op.gradient_correction(g, vol))[centre]
+        results[stretch] = comm.allgather((m[:, 0, 0].tolist(), np.abs(exact - np.eye(2)).max(initial=0.0)))
+    for stretch, low, high in ((1.5, 0.99, 1.01), (2.0, 0.70, 0.80)):
+        values = [v for part, _ in results[stretch] for v in part]
+        assert values and low < min(values) and max(values) < high
+        assert max(err for _, err in results[stretch]) < 1e-10
