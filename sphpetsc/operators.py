@@ -125,13 +125,30 @@ def _difference_gradient(g: PairGeometry, du: list[np.ndarray], vol: np.ndarray)
 CORRECTION_MIN_DET = 0.02
 
 
+def moment_matrix(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
+    """M^{kj}_a = -sum_b V_b r_ab^k d_j W_ab (n_owned, 2, 2), the
+    difference-form gradient of the position: I with a full support, its
+    trace the position divergence; about diag(1, 1/2) in a flat surface's
+    outer layer, the small eigenvalue along the surface normal."""
+    return _difference_gradient(g, [g.rx, g.ry], vol)
+
+
+def surface_normal(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
+    """(n_owned, 2) unit vectors along the eigenvector of the smallest
+    eigenvalue of sym(M) (:func:`moment_matrix`): the direction in which the
+    kernel support is cut, a free surface's normal (of either sign). A close
+    pair hardly changes M (its r_ab (x) grad W_ab -> 0), so it does not turn
+    the normal as it turns grad C."""
+    m = moment_matrix(g, vol)
+    return np.linalg.eigh(0.5 * (m + np.swapaxes(m, 1, 2)))[1][:, :, 0]
+
+
 def gradient_correction(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     """The kernel-gradient correction (Randles & Libersky 1996; Bonet & Lok
     1999) of the difference form, (n_owned, 2, 2): M^-1 for the moment matrix
-    M^{kj}_a = -sum_b V_b r_ab^k d_j W_ab (the difference-form gradient of the
-    position, I with full support), so that (grad u) M^-1 is exact for every
-    linear u; the identity where det M < CORRECTION_MIN_DET."""
-    m = _difference_gradient(g, [g.rx, g.ry], vol)
+    (:func:`moment_matrix`), so that (grad u) M^-1 is exact for every linear
+    u; the identity where det M < CORRECTION_MIN_DET."""
+    m = moment_matrix(g, vol)
     a, b, c, d = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
     det = a * d - b * c
     ok = det >= CORRECTION_MIN_DET
@@ -182,11 +199,21 @@ def kernel_sum(g: PairGeometry, vol: np.ndarray, h: np.ndarray) -> np.ndarray:
     return g.weighted_sum(w, vol) + vol[:n] * g.kernel.w(np.zeros(n), h[:n], g.dim)
 
 
-def concentration_gradient(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
+def concentration_gradient(g: PairGeometry, vol: np.ndarray, pair_weight: np.ndarray | None = None) -> np.ndarray:
     """grad C_a = sum_b V_b grad_a W_ab [1/m] (n_owned, 2) of the particle
     concentration C = sum_b V_b W_ab: zero on a regular lattice, pointing
-    into the body at a free surface (minus the outward normal there)."""
-    return antisymmetric_sum(g, g.gx, g.gy, vol)
+    into the body at a free surface (minus the outward normal there); each
+    pair's term times ``pair_weight`` (per pair, even in the pair) if given."""
+    if pair_weight is None:
+        return antisymmetric_sum(g, g.gx, g.gy, vol)
+    return antisymmetric_sum(g, pair_weight * g.gx, pair_weight * g.gy, vol)
+
+
+def closeness(g: PairGeometry, spacing: float) -> np.ndarray:
+    """f_ab = W(r_ab, h_ab) / W(``spacing``, h_ab) per pair: 1 at the
+    lattice's spacing [m], larger for closer pairs (E31, the shifting's
+    repulsion)."""
+    return g.kernel.w(g.r, g.hij, g.dim) / g.kernel.w(np.full_like(g.r, spacing), g.hij, g.dim)
 
 
 def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray,
@@ -262,8 +289,7 @@ def artificial_stress_acceleration(g: PairGeometry, a: np.ndarray, rho: np.ndarr
     particles under tension that grows as they close in (f_ab = 1 at the
     lattice's spacing, 5.8 at half of it with the cubic spline at h = 1.5 dx),
     with equal and opposite pair terms."""
-    f = g.kernel.w(g.r, g.hij, g.dim) / g.kernel.w(np.full_like(g.r, spacing), g.hij, g.dim)
-    return symmetric_sum(g, a, rho, m, f ** ARTIFICIAL_STRESS_EXPONENT)
+    return symmetric_sum(g, a, rho, m, closeness(g, spacing) ** ARTIFICIAL_STRESS_EXPONENT)
 
 
 PRESSURE_GRADIENTS = ("consistent", "symmetric")

@@ -69,6 +69,7 @@ class StepParams:
     kernel: str = "cubic_spline"  # the smoothing kernel (kernel.KERNELS)
     gradient_correction: bool = False  # the stress rate's velocity gradient corrected (operators.gradient_correction)
     shifting: float = 0.0  # the shifting coefficient A (sphpetsc.shifting; 0: no shifting)
+    shifting_form: str = "fickian"  # | "delta_plus" (sphpetsc.shifting.FORMS)
     surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; surface_pressure())
     free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (free_surface())
     density_invariance: float = 0.0  # beta of E29-E30 (restore_positions); 0: off
@@ -207,13 +208,15 @@ class ProjectionScheme:
         self.manager.update_arrays([c.reshape(len(vol), 4)], g.n)
         return c
 
-    def shift(self, p: Particles, g: op.PairGeometry, frozen: np.ndarray, dt: float) -> None:
+    def shift(self, p: Particles, g: op.PairGeometry, surface: np.ndarray, dt: float) -> None:
         """Particle shifting (sphpetsc.shifting) after a step of ``dt`` [s] with
-        the pair geometry ``g`` at x~: the owned particles not ``frozen`` (the
-        free surface) move and carry their fields; ghosts updated. Collective."""
+        the pair geometry ``g`` at x~: the owned particles move and carry their
+        fields, those of the free surface (``surface``) not at all (Fickian) or
+        along the surface (delta-plus); ghosts updated. Collective."""
         n = p.n_owned
         c_shear = np.sqrt(self.mu[p.mat[:n]] / p.rho0[:n])
-        dr = shifting.shift_vectors(g, p.m / p.rho, p.h, self.params.shifting * p.h[:n] * c_shear * dt, frozen)
+        dr = shifting.shift_vectors(g, p.m / p.rho, p.h, self.params.shifting * p.h[:n] * c_shear * dt, surface,
+                                    self.params.shifting_form, self.params.dx)
         self.displace(p, g, dr)
 
     def restore_positions(self, p: Particles, g: op.PairGeometry, dirichlet: np.ndarray, dt: float) -> None:

@@ -15,6 +15,9 @@ would shift a translating body; A c_s dt / h <= 1/2 keeps the explicit
 diffusion stable. Each shift is capped at ``MAX_SHIFT_OVER_H`` h_a. Free-surface
 particles (the Dirichlet rows of the PPE) are not shifted: their concentration
 gradient is the surface's normal, and shifting along it would spread the body.
+The delta-plus form (``numerics.shifting_form``; Sun et al. 2017) weights
+each pair's term by 1 + R (W_ab / W(dx))^n, R = 0.2, n = 4, and shifts the
+free-surface particles along the surface only.
 
 The fields a particle carries are moved with it to first order,
 f(x + dr) = f(x) + dr . grad f, with the corrected difference-form gradient
@@ -34,12 +37,30 @@ MAX_SHIFT_OVER_H = 0.05
 SHIFTED_FIELDS = ("u", "S", "eps_p", "rho")
 
 
+#: the values of ``numerics.shifting_form`` (the first is the default)
+FORMS = ("fickian", "delta_plus")
+#: the delta-plus form's repulsion R and exponent n (Sun et al. 2017)
+REPULSION, REPULSION_EXPONENT = 0.2, 4
+
+
 def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivity: np.ndarray,
-                  frozen: np.ndarray) -> np.ndarray:
+                  surface: np.ndarray, form: str = "fickian", spacing: float = 0.0) -> np.ndarray:
     """dr_a = -D_a grad C_a [m] (n_owned, 2) for the diffusivities ``diffusivity``
-    [m^2] of the owned particles, capped at MAX_SHIFT_OVER_H h_a; zero where ``frozen``."""
-    dr = capped(-diffusivity[:, None] * op.concentration_gradient(g, vol), h)
-    dr[frozen] = 0.0
+    [m^2] of the owned particles, capped at MAX_SHIFT_OVER_H h_a. ``form``
+    "fickian": zero on the ``surface`` particles. "delta_plus" (Sun et al.
+    2017): each pair's term of grad C times 1 + R f_ab^n (operators.closeness
+    with the lattice ``spacing`` [m]), which pushes close pairs apart much
+    harder than their neighbours, and on the surface particles only the
+    part along the surface (the normal of operators.surface_normal removed)."""
+    weight = None
+    if form == "delta_plus":
+        weight = 1.0 + REPULSION * op.closeness(g, spacing) ** REPULSION_EXPONENT
+    dr = capped(-diffusivity[:, None] * op.concentration_gradient(g, vol, weight), h)
+    if form == "delta_plus":
+        normal = op.surface_normal(g, vol)[surface]
+        dr[surface] -= np.sum(dr[surface] * normal, axis=1)[:, None] * normal
+    else:
+        dr[surface] = 0.0
     return dr
 
 

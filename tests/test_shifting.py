@@ -79,3 +79,34 @@ def test_shifting_setting_and_its_checks():
     # aluminium: c_s = 3148 m/s, h0 = 0.15 mm: A c_s dt / h0 = 0.52 at A = 10, dt = 2.5 ns
     with pytest.raises(CaseError, match=r"^numerics.shifting: A c_s dt / h0 = 0.525 for materials.aluminium"):
         case_from_dict(_case(shifting=10.0, dt=2.5e-9))
+    assert case_from_dict(_case(shifting_form="delta_plus")).numerics.shifting_form == "delta_plus"
+    with pytest.raises(CaseError, match=r"^numerics.shifting_form: "):
+        case_from_dict(_case(shifting_form="lind"))
+
+
+def test_delta_plus_pushes_a_pair_harder_and_shifts_the_surface_along_it(comm):
+    # A 16 x 16 lattice with a pair 0.3 dx apart in the bulk and one surface particle
+    # (middle of the x = max edge) moved 0.2 dx along the edge: delta-plus separates the pair
+    # faster than the Fickian form, and shifts the surface particle along the edge only (its
+    # normal from the moment matrix, about (1, 0) there), where the Fickian form leaves it.
+    n_side = 16
+    lat = lattice_block(n_side, DX)
+    x = lat["x"]
+    k = (n_side // 2) * n_side + n_side // 2
+    x[k, 1] += 0.7 * DX  # 0.3 dx below its neighbour k + 1
+    edge = (n_side - 1) * n_side + n_side // 2  # on the x = max edge
+    x[edge, 1] += 0.2 * DX
+    mgr, p, g, vol = _setup(comm, lat)
+    n = p.n_owned
+    surface = np.abs(p.x[:n, 0]) > (n_side / 2 - 1) * DX  # the x = +-max layers
+    normals = gather_by_gid(comm, p, op.surface_normal(g, vol), len(x))
+    assert np.abs(np.abs(normals[edge]) - [1.0, 0.0]).max() < 0.01  # 0.004 off: its neighbours are not symmetric
+    shifts = {}
+    for form in ("fickian", "delta_plus"):
+        dr = shifting.shift_vectors(g, vol, p.h, np.full(n, 0.01 * DX * DX), surface, form, DX)
+        shifts[form] = gather_by_gid(comm, p, dr, len(x))
+    apart = {form: (dr[k] - dr[k + 1])[1] for form, dr in shifts.items()}  # k moves down, k + 1 up
+    assert apart["delta_plus"] < 1.2 * apart["fickian"] < 0.0
+    assert np.all(shifts["fickian"][edge] == 0.0)
+    assert shifts["delta_plus"][edge, 1] < 0.0  # back towards its place on the edge
+    assert abs(shifts["delta_plus"][edge, 0]) < 0.01 * abs(shifts["delta_plus"][edge, 1])
