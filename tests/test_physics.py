@@ -202,22 +202,33 @@ def _gathered(comm, sim):
     return comm.bcast(whole, root=0)
 
 
-@pytest.mark.parametrize("projection", ["incompressible", "compressible"])
-def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection):
+#: the settings beside the method that move particles or add forces, all at once (docs/METHOD.md 6)
+REMEDIES = {"free_surface_test": "truncated_support", "density_invariance": 0.1, "artificial_stress": 0.3,
+            "shifting": 2.0, "shifting_form": "delta_plus"}
+
+
+@pytest.mark.parametrize("projection, settings", [("incompressible", {}), ("compressible", {}),
+                                                  ("incompressible", REMEDIES)],
+                         ids=["incompressible", "compressible", "remedies"])
+def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, settings):
     from sphpetsc import diagnostics
 
     bodies = _impact_case(mpi_tmp_path, 1e-7)
-    par = make_sim(comm, mpi_tmp_path / "par", bodies, dt=1e-9, t_end=2e-7, projection=projection)
-    ser = make_sim(MPI.COMM_SELF, mpi_tmp_path / f"ser{comm.rank}", bodies, dt=1e-9, t_end=2e-7,
-                   projection=projection)
-    advance(par, 200)
-    advance(ser, 200)
+    # The remedies' free-surface test compares a kernel sum with one: at the solver
+    # tolerance 1e-8 a particle near it flipped between the rank counts (x then 1e-3
+    # apart after 200 steps); at 1e-12 x agrees to 5e-15.
+    with ppe_options([("ppe_ksp_rtol", "1e-12")] if settings else []):
+        par = make_sim(comm, mpi_tmp_path / "par", bodies, dt=1e-9, t_end=2e-7, projection=projection, **settings)
+        ser = make_sim(MPI.COMM_SELF, mpi_tmp_path / f"ser{comm.rank}", bodies, dt=1e-9, t_end=2e-7,
+                       projection=projection, **settings)
+        advance(par, 200)
+        advance(ser, 200)
     a, b = _gathered(comm, par), _gathered(MPI.COMM_SELF, ser)
     assert np.array_equal(a["gid"], b["gid"])
     # Another rank count means another AMG hierarchy: P agrees to the solver
     # tolerance (-ppe_ksp_rtol 1e-8), the other fields to round-off level
     # (measured, compressible: P 1.2e-10, u 7.5e-11, S 1.1e-9; incompressible:
-    # P 2.6e-9, S 1.7e-10).
+    # P 2.6e-9, S 1.7e-10). The remedies' position moves use the solver's Q as well.
     loose = {"P": 1e-6, "S": 1e-8 if projection == "compressible" else 1e-9}
     for name in ("x", "u", "P", "S", "rho"):
         scale = np.abs(b[name]).max()
