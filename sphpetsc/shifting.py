@@ -51,7 +51,9 @@ def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivit
     2017): each pair's term of grad C times 1 + R f_ab^n (operators.closeness
     with the lattice ``spacing`` [m]), which pushes close pairs apart much
     harder than their neighbours, and on the surface particles only the
-    part along the surface (the normal of operators.surface_normal removed)."""
+    part along the surface (the normal of operators.surface_normal removed);
+    none on particles with less than half a full neighbourhood (div r <
+    dim / 2: debris, a jet's tip)."""
     weight = None
     if form == "delta_plus":
         weight = 1.0 + REPULSION * op.closeness(g, spacing) ** REPULSION_EXPONENT
@@ -59,6 +61,10 @@ def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivit
     if form == "delta_plus":
         normal = op.surface_normal(g, vol)[surface]
         dr[surface] -= np.sum(dr[surface] * normal, axis=1)[:, None] * normal
+        # Debris and a jet's tip (less than half a full neighbourhood) stay: their
+        # grad C points back into the cluster, the shift along it would carry the
+        # fields beyond the particles they are interpolated from.
+        dr[op.position_divergence(g, vol) < 0.5 * g.dim] = 0.0
     else:
         dr[surface] = 0.0
     return dr

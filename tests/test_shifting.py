@@ -110,3 +110,20 @@ def test_delta_plus_pushes_a_pair_harder_and_shifts_the_surface_along_it(comm):
     assert np.all(shifts["fickian"][edge] == 0.0)
     assert shifts["delta_plus"][edge, 1] < 0.0  # back towards its place on the edge
     assert abs(shifts["delta_plus"][edge, 0]) < 0.01 * abs(shifts["delta_plus"][edge, 1])
+
+
+def test_delta_plus_leaves_debris_where_it_is(comm):
+    # A line of four particles (debris, a jet's tip: div r < 1) beside a lattice: its
+    # grad C points back along the line, yet delta-plus does not move it.
+    lat = lattice_block(12, DX)
+    n0 = len(lat["x"])
+    line = np.stack([np.arange(4) * DX + 20 * DX, np.zeros(4)], axis=1)
+    lat = {k: np.concatenate([v, v[:4]]) for k, v in lat.items()}
+    lat["x"][n0:] = line
+    lat["gid"] = np.arange(len(lat["x"]), dtype=np.int64)
+    mgr, p, g, vol = _setup(comm, lat)
+    n = p.n_owned
+    dr = shifting.shift_vectors(g, vol, p.h, np.full(n, 0.01 * DX * DX), np.ones(n, bool), "delta_plus", DX)
+    everyone = gather_by_gid(comm, p, dr, len(lat["x"]))
+    grad_c = gather_by_gid(comm, p, op.concentration_gradient(g, vol), len(lat["x"]))
+    assert np.abs(grad_c[n0]).max() > 0.0 and np.all(everyone[n0:] == 0.0)
