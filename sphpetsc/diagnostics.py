@@ -405,6 +405,20 @@ def particle_order_of(fields: dict[str, np.ndarray], case: dict) -> dict:
 ROW_CLASSES = ("projected", "dirichlet_full_support", "dirichlet_cut_support")
 
 
+def _nearest(fields: dict[str, np.ndarray], case: dict) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """(dx [m], the counted particles (:func:`counted_particles`, linked
+    closer than 2 h0), each particle's nearest distance over dx, and that
+    neighbour's index) of a snapshot's ``fields`` (x, body). Serial."""
+    from scipy.spatial import cKDTree
+
+    num = _get(case, "numerics", "case")
+    dx = float(_get(num, "dx", "numerics"))
+    x = np.asarray(fields["x"], dtype=float)
+    counted = counted_particles(x, fields["body"], 2.0 * float(_get(num, "h_over_dx", "numerics")) * dx)
+    distance, index = cKDTree(x).query(x, k=2)
+    return dx, counted, distance[:, 1] / dx, index[:, 1]
+
+
 def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
     """Where the close pairs of a snapshot are. Serial.
 
@@ -420,14 +434,13 @@ def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
     particles whose total normal stress -P + n.S.n along the axis n to the
     nearest neighbour is tensile (the tensile instability's signature when
     the first exceeds the second)."""
-    from scipy.spatial import cKDTree
-
     from . import kernel
     from . import operators as op
     from .neighbours import PairList
+    from .stress import normal_stress
 
     num = _get(case, "numerics", "case")
-    dx = float(_get(num, "dx", "numerics"))
+    dx, counted, nearest, neighbour = _nearest(fields, case)
     x, h = np.asarray(fields["x"], dtype=float), np.asarray(fields["h"], dtype=float)
     rho0 = np.array([float(m["rho0"]) for m in _get(case, "materials", "case").values()])
     vol = rho0[fields["mat"]] * dx * dx / fields["rho"]
@@ -435,19 +448,15 @@ def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
                         smoothing=kernel.KERNELS[num.get("kernel", "cubic_spline")])
     full = op.kernel_sum(g, vol, h) >= 1.0
     dirichlet = np.asarray(fields["P"]) == 0.0
-    counted = counted_particles(x, fields["body"], 2.0 * float(_get(num, "h_over_dx", "numerics")) * dx)
-    distance, nearest = cKDTree(x).query(x, k=2)
-    close = distance[:, 1] < 0.5 * dx
+    close = nearest < 0.5
     out = {}
     for name, member in zip(ROW_CLASSES, (~dirichlet, dirichlet & full, dirichlet & ~full)):
         member = member & counted
         out[f"share_{name}"] = float(member.sum() / max(counted.sum(), 1))
         out[f"close_{name}"] = float(close[member].mean()) if member.any() else None
     # The total normal stress -P + n.S.n along the axis n to the nearest neighbour.
-    axis = x[nearest[:, 1]] - x
+    axis = x[neighbour] - x
     axis /= np.maximum(np.hypot(axis[:, 0], axis[:, 1]), 1e-300)[:, None]
-    from .stress import normal_stress
-
     tensile = normal_stress(np.asarray(fields["S"], dtype=float), axis) - fields["P"] > 0.0
     out["tensile_axis_paired"] = float(tensile[close & counted].mean()) if (close & counted).any() else None
     out["tensile_axis_all"] = float(tensile[counted].mean()) if counted.any() else None
@@ -470,13 +479,8 @@ def pairing_by_strain(fields: dict[str, np.ndarray], case: dict) -> list[dict]:
     incompressible pure shear of the bin's median strain, exp(-(sqrt 3 / 2)
     eps_p) (the principal stretches lambda and 1/lambda with eps_p =
     (2 / sqrt 3) ln lambda)."""
-    from scipy.spatial import cKDTree
-
-    num = _get(case, "numerics", "case")
-    dx = float(_get(num, "dx", "numerics"))
-    x, eps = np.asarray(fields["x"], dtype=float), np.asarray(fields["eps_p"], dtype=float)
-    counted = counted_particles(x, fields["body"], 2.0 * float(_get(num, "h_over_dx", "numerics")) * dx)
-    nearest = cKDTree(x).query(x, k=2)[0][:, 1] / dx
+    _, counted, nearest, _ = _nearest(fields, case)
+    eps = np.asarray(fields["eps_p"], dtype=float)
     rows = []
     for low, high in zip(STRAIN_BINS[:-1], STRAIN_BINS[1:]):
         member = counted & (eps >= low) & (eps < high)

@@ -59,7 +59,6 @@ class Kernel:
         non-positive everywhere, zero at r = 0 and for r >= 2h."""
         return np.asarray(r, dtype=float) * self.grad_factor(r, h, dim)
 
-
     def lattice_sum(self, h_over_dx: float, dim: int = 2) -> float:
         """sum_b V_b W_ab [-] at a particle of an infinite square lattice of
         spacing dx (V = dx^dim) with h = ``h_over_dx`` dx, itself included:

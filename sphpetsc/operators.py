@@ -133,22 +133,23 @@ def moment_matrix(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     return _difference_gradient(g, [g.rx, g.ry], vol)
 
 
-def surface_normal(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
+def surface_normal(g: PairGeometry, vol: np.ndarray, moment: np.ndarray | None = None) -> np.ndarray:
     """(n_owned, 2) unit vectors along the eigenvector of the smallest
-    eigenvalue of sym(M) (:func:`moment_matrix`): the direction in which the
-    kernel support is cut, a free surface's normal (of either sign). A close
-    pair hardly changes M (its r_ab (x) grad W_ab -> 0), so it does not turn
-    the normal as it turns grad C."""
-    m = moment_matrix(g, vol)
+    eigenvalue of sym(M) (:func:`moment_matrix`, or ``moment`` when already
+    at hand): the direction in which the kernel support is cut, a free
+    surface's normal (of either sign). A close pair hardly changes M (its
+    r_ab (x) grad W_ab -> 0), so it does not turn the normal as it turns grad C."""
+    m = moment_matrix(g, vol) if moment is None else moment
     return np.linalg.eigh(0.5 * (m + np.swapaxes(m, 1, 2)))[1][:, :, 0]
 
 
-def gradient_correction(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
+def gradient_correction(g: PairGeometry, vol: np.ndarray, moment: np.ndarray | None = None) -> np.ndarray:
     """The kernel-gradient correction (Randles & Libersky 1996; Bonet & Lok
     1999) of the difference form, (n_owned, 2, 2): M^-1 for the moment matrix
-    (:func:`moment_matrix`), so that (grad u) M^-1 is exact for every linear
-    u; the identity where det M < CORRECTION_MIN_DET."""
-    m = moment_matrix(g, vol)
+    (:func:`moment_matrix`, or ``moment`` when already at hand), so that
+    (grad u) M^-1 is exact for every linear u; the identity where det M <
+    CORRECTION_MIN_DET."""
+    m = moment_matrix(g, vol) if moment is None else moment
     a, b, c, d = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
     det = a * d - b * c
     ok = det >= CORRECTION_MIN_DET
@@ -213,7 +214,7 @@ def closeness(g: PairGeometry, spacing: float) -> np.ndarray:
     """f_ab = W(r_ab, h_ab) / W(``spacing``, h_ab) per pair: 1 at the
     lattice's spacing [m], larger for closer pairs (E31, the shifting's
     repulsion)."""
-    return g.kernel.w(g.r, g.hij, g.dim) / g.kernel.w(np.full_like(g.r, spacing), g.hij, g.dim)
+    return g.kernel.w(g.r, g.hij, g.dim) / g.kernel.w(spacing, g.hij, g.dim)
 
 
 def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray,

@@ -215,9 +215,10 @@ class ProjectionScheme:
         along the surface (delta-plus); ghosts updated. Collective."""
         n = p.n_owned
         c_shear = np.sqrt(self.mu[p.mat[:n]] / p.rho0[:n])
+        moment = op.moment_matrix(g, p.m / p.rho)  # shared by the shift and the fields' carry
         dr = shifting.shift_vectors(g, p.m / p.rho, p.h, self.params.shifting * p.h[:n] * c_shear * dt, surface,
-                                    self.params.shifting_form, self.params.dx)
-        self.displace(p, g, dr)
+                                    self.params.shifting_form, self.params.dx, moment)
+        self.displace(p, g, dr, moment)
 
     def restore_positions(self, p: Particles, g: op.PairGeometry, dirichlet: np.ndarray, dt: float) -> None:
         """Density invariance (Hu & Adams 2007, E29-E30; ``density_invariance`` = beta):
@@ -242,12 +243,14 @@ class ProjectionScheme:
         dr = dt * op.pressure_velocity(g, q, rho, m, dt, prm.pressure_gradient)
         self.displace(p, g, shifting.capped(dr, p.h))
 
-    def displace(self, p: Particles, g: op.PairGeometry, dr: np.ndarray) -> None:
+    def displace(self, p: Particles, g: op.PairGeometry, dr: np.ndarray, moment: np.ndarray | None = None) -> None:
         """Move the owned particles by ``dr`` [m] (n_owned, 2) with their fields
-        (shifting.shifted_fields with the pair geometry ``g``); ghosts updated. Collective."""
+        (shifting.shifted_fields with the pair geometry ``g`` and its moment
+        matrix if at hand); ghosts updated. Collective."""
         mgr, n = self.manager, p.n_owned
         mgr.update_ghosts(p, ["eps_p"])
-        moved = shifting.shifted_fields(g, {k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, p.m / p.rho, dr)
+        moved = shifting.shifted_fields(g, {k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, p.m / p.rho, dr,
+                                        moment)
         for name, value in moved.items():
             p.arrays[name][:n] = value
         p.x[:n] += dr

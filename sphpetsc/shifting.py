@@ -44,7 +44,8 @@ REPULSION, REPULSION_EXPONENT = 0.2, 4
 
 
 def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivity: np.ndarray,
-                  surface: np.ndarray, form: str = "fickian", spacing: float = 0.0) -> np.ndarray:
+                  surface: np.ndarray, form: str = "fickian", spacing: float = 0.0,
+                  moment: np.ndarray | None = None) -> np.ndarray:
     """dr_a = -D_a grad C_a [m] (n_owned, 2) for the diffusivities ``diffusivity``
     [m^2] of the owned particles, capped at MAX_SHIFT_OVER_H h_a. ``form``
     "fickian": zero on the ``surface`` particles. "delta_plus" (Sun et al.
@@ -53,18 +54,20 @@ def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivit
     harder than their neighbours, and on the surface particles only the
     part along the surface (the normal of operators.surface_normal removed);
     none on particles with less than half a full neighbourhood (div r <
-    dim / 2: debris, a jet's tip)."""
+    dim / 2: debris, a jet's tip). ``moment``: operators.moment_matrix of
+    ``g`` when already at hand (the normal and div r are its eigenvector and trace)."""
     weight = None
     if form == "delta_plus":
         weight = 1.0 + REPULSION * op.closeness(g, spacing) ** REPULSION_EXPONENT
     dr = capped(-diffusivity[:, None] * op.concentration_gradient(g, vol, weight), h)
     if form == "delta_plus":
-        normal = op.surface_normal(g, vol)[surface]
+        m = op.moment_matrix(g, vol) if moment is None else moment
+        normal = op.surface_normal(g, vol, m)[surface]
         dr[surface] -= np.sum(dr[surface] * normal, axis=1)[:, None] * normal
         # Debris and a jet's tip (less than half a full neighbourhood) stay: their
         # grad C points back into the cluster, the shift along it would carry the
         # fields beyond the particles they are interpolated from.
-        dr[op.position_divergence(g, vol) < 0.5 * g.dim] = 0.0
+        dr[np.trace(m, axis1=1, axis2=2) < 0.5 * g.dim] = 0.0  # div r = tr M
     else:
         dr[surface] = 0.0
     return dr
@@ -81,10 +84,11 @@ def capped(dr: np.ndarray, h: np.ndarray) -> np.ndarray:
 
 
 def shifted_fields(g: op.PairGeometry, fields: dict[str, np.ndarray], vol: np.ndarray,
-                   dr: np.ndarray) -> dict[str, np.ndarray]:
+                   dr: np.ndarray, moment: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The owned particles' ``fields`` (ghosts current) at x + dr:
-    f + dr . grad f with the corrected difference-form gradient."""
-    correction = op.gradient_correction(g, vol)
+    f + dr . grad f with the corrected difference-form gradient (``moment``:
+    operators.moment_matrix of ``g`` when already at hand)."""
+    correction = op.gradient_correction(g, vol, moment)
     out = {}
     for name, f in fields.items():
         column = f.reshape(len(f), -1)
