@@ -12,7 +12,7 @@ TOML layout::
     [numerics]        dim dx h_over_dx dt dt_from t_end adaptive_dt cfl dt_max
                       free_surface_threshold free_surface_test skin_over_dx szz_in_yield gravity
                       pressure_gradient projection projection_relaxation
-                      pressure_density kernel gradient_correction shifting shifting_form
+                      pressure_density kernel gradient_correction shifting shifting_form shift_carry
                       surface_pressure density_invariance artificial_stress
     [materials.NAME]  rho0 mu Y0 c0 s gamma0   (override a built-in or define one)
     [[bodies]]        name shape material velocity rotation radial
@@ -49,7 +49,7 @@ from .materials import (
 from .kernel import KERNELS
 from .operators import PRESSURE_GRADIENTS
 from .pressure_density import RELATIONS
-from .shifting import FORMS as SHIFTING_FORMS
+from .shifting import CARRIES as SHIFT_CARRIES, FORMS as SHIFTING_FORMS
 
 __all__ = [
     "Numerics", "Body", "Domain", "Measure", "Output", "Case",
@@ -66,8 +66,8 @@ CASE_KEYS = ("name",)
 NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_dt", "cfl", "dt_max",
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
                  "pressure_gradient", "projection", "projection_relaxation", "pressure_density",
-                 "kernel", "gradient_correction", "shifting", "shifting_form", "surface_pressure",
-                 "free_surface_test", "density_invariance", "artificial_stress")
+                 "kernel", "gradient_correction", "shifting", "shifting_form", "shift_carry",
+                 "surface_pressure", "free_surface_test", "density_invariance", "artificial_stress")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity", "rotation", "radial")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper"),
                    "annulus": ("centre", "inner_radius", "outer_radius")}
@@ -129,6 +129,7 @@ class Numerics:
     gradient_correction: bool = False  # the stress rate's velocity gradient with the kernel-gradient correction
     shifting: float = 0.0  # particle shifting's coefficient A (sphpetsc.shifting); 0: none
     shifting_form: str = "fickian"  # "fickian" | "delta_plus" (sphpetsc.shifting)
+    shift_carry: str = "taylor"  # how a shift carries the fields: "taylor" | "conservative" (sphpetsc.shifting)
     surface_pressure: str = "zero"  # the free surface's Dirichlet P: "zero" | "traction_free" (S_nn)
     free_surface_test: str = "divergence"  # "divergence" (div r) | "truncated_support" (div r and the kernel sum)
     density_invariance: float = 0.0  # share beta of the kernel sum's excess removed per step by moving positions; 0: off
@@ -463,6 +464,8 @@ def _parse_numerics(raw: Any) -> Numerics:
                                     f"does not shift, 1 shifts by h c_s dt grad C per step")
     shift_form = _one_of(t, "shifting_form", p, SHIFTING_FORMS, "frees the surface from shifting; 'delta_plus' "
                                                                "repels close pairs and shifts the surface along it")
+    carry = _one_of(t, "shift_carry", p, SHIFT_CARRIES, "moves the fields to first order; 'conservative' "
+                                                        "makes each pair's carry equal and opposite (momentum kept)")
     surface = _one_of(t, "surface_pressure", p, SURFACE_PRESSURES, "is the method's P = 0; 'traction_free' "
                                                                     "gives P = S_nn, a solid's free surface")
     surface_test = _one_of(t, "free_surface_test", p, FREE_SURFACE_TESTS,
@@ -482,13 +485,13 @@ def _parse_numerics(raw: Any) -> Numerics:
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
                     gravity=gravity, pressure_gradient=grad, projection=projection,
                     projection_relaxation=relax, pressure_density=relation,
-                    kernel=smoothing, gradient_correction=correction, shifting=shift, shifting_form=shift_form,
+                    kernel=smoothing, gradient_correction=correction, shifting=shift, shifting_form=shift_form, shift_carry=carry,
                     surface_pressure=surface, free_surface_test=surface_test,
                     density_invariance=invariance, artificial_stress=artificial)
 
 
 #: the settings beside the method (docs/METHOD.md section 6 and 4.3)
-METHOD_SETTINGS = ("kernel", "gradient_correction", "shifting", "shifting_form", "surface_pressure",
+METHOD_SETTINGS = ("kernel", "gradient_correction", "shifting", "shifting_form", "shift_carry", "surface_pressure",
                    "free_surface_threshold", "free_surface_test", "density_invariance", "artificial_stress")
 
 

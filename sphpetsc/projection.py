@@ -70,6 +70,7 @@ class StepParams:
     gradient_correction: bool = False  # the stress rate's velocity gradient corrected (operators.gradient_correction)
     shifting: float = 0.0  # the shifting coefficient A (sphpetsc.shifting; 0: no shifting)
     shifting_form: str = "fickian"  # | "delta_plus" (sphpetsc.shifting.FORMS)
+    shift_carry: str = "taylor"  # | "conservative": how a shift carries the fields (sphpetsc.shifting.CARRIES)
     surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; surface_pressure())
     free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (free_surface())
     density_invariance: float = 0.0  # beta of E29-E30 (restore_positions); 0: off
@@ -244,13 +245,22 @@ class ProjectionScheme:
         self.displace(p, g, shifting.capped(dr, p.h))
 
     def displace(self, p: Particles, g: op.PairGeometry, dr: np.ndarray, moment: np.ndarray | None = None) -> None:
-        """Move the owned particles by ``dr`` [m] (n_owned, 2) with their fields
-        (shifting.shifted_fields with the pair geometry ``g`` and its moment
-        matrix if at hand); ghosts updated. Collective."""
+        """Move the owned particles by ``dr`` [m] (n_owned, 2) with their fields,
+        carried as ``shift_carry`` says (shifting.taylor_carry or
+        shifting.conservative_carry with the pair geometry ``g`` and its
+        moment matrix if at hand); ghosts updated. Collective."""
         mgr, n = self.manager, p.n_owned
         mgr.update_ghosts(p, ["eps_p"])
-        moved = shifting.shifted_fields(g, {k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, p.m / p.rho, dr,
-                                        moment)
+        vol = p.m / p.rho
+        correction = op.gradient_correction(g, vol, moment)
+        if self.params.shift_carry == "conservative":
+            s = np.zeros((len(vol), 2))
+            s[:n] = np.einsum("akj,aj->ak", correction, dr)  # C_a dr_a
+            mgr.update_arrays([s], n)
+            increment = shifting.conservative_carry(g, vol, p.m, s)
+        else:
+            increment = shifting.taylor_carry(g, vol, dr, correction)
+        moved = shifting.shifted_fields({k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, increment, n)
         for name, value in moved.items():
             p.arrays[name][:n] = value
         p.x[:n] += dr

@@ -19,12 +19,20 @@ The delta-plus form (``numerics.shifting_form``; Sun et al. 2017) weights
 each pair's term by 1 + R (W_ab / W(dx))^n, R = 0.2, n = 4, and shifts the
 free-surface particles along the surface only.
 
-The fields a particle carries are moved with it to first order,
-f(x + dr) = f(x) + dr . grad f, with the corrected difference-form gradient
-(operators.field_gradient): u, S, eps_p and rho. Mass stays exact; momentum
-and energy change by the shift's interpolation error (docs/METHOD.md, section 6).
+The fields a particle carries (u, S, eps_p, rho) move with it
+(``numerics.shift_carry``): "taylor" to first order, f(x + dr) = f(x) +
+dr . grad f with the corrected difference-form gradient
+(operators.field_gradient), exact for linear fields; mass stays exact,
+momentum and energy change by sum_a m_a dr_a . grad u_a. "conservative"
+makes each pair's two Taylor terms one exchange, equal and opposite, so
+that sum_a m_a f_a stays for every carried field (momentum to round-off),
+at the price of first-order accuracy: a pair pushed apart carries its
+Taylor term, a shift uniform over a lattice's neighbourhood nothing
+(docs/METHOD.md, 6.4).
 """
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 
@@ -39,6 +47,8 @@ SHIFTED_FIELDS = ("u", "S", "eps_p", "rho")
 
 #: the values of ``numerics.shifting_form`` (the first is the default)
 FORMS = ("fickian", "delta_plus")
+#: the values of ``numerics.shift_carry`` (the first is the default)
+CARRIES = ("taylor", "conservative")
 #: the delta-plus form's repulsion R and exponent n (Sun et al. 2017)
 REPULSION, REPULSION_EXPONENT = 0.2, 4
 
@@ -83,16 +93,40 @@ def capped(dr: np.ndarray, h: np.ndarray) -> np.ndarray:
     return dr
 
 
-def shifted_fields(g: op.PairGeometry, fields: dict[str, np.ndarray], vol: np.ndarray,
-                   dr: np.ndarray, moment: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """The owned particles' ``fields`` (ghosts current) at x + dr:
-    f + dr . grad f with the corrected difference-form gradient (``moment``:
-    operators.moment_matrix of ``g`` when already at hand)."""
-    correction = op.gradient_correction(g, vol, moment)
+def taylor_carry(g: op.PairGeometry, vol: np.ndarray, dr: np.ndarray,
+                 correction: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The increment df_a = dr_a . grad f_a of a field's k components (n, k)
+    -> (n_owned, k) for the shifts ``dr`` [m] (n_owned, 2), with the corrected
+    difference-form gradient (``correction``: operators.gradient_correction)."""
+    return lambda f: np.einsum("akj,aj->ak", op.field_gradient(g, f, vol, correction), dr)
+
+
+def conservative_carry(g: op.PairGeometry, vol: np.ndarray, m: np.ndarray,
+                       s: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The increment of a field's k components (n, k) -> (n_owned, k) by
+    each pair's exchange, for the corrected shifts s_a = C_a dr_a [m] of
+    every particle (n, 2; ghosts current) and the masses ``m`` [kg]:
+
+        m_a df_a = -c_ab (f_a - f_b) = -m_b df_b,
+        c_ab = (m_a k_ab + m_b k_ba) / 2 = (m_a V_b s_a - m_b V_a s_b) . grad_a W_ab / 2,
+
+    with the Taylor coefficients k_ab = V_b grad_a W_ab . s_a of
+    :func:`taylor_carry` (f_a - sum_b k_ab (f_a - f_b) = f_a + dr_a . grad f_a):
+    sum_a m_a f_a is unchanged, and the pair term of two particles shifted
+    equal and opposite is their Taylor term; not exact for linear fields."""
+    (m_i, m_j), (v_i, v_j) = g.ends(m), g.ends(vol)
+    (sx_i, sx_j), (sy_i, sy_j) = g.ends(s[:, 0]), g.ends(s[:, 1])
+    exchange = 0.5 * (m_i * v_j * g.dot_grad(sx_i, sy_i) - m_j * v_i * g.dot_grad(sx_j, sy_j))
+    return lambda f: -np.stack([g.weighted_sum(exchange * d, None, -1.0)
+                                for d in g.differences(f)], axis=1) / m[: g.n, None]
+
+
+def shifted_fields(fields: dict[str, np.ndarray], increment: Callable[[np.ndarray], np.ndarray],
+                   n: int) -> dict[str, np.ndarray]:
+    """The ``n`` owned particles' ``fields`` (ghosts current) plus their
+    ``increment`` (:func:`taylor_carry` or :func:`conservative_carry`)."""
     out = {}
     for name, f in fields.items():
         column = f.reshape(len(f), -1)
-        grad = op.field_gradient(g, column, vol, correction)  # (n, k, 2)
-        moved = column[: g.n] + np.einsum("akj,aj->ak", grad, dr)
-        out[name] = moved.reshape(f[: g.n].shape)
+        out[name] = (column[:n] + increment(column)).reshape(f[:n].shape)
     return out

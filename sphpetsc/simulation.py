@@ -99,7 +99,7 @@ class Simulation:
                             pressure_gradient=num.pressure_gradient,
                             relaxation=num.projection_relaxation, kernel=num.kernel,
                             gradient_correction=num.gradient_correction, shifting=num.shifting,
-                            shifting_form=num.shifting_form,
+                            shifting_form=num.shifting_form, shift_carry=num.shift_carry,
                             surface_pressure=num.surface_pressure,
                             free_surface_test=num.free_surface_test,
                             density_invariance=num.density_invariance, h_over_dx=num.h_over_dx,

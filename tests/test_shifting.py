@@ -51,18 +51,59 @@ def test_a_crowded_pair_is_pushed_apart(comm):
     assert np.all(frozen == 0.0)
 
 
+def _carry(mgr, p, g, vol, dr, conservative=False):
+    """The fields u, S carried by the shifts ``dr`` (shifting.taylor_carry or conservative_carry)."""
+    n = p.n_owned
+    correction = op.gradient_correction(g, vol)
+    if conservative:
+        s = np.zeros((len(vol), 2))
+        s[:n] = np.einsum("akj,aj->ak", correction, dr)
+        mgr.update_arrays([s], n)
+        increment = shifting.conservative_carry(g, vol, p.m, s)
+    else:
+        increment = shifting.taylor_carry(g, vol, dr, correction)
+    return shifting.shifted_fields({"u": p.u, "S": p.S}, increment, n)
+
+
+def _linear_fields(p):
+    A = np.array([[3.0, -1.5], [0.7, 2.0]]) * 1e5
+    B = np.array([[1e12, 2e12], [-3e12, 5e11], [7e11, 1e11]])
+    p.u[:] = p.x @ A.T + 10.0
+    p.S[:] = p.x @ B.T
+    return A, B
+
+
 def test_shifted_fields_are_exact_for_linear_fields(comm):
     mgr, p, g, vol = _setup(comm, lattice_block(16, DX, jitter=0.2))
-    A = np.array([[3.0, -1.5], [0.7, 2.0]]) * 1e5
-    u = p.x @ A.T + 10.0
-    s = np.stack([p.x @ [1e12, 2e12], p.x @ [-3e12, 5e11], p.x @ [7e11, 1e11]], axis=1)
+    A, B = _linear_fields(p)
     rng = np.random.default_rng(5)
     dr = 0.05 * DX * rng.uniform(-1, 1, (p.n_owned, 2))
-    moved = shifting.shifted_fields(g, {"u": u, "S": s}, vol, dr)
+    moved = _carry(mgr, p, g, vol, dr)
     x1 = p.x[: p.n_owned] + dr
-    assert np.abs(moved["u"] - (x1 @ A.T + 10.0)).max() < 1e-10 * np.abs(u).max()
-    exact = np.stack([x1 @ [1e12, 2e12], x1 @ [-3e12, 5e11], x1 @ [7e11, 1e11]], axis=1)
-    assert np.abs(moved["S"] - exact).max() < 1e-10 * np.abs(s).max()
+    assert np.abs(moved["u"] - (x1 @ A.T + 10.0)).max() < 1e-10 * np.abs(p.u).max()
+    assert np.abs(moved["S"] - x1 @ B.T).max() < 1e-10 * np.abs(p.S).max()
+
+
+def test_conservative_carry_keeps_the_mass_weighted_sums(comm):
+    # Random shifts of a jittered lattice carrying linear u and S: the conservative
+    # carry keeps sum m u and sum m S to round-off on any number of ranks, where the
+    # Taylor carry changes the momentum by sum m dr . grad u.
+    mgr, p, g, vol = _setup(comm, lattice_block(16, DX, jitter=0.2))
+    _linear_fields(p)
+    n = p.n_owned
+    rng = np.random.default_rng(comm.rank + 7)
+    dr = 0.05 * DX * rng.uniform(-1, 1, (n, 2))
+
+    def total(f):
+        return comm.allreduce((p.m[:n, None] * f.reshape(n, -1)).sum(axis=0))
+
+    before_u, before_s = total(p.u[:n]), total(p.S[:n])
+    kept = _carry(mgr, p, g, vol, dr, conservative=True)
+    assert np.abs(total(kept["u"]) - before_u).max() < 1e-13 * total(np.abs(p.u[:n])).max()
+    assert np.abs(total(kept["S"]) - before_s).max() < 1e-13 * total(np.abs(p.S[:n])).max()
+    assert np.abs(kept["u"] - p.u[:n]).max() > 1.0  # it does carry the fields
+    taylor = _carry(mgr, p, g, vol, dr)
+    assert np.abs(total(taylor["u"]) - before_u).max() > 1e-9 * total(np.abs(p.u[:n])).max()
 
 
 def _case(**numerics):
@@ -82,6 +123,10 @@ def test_shifting_setting_and_its_checks():
     assert case_from_dict(_case(shifting_form="delta_plus")).numerics.shifting_form == "delta_plus"
     with pytest.raises(CaseError, match=r"^numerics.shifting_form: "):
         case_from_dict(_case(shifting_form="lind"))
+    assert case_from_dict(_case()).numerics.shift_carry == "taylor"
+    assert case_from_dict(_case(shift_carry="conservative")).numerics.shift_carry == "conservative"
+    with pytest.raises(CaseError, match=r"^numerics.shift_carry: must be one of 'taylor', 'conservative'"):
+        case_from_dict(_case(shift_carry="ale"))
 
 
 def test_delta_plus_pushes_a_pair_harder_and_shifts_the_surface_along_it(comm):
