@@ -68,6 +68,16 @@ class PairGeometry:
         g._place(self.rx + dt * du[0], self.ry + dt * du[1])
         return g
 
+    def within(self, group: np.ndarray) -> PairGeometry:
+        """The same pairs with grad_a W_ab zero where the ends' ``group``
+        (n,) differs (another body): every sum over this geometry runs over
+        one body's pairs, as if the other bodies were not there."""
+        g = copy.copy(self)
+        g.__dict__.pop("rdotg", None)
+        a, b = self.pairs.ends(group)
+        g.gx, g.gy = np.where(a == b, self.gx, 0.0), np.where(a == b, self.gy, 0.0)
+        return g
+
     @property
     def gradw(self) -> np.ndarray:
         """grad_a W_ab as a (pairs, 2) array."""

@@ -216,10 +216,9 @@ class ProjectionScheme:
         along the surface (delta-plus); ghosts updated. Collective."""
         n = p.n_owned
         c_shear = np.sqrt(self.mu[p.mat[:n]] / p.rho0[:n])
-        moment = op.moment_matrix(g, p.m / p.rho)  # shared by the shift and the fields' carry
         dr = shifting.shift_vectors(g, p.m / p.rho, p.h, self.params.shifting * p.h[:n] * c_shear * dt, surface,
-                                    self.params.shifting_form, self.params.dx, moment)
-        self.displace(p, g, dr, moment)
+                                    self.params.shifting_form, self.params.dx)
+        self.displace(p, g, dr)
 
     def restore_positions(self, p: Particles, g: op.PairGeometry, dirichlet: np.ndarray, dt: float) -> None:
         """Density invariance (Hu & Adams 2007, E29-E30; ``density_invariance`` = beta):
@@ -244,15 +243,18 @@ class ProjectionScheme:
         dr = dt * op.pressure_velocity(g, q, rho, m, dt, prm.pressure_gradient)
         self.displace(p, g, shifting.capped(dr, p.h))
 
-    def displace(self, p: Particles, g: op.PairGeometry, dr: np.ndarray, moment: np.ndarray | None = None) -> None:
+    def displace(self, p: Particles, g: op.PairGeometry, dr: np.ndarray) -> None:
         """Move the owned particles by ``dr`` [m] (n_owned, 2) with their fields,
         carried as ``shift_carry`` says (shifting.taylor_carry or
-        shifting.conservative_carry with the pair geometry ``g`` and its
-        moment matrix if at hand); ghosts updated. Collective."""
+        shifting.conservative_carry over the pairs of the geometry ``g``
+        within each body); ghosts updated. Collective."""
         mgr, n = self.manager, p.n_owned
         mgr.update_ghosts(p, ["eps_p"])
         vol = p.m / p.rho
-        correction = op.gradient_correction(g, vol, moment)
+        # Within each body: across a contact the fields jump (rho between two
+        # materials, u along a sliding contact), and a carry across it mixes them.
+        g = g.within(p.arrays["body"])
+        correction = op.gradient_correction(g, vol)
         if self.params.shift_carry == "conservative":
             s = np.zeros((len(vol), 2))
             s[:n] = np.einsum("akj,aj->ak", correction, dr)  # C_a dr_a

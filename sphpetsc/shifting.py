@@ -54,8 +54,7 @@ REPULSION, REPULSION_EXPONENT = 0.2, 4
 
 
 def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivity: np.ndarray,
-                  surface: np.ndarray, form: str = "fickian", spacing: float = 0.0,
-                  moment: np.ndarray | None = None) -> np.ndarray:
+                  surface: np.ndarray, form: str = "fickian", spacing: float = 0.0) -> np.ndarray:
     """dr_a = -D_a grad C_a [m] (n_owned, 2) for the diffusivities ``diffusivity``
     [m^2] of the owned particles, capped at MAX_SHIFT_OVER_H h_a. ``form``
     "fickian": zero on the ``surface`` particles. "delta_plus" (Sun et al.
@@ -64,14 +63,14 @@ def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivit
     harder than their neighbours, and on the surface particles only the
     part along the surface (the normal of operators.surface_normal removed);
     none on particles with less than half a full neighbourhood (div r <
-    dim / 2: debris, a jet's tip). ``moment``: operators.moment_matrix of
-    ``g`` when already at hand (the normal and div r are its eigenvector and trace)."""
+    dim / 2: debris, a jet's tip): the normal and div r are the eigenvector
+    and the trace of operators.moment_matrix."""
     weight = None
     if form == "delta_plus":
         weight = 1.0 + REPULSION * op.closeness(g, spacing) ** REPULSION_EXPONENT
     dr = capped(-diffusivity[:, None] * op.concentration_gradient(g, vol, weight), h)
     if form == "delta_plus":
-        m = op.moment_matrix(g, vol) if moment is None else moment
+        m = op.moment_matrix(g, vol)
         normal = op.surface_normal(g, vol, m)[surface]
         dr[surface] -= np.sum(dr[surface] * normal, axis=1)[:, None] * normal
         # Debris and a jet's tip (less than half a full neighbourhood) stay: their

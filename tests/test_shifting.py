@@ -3,6 +3,7 @@ crowded pair pushed apart, fields carried exactly for linear fields, and the
 case setting's checks."""
 import numpy as np
 import pytest
+from mpi4py import MPI
 
 from sphpetsc import operators as op
 from sphpetsc import shifting
@@ -104,6 +105,36 @@ def test_conservative_carry_keeps_the_mass_weighted_sums(comm):
     assert np.abs(kept["u"] - p.u[:n]).max() > 1.0  # it does carry the fields
     taylor = _carry(mgr, p, g, vol, dr)
     assert np.abs(total(taylor["u"]) - before_u).max() > 1e-9 * total(np.abs(p.u[:n])).max()
+
+
+def test_a_shift_carries_the_fields_within_each_body(comm):
+    # Two bodies in contact (the halves of a jittered lattice), of two densities, and
+    # moving along the contact in opposite directions with different linear fields: the
+    # carry over the pairs within each body keeps each body's uniform density and gives
+    # each body's own linear u at the moved positions, the contact rows included. Over
+    # all pairs the contact rows take the other body's values.
+    lat = lattice_block(16, DX, jitter=0.2)
+    right = lat["x"][:, 0] > 0
+    lat["body"][right] = 1
+    mgr, p, g, vol = _setup(comm, lat)
+    n, body = p.n_owned, p.arrays["body"]
+    A = np.where(body[:, None, None] == 1, [[1e5, 2e5], [-3e5, 0.5e5]], [[-2e5, 1e5], [0.4e5, 3e5]])
+    p.u[:] = np.einsum("akj,aj->ak", A, p.x) + np.where(body[:, None] == 1, [0.0, -500.0], [0.0, 500.0])
+    p.rho[:] = np.where(body == 1, 7850.0, 2785.0)
+    p.m[:] = p.rho * DX * DX  # each body's particles of one lattice volume
+    vol = p.m / p.rho
+    rng = np.random.default_rng(3 + comm.rank)
+    dr = 0.05 * DX * rng.uniform(-1, 1, (n, 2))
+    gb = g.within(body)
+    carry = shifting.taylor_carry(gb, vol, dr, op.gradient_correction(gb, vol))
+    moved = shifting.shifted_fields({"u": p.u, "rho": p.rho}, carry, n)
+    x1 = p.x[:n] + dr
+    exact = np.einsum("akj,aj->ak", A[:n], x1) + np.where(body[:n, None] == 1, [0.0, -500.0], [0.0, 500.0])
+    assert np.abs(moved["u"] - exact).max() < 1e-9 * np.abs(p.u).max()
+    assert np.array_equal(moved["rho"], p.rho[:n])
+    across = shifting.taylor_carry(g, vol, dr, op.gradient_correction(g, vol))
+    mixed = shifting.shifted_fields({"rho": p.rho}, across, n)["rho"]
+    assert comm.allreduce(np.abs(mixed - p.rho[:n]).max(), op=MPI.MAX) > 10.0
 
 
 def _case(**numerics):
