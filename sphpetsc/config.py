@@ -10,7 +10,7 @@ TOML layout::
 
     [case]            name                                   (default: file stem)
     [numerics]        dim dx h_over_dx dt dt_from t_end adaptive_dt cfl dt_max
-                      free_surface_threshold free_surface_test skin_over_dx szz_in_yield gravity
+                      free_surface_threshold free_surface_test free_surface_condition skin_over_dx szz_in_yield gravity
                       pressure_gradient projection projection_relaxation
                       pressure_density kernel gradient_correction shifting shifting_form shift_carry
                       surface_pressure density_invariance artificial_stress
@@ -67,7 +67,8 @@ NUMERICS_KEYS = ("dim", "dx", "h_over_dx", "dt", "dt_from", "t_end", "adaptive_d
                  "free_surface_threshold", "skin_over_dx", "szz_in_yield", "gravity",
                  "pressure_gradient", "projection", "projection_relaxation", "pressure_density",
                  "kernel", "gradient_correction", "shifting", "shifting_form", "shift_carry",
-                 "surface_pressure", "free_surface_test", "density_invariance", "artificial_stress")
+                 "surface_pressure", "free_surface_test", "free_surface_condition", "density_invariance",
+                 "artificial_stress")
 BODY_COMMON_KEYS = ("name", "shape", "material", "velocity", "rotation", "radial")
 BODY_SHAPE_KEYS = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper"),
                    "annulus": ("centre", "inner_radius", "outer_radius")}
@@ -92,6 +93,7 @@ MAX_SHIFTING = 10.0
 SURFACE_PRESSURES: tuple[str, ...] = ("zero", "traction_free")
 #: the values of ``numerics.free_surface_test`` (the first is the default; projection.free_surface)
 FREE_SURFACE_TESTS: tuple[str, ...] = ("divergence", "truncated_support")
+FREE_SURFACE_CONDITIONS: tuple[str, ...] = ("dirichlet", "extrapolated")
 #: the values of ``numerics.projection`` (the first is the default)
 PROJECTIONS: tuple[str, ...] = ("incompressible", "compressible")
 
@@ -132,6 +134,7 @@ class Numerics:
     shift_carry: str = "taylor"  # how a shift carries the fields: "taylor" | "conservative" (sphpetsc.shifting)
     surface_pressure: str = "zero"  # the free surface's Dirichlet P: "zero" | "traction_free" (S_nn)
     free_surface_test: str = "divergence"  # "divergence" (div r) | "truncated_support" (div r and the kernel sum)
+    free_surface_condition: str = "dirichlet"  # the surface rows' P: "dirichlet" (P_s) | "extrapolated" (E32)
     density_invariance: float = 0.0  # share beta of the kernel sum's excess removed per step by moving positions; 0: off
     artificial_stress: float = 0.0  # epsilon of Monaghan's artificial stress (E31), e.g. 0.3; 0: off
 
@@ -471,6 +474,9 @@ def _parse_numerics(raw: Any) -> Numerics:
     surface_test = _one_of(t, "free_surface_test", p, FREE_SURFACE_TESTS,
                            "marks div r < free_surface_threshold; 'truncated_support' also asks for a "
                            "kernel sum below one, so that crowded (paired) particles are not surface ones")
+    condition = _one_of(t, "free_surface_condition", p, FREE_SURFACE_CONDITIONS,
+                        "holds the surface rows at the surface pressure; 'extrapolated' makes them unknowns "
+                        "whose missing neighbours carry the pressure extrapolated through it (E32)")
     invariance = _float(t, "density_invariance", p, "the share of the kernel sum's excess removed per step "
                                                     "(0: none), e.g. 0.1", 0.0)
     if not 0 <= invariance <= 1:
@@ -486,13 +492,14 @@ def _parse_numerics(raw: Any) -> Numerics:
                     gravity=gravity, pressure_gradient=grad, projection=projection,
                     projection_relaxation=relax, pressure_density=relation,
                     kernel=smoothing, gradient_correction=correction, shifting=shift, shifting_form=shift_form, shift_carry=carry,
-                    surface_pressure=surface, free_surface_test=surface_test,
+                    surface_pressure=surface, free_surface_test=surface_test, free_surface_condition=condition,
                     density_invariance=invariance, artificial_stress=artificial)
 
 
 #: the settings beside the method (docs/METHOD.md section 6 and 4.3)
 METHOD_SETTINGS = ("kernel", "gradient_correction", "shifting", "shifting_form", "shift_carry", "surface_pressure",
-                   "free_surface_threshold", "free_surface_test", "density_invariance", "artificial_stress")
+                   "free_surface_threshold", "free_surface_test", "free_surface_condition", "density_invariance",
+                   "artificial_stress")
 
 
 def changed_settings(numerics: Mapping) -> str:

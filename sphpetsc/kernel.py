@@ -13,6 +13,8 @@ Each kernel is W = norm(h) f(q), q = r/h in [0, 2]; lengths in metres, W in
 """
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 
@@ -68,6 +70,23 @@ class Kernel:
         axis = np.arange(-reach, reach + 1, dtype=float)
         r = np.sqrt(sum(c * c for c in np.meshgrid(*[axis] * dim, indexing="ij")))
         return float(np.sum(self.w(r, h_over_dx, dim)))
+
+    def surface_depth(self, gamma: np.ndarray) -> np.ndarray:
+        """Depth q = d / h [-] below a flat free surface at which the 2D
+        kernel's integral over the material's half-plane is ``gamma`` (the
+        kernel sum over a lattice's, operators.kernel_sum): 1/2 on the
+        surface, 0.72 at q = 1/3 (a lattice's outer row at h = 1.5 dx),
+        0.96 at q = 1, one from q = 2 on. Clipped to [0, 2]."""
+        q, integral = self._half_plane
+        return np.clip(np.interp(gamma, integral, q), 0.0, 2.0)
+
+    @cached_property
+    def _half_plane(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, the 2D kernel's integral over y < q h) on a grid of q in [-2, 2]."""
+        q = np.linspace(-2.0, 2.0, 801)
+        t, s = np.meshgrid(q, q, indexing="ij")
+        line = np.trapz(self.w(np.hypot(t, s), 1.0, 2), q, axis=0)  # the kernel integrated along the surface
+        return q, np.concatenate([[0.0], np.cumsum(0.5 * (line[1:] + line[:-1]) * np.diff(q))])
 
 
 class CubicSpline(Kernel):

@@ -73,6 +73,7 @@ class StepParams:
     shift_carry: str = "taylor"  # | "conservative": how a shift carries the fields (sphpetsc.shifting.CARRIES)
     surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; surface_pressure())
     free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (free_surface())
+    free_surface_condition: str = "dirichlet"  # | "extrapolated": E32 on the surface rows (surface_extrapolation())
     density_invariance: float = 0.0  # beta of E29-E30 (restore_positions); 0: off
     h_over_dx: float = 1.5  # h0 / dx of the lattice (E29's Gamma_lattice)
     artificial_stress: float = 0.0  # epsilon of E31 (Monaghan's artificial stress); 0: off
@@ -121,6 +122,31 @@ def surface_pressure(g: op.PairGeometry, vol: np.ndarray, s: np.ndarray) -> np.n
     size = np.hypot(grad_c[:, 0], grad_c[:, 1])
     n = -grad_c / np.where(size > 0.0, size, 1.0)[:, None]
     return stress.normal_stress(s[: g.n], n)
+
+
+#: the smallest depth below the surface, over h, that the extrapolated surface
+#: condition (E32) gives a particle (one sticking out of the surface, a corner)
+MIN_SURFACE_DEPTH = 0.1
+
+
+def surface_extrapolation(g: op.PairGeometry, w: np.ndarray, vol: np.ndarray, h: np.ndarray,
+                          lattice_sum: float) -> np.ndarray:
+    """E32's coefficient D_a (n_owned,) [as the PPE weights w]: the E12 row
+    of a particle whose support the free surface cuts, sum_b w_ab (P_a -
+    P_b), lacks the neighbours beyond the surface. For a pressure linear in
+    the depth that is the surface pressure P_s on the surface, their terms
+    are D_a (P_a - P_s) with
+
+        D_a = |sum_b w_ab r_ab| / d_a                                       (E32)
+
+    (the weights' first moment vanishes over a full support, so the missing
+    neighbours' is minus the present ones'), d_a the particle's depth below
+    the surface: h_a kernel.surface_depth of its kernel sum over the
+    lattice's (at least MIN_SURFACE_DEPTH h_a)."""
+    first = [g.weighted_sum(w * c, None, -1.0) for c in (g.rx, g.ry)]
+    gamma = op.kernel_sum(g, vol, h) / lattice_sum
+    depth = h[: g.n] * np.maximum(g.kernel.surface_depth(gamma), MIN_SURFACE_DEPTH)
+    return np.hypot(*first) / depth
 
 
 def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
@@ -322,7 +348,7 @@ class ProjectionScheme:
             free[:n] = free_surface(g1, vol, rho1, p.rho0, prm.free_surface_threshold, prm.dim,
                                     h if prm.free_surface_test == "truncated_support" else None)
         mgr.update_arrays([rho1, free], n)
-        dirichlet = free > 0.5
+        surface = dirichlet = free > 0.5  # the PPE's Dirichlet rows: the free surface (E32: its debris)
         with event("PPE assemble"):
             rho_sum = g1.sum_ends(rho1)  # rho~_a + rho~_b: E12's density average, and E21's
             w = op.laplacian_weights(g1, m, rho1, rho_sum=rho_sum)  # E12 with rho~ in the weights
@@ -333,6 +359,16 @@ class ProjectionScheme:
             boundary = np.zeros(len(rho), dtype=float)
             boundary[:n] = surface_pressure(g1, vol, p.S)
             mgr.update_arrays([boundary], n)
+        if prm.free_surface_condition == "extrapolated":  # E32 on the surface rows, P = P_s on the debris
+            with event("PPE assemble"):
+                sparse = np.zeros(len(rho), dtype=float)
+                sparse[:n] = op.position_divergence(g1, vol) < 0.5 * prm.dim
+                mgr.update_arrays([sparse], n)
+                dirichlet = sparse > 0.5
+                term = np.where(surface[:n] & ~dirichlet[:n], surface_extrapolation(g1, w, vol, h, self.lattice_sum), 0.0)
+                diagonal = term if diagonal is None else diagonal + term
+                if boundary is not None:
+                    rhs = rhs + term * boundary[:n]
         p.P[:n] = self.ppe.solve(w, dirichlet, rhs, p.P[:n], g1.pairs, g1.full_index,
                                  near=lambda c: g1.r < c * g1.hij,  # the preconditioner's near operator
                                  diagonal=diagonal, boundary=boundary)
@@ -358,12 +394,12 @@ class ProjectionScheme:
         x += 0.5 * dt * (u + u_old)  # E23
         if prm.density_invariance > 0.0:
             with event("SPH density invariance"):
-                self.restore_positions(p, g0.moved(g0.differences(0.5 * (u + u_old)), dt), dirichlet, dt)
+                self.restore_positions(p, g0.moved(g0.differences(0.5 * (u + u_old)), dt), surface, dt)
         if prm.shifting > 0.0:
             with event("SPH shifting"):
-                self.shift(p, g1, dirichlet[:n], dt)
+                self.shift(p, g1, surface[:n], dt)
         h[:] = p.h0 * (p.rho0 / rho) ** (1.0 / prm.dim)  # E13
-        counts = np.array([np.count_nonzero(dirichlet[:n]), short], dtype=np.int64)
+        counts = np.array([np.count_nonzero(surface[:n]), short], dtype=np.int64)
         self.comm.Allreduce(MPI.IN_PLACE, counts, op=MPI.SUM)
         if counts[1]:
             raise SimulationError("the step brought particles closer than the pair list allows (its skin "

@@ -102,6 +102,7 @@ class Simulation:
                             shifting_form=num.shifting_form, shift_carry=num.shift_carry,
                             surface_pressure=num.surface_pressure,
                             free_surface_test=num.free_surface_test,
+                            free_surface_condition=num.free_surface_condition,
                             density_invariance=num.density_invariance, h_over_dx=num.h_over_dx,
                             artificial_stress=num.artificial_stress, dx=num.dx)
         self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))

@@ -5,9 +5,10 @@ import pytest
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from sphpetsc import kernel
 from sphpetsc import operators as op
 from sphpetsc.ppe import PressureSolver, default_options
-from sphpetsc.projection import free_surface
+from sphpetsc.projection import free_surface, surface_extrapolation
 from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, on_full_list, ppe_options
 
 P0 = 1e9  # Pa
@@ -82,6 +83,38 @@ def test_manufactured_pressure_error_falls_with_resolution(comm):
     assert errors[-1] < 0.06 and inner[-1] < 0.06
     assert errors[0] > errors[1] > errors[2]
     assert inner[0] > inner[1] > inner[2]
+
+
+def test_extrapolated_surface_rows_are_ten_times_closer_to_the_field(comm):
+    # The same manufactured field with the two outer rows (threshold 1.9) as
+    # unknowns whose missing neighbours carry P extrapolated through P* = 0 on the
+    # surface (E32, projection.surface_extrapolation), no Dirichlet row: first order in
+    # dx like the Dirichlet rows, about ten times closer to P*, and the rows off the
+    # surface too.
+    lattice = kernel.CUBIC_SPLINE.lattice_sum(1.5)
+    errors, dirichlet_errors = [], []
+    for n_side in (20, 40, 80):
+        dx = 2 * RADIUS / n_side
+        mgr, p = distribute(comm, lattice_block(n_side, dx, disk=True), 0.5 * dx)
+        g = op.PairGeometry(mgr.pairs, p.x, p.h)
+        vol, n = p.m / p.rho, p.n_owned
+        fixed = np.zeros(p.n_total)
+        fixed[:n] = free_surface(g, vol, p.rho, p.rho0, 1.9)
+        mgr.update_arrays([fixed], n)
+        w = op.laplacian_weights(g, p.m, p.rho)
+        rhs = p.m[:n] * 4.0 * P0 / (RHO0 * RADIUS**2)
+        exact = P0 * (1.0 - np.sum(p.x[:n] ** 2, axis=1) / RADIUS**2)
+        solver = PressureSolver(comm)
+        solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+        held = solver.solve(w, fixed > 0.5, rhs, np.zeros(n))
+        term = np.where(fixed[:n] > 0.5, surface_extrapolation(g, w, vol, p.h, lattice), 0.0)
+        free = solver.solve(w, np.zeros(p.n_total, bool), rhs, np.zeros(n), diagonal=term)
+        assert solver.reason > 0
+        errors.append(comm.allreduce(float(np.abs(free - exact).max(initial=0.0)), op=MPI.MAX) / P0)
+        dirichlet_errors.append(comm.allreduce(float(np.abs(held - exact).max(initial=0.0)), op=MPI.MAX) / P0)
+    print(f"extrapolated surface rows: max error / P0 = {errors}; Dirichlet rows {dirichlet_errors}")
+    assert errors[0] > errors[1] > errors[2] and errors[2] < 0.012
+    assert all(e < 0.125 * d for e, d in zip(errors, dirichlet_errors))
 
 
 def test_one_and_all_ranks_agree(comm):
