@@ -85,20 +85,21 @@ def test_bad_annulus_or_velocity_field_is_one_line(body, says):
         case_from_dict(_case(body))
 
 
-def test_a_collapsing_annulus_dissipates_close_to_what_its_deformation_implies(comm, mpi_tmp_path):
+def test_a_collapsing_annulus_strains_and_dissipates_as_its_deformation_implies(comm, mpi_tmp_path):
     # The case file's collapse at 0.5 mm (8 rows across the wall) with the
-    # corrected gradient and one free-surface row, 1 us at 1 ns: the plastic work
-    # is at least 3/4 of the closed form of the inner radius it reached
-    # (measured 0.80; 0.67 with the defaults, which strain the two surface rows
-    # on each side to half of what their positions imply; the target is 0.95:
-    # docs/METHOD.md 6.5), and the energy never rises.
+    # corrected stress operators and the extrapolated free-surface rows (E32),
+    # 3 us at 2 ns: the accumulated plastic strain is within 5 % of what the
+    # particles' positions imply, the plastic work within 5 % of the closed form
+    # of the inner radius reached (measured 1.009 / 1.002; with one Dirichlet
+    # surface row instead 0.85 / 0.83, whose surface rows are not held
+    # incompressible: docs/METHOD.md 6.8-6.9), and the energy never rises.
     from sphpetsc.config import load_case
     from sphpetsc.simulation import Simulation
     from sph_setup import REPO
 
     case = load_case(REPO / "cases" / "annulus_collapse.toml", [
-        "numerics.dx=5e-4", "numerics.dt=1e-9", "numerics.t_end=1e-6", "numerics.gradient_correction=true",
-        "numerics.free_surface_threshold=1.5", f"output.directory={mpi_tmp_path}"])
+        "numerics.dx=5e-4", "numerics.dt=2e-9", "numerics.t_end=3e-6", "numerics.gradient_correction=true",
+        "numerics.free_surface_condition=extrapolated", f"output.directory={mpi_tmp_path}"])
     sim = Simulation(comm, case, mpi_tmp_path)
 
     def gathered():
@@ -110,14 +111,15 @@ def test_a_collapsing_annulus_dissipates_close_to_what_its_deformation_implies(c
 
     x0, _ = gathered()
     energies = []
-    for _ in range(10):
+    for _ in range(15):
         for _ in range(100):
-            sim.advance(1e-9)
+            sim.advance(2e-9)
         energies.append(sim.total_energy())
     x, eps_p = gathered()
     out = collapse.collapse_check(x0, x, eps_p, np.full(len(x0), 2.5e-7), (0.0, 0.0), Y0, A0, B0)
-    assert 3.5e-3 < out["inner_radius_m"] < 3.9e-3  # 300 m/s inwards, slowing
-    assert 0.75 < out["plastic_work_J_per_m"] / out["plastic_work_closed_form_J_per_m"] < 1.02
+    assert 3.0e-3 < out["inner_radius_m"] < 3.4e-3  # 300 m/s inwards, slowing
+    assert out["plastic_strain_over_positions"] == pytest.approx(1.0, abs=0.05)
+    assert out["plastic_work_J_per_m"] / out["plastic_work_closed_form_J_per_m"] == pytest.approx(1.0, abs=0.05)
     assert max(energies) <= sim.energy0
 
 

@@ -204,12 +204,14 @@ def _gathered(comm, sim):
 
 #: the settings beside the method that move particles or add forces, all at once (docs/METHOD.md 6)
 REMEDIES = {"free_surface_test": "truncated_support", "density_invariance": 0.1, "artificial_stress": 0.3,
-            "shifting": 2.0, "shifting_form": "delta_plus"}
+            "shifting": 2.0, "shifting_form": "delta_plus", "shift_carry": "conservative"}
+#: the corrected stress operators with the extrapolated free-surface rows (docs/METHOD.md 6.2, 6.9)
+EXTRAPOLATED = {"gradient_correction": True, "free_surface_condition": "extrapolated"}
 
 
 @pytest.mark.parametrize("projection, settings", [("incompressible", {}), ("compressible", {}),
-                                                  ("incompressible", REMEDIES)],
-                         ids=["incompressible", "compressible", "remedies"])
+                                                  ("incompressible", REMEDIES), ("incompressible", EXTRAPOLATED)],
+                         ids=["incompressible", "compressible", "remedies", "extrapolated"])
 def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, settings):
     from sphpetsc import diagnostics
 
