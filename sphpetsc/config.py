@@ -491,8 +491,9 @@ def _parse_numerics(raw: Any) -> Numerics:
                     free_surface_threshold=fst, skin_over_dx=skin, szz_in_yield=szz,
                     gravity=gravity, pressure_gradient=grad, projection=projection,
                     projection_relaxation=relax, pressure_density=relation,
-                    kernel=smoothing, gradient_correction=correction, shifting=shift, shifting_form=shift_form, shift_carry=carry,
-                    surface_pressure=surface, free_surface_test=surface_test, free_surface_condition=condition,
+                    kernel=smoothing, gradient_correction=correction, shifting=shift, shifting_form=shift_form,
+                    shift_carry=carry, surface_pressure=surface, free_surface_test=surface_test,
+                    free_surface_condition=condition,
                     density_invariance=invariance, artificial_stress=artificial)
 
 

@@ -365,7 +365,8 @@ class ProjectionScheme:
                 sparse[:n] = op.position_divergence(g1, vol) < 0.5 * prm.dim
                 mgr.update_arrays([sparse], n)
                 dirichlet = sparse > 0.5
-                term = np.where(surface[:n] & ~dirichlet[:n], surface_extrapolation(g1, w, vol, h, self.lattice_sum), 0.0)
+                term = surface_extrapolation(g1, w, vol, h, self.lattice_sum)
+                term[~surface[:n] | dirichlet[:n]] = 0.0
                 diagonal = term if diagonal is None else diagonal + term
                 if boundary is not None:
                     rhs = rhs + term * boundary[:n]

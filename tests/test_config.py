@@ -121,6 +121,7 @@ def test_defaults():
     assert n.projection == "incompressible" and n.pressure_density == "linear"
     assert n.kernel == "cubic_spline" and n.gradient_correction is False
     assert (n.surface_pressure, n.free_surface_test, n.shifting) == ("zero", "divergence", 0.0)
+    assert (n.shift_carry, n.free_surface_condition) == ("taylor", "dirichlet")
     assert case.name == "case" and case.source == "<dict>"
     o = case.output
     assert (o.directory, o.times, o.every, o.progress_every, o.vtu, o.checkpoint_every) == \
@@ -210,6 +211,8 @@ def test_overrides_do_not_mutate_input():
     ("numerics.kernel=gaussian", "numerics.kernel"),
     ("numerics.surface_pressure=none", "numerics.surface_pressure"),
     ("numerics.free_surface_test=kernel_sum", "numerics.free_surface_test"),
+    ("numerics.free_surface_condition=robin", "numerics.free_surface_condition"),
+    ("numerics.shift_carry=ale", "numerics.shift_carry"),
     ("bodies.ball.radius=true", "bodies.ball.radius"),
     ("bodies.ball.material=unobtainium", "bodies.ball.material"),
     ("bodies.ball.lower=[0, 0]", "bodies.ball.lower"),
