@@ -35,23 +35,23 @@ def test_default_smoother_only_with_boomeramg(ppe_options):
     assert not any("boomeramg" in name for name, _ in default_options())
 
 
-def _disk_problem(comm, n_side):
+def _disk_problem(comm, n_side, threshold=1.5):
     """PPE of the manufactured field P* = P0 (1 - r^2/R^2) on a disk of particles:
     div((1/rho) grad P*) = -4 P0 / (rho R^2), P* ~ 0 on the free surface."""
     dx = 2 * RADIUS / n_side
     lat = lattice_block(n_side, dx, disk=True)
     mgr, p = distribute(comm, lat, 0.5 * dx)
-    return (mgr, p, *_disk_system(mgr, p), len(lat["gid"]))
+    return (mgr, p, *_disk_system(mgr, p, threshold), len(lat["gid"]))
 
 
-def _disk_system(mgr, p):
+def _disk_system(mgr, p, threshold=1.5):
     """(w, Dirichlet flags, right-hand side, P*) of the disk problem on the
-    manager's current layout."""
+    manager's current layout (the free-surface test at ``threshold``)."""
     g = op.PairGeometry(mgr.pairs, p.x, p.h)
     vol = p.m / p.rho
     n = p.n_owned
     fixed = np.zeros(p.n_total)
-    fixed[:n] = free_surface(g, vol, p.rho, p.rho0, 1.5)
+    fixed[:n] = free_surface(g, vol, p.rho, p.rho0, threshold)
     mgr.update_arrays([fixed], n)
     w = op.laplacian_weights(g, p.m, p.rho)
     # Row a of the matrix is -m_a times E12, so the right-hand side is -m_a L(P*).
@@ -94,20 +94,12 @@ def test_extrapolated_surface_rows_are_ten_times_closer_to_the_field(comm):
     lattice = kernel.CUBIC_SPLINE.lattice_sum(1.5)
     errors, dirichlet_errors = [], []
     for n_side in (20, 40, 80):
-        dx = 2 * RADIUS / n_side
-        mgr, p = distribute(comm, lattice_block(n_side, dx, disk=True), 0.5 * dx)
-        g = op.PairGeometry(mgr.pairs, p.x, p.h)
-        vol, n = p.m / p.rho, p.n_owned
-        fixed = np.zeros(p.n_total)
-        fixed[:n] = free_surface(g, vol, p.rho, p.rho0, 1.9)
-        mgr.update_arrays([fixed], n)
-        w = op.laplacian_weights(g, p.m, p.rho)
-        rhs = p.m[:n] * 4.0 * P0 / (RHO0 * RADIUS**2)
-        exact = P0 * (1.0 - np.sum(p.x[:n] ** 2, axis=1) / RADIUS**2)
+        mgr, p, w, fixed, rhs, exact, _ = _disk_problem(comm, n_side, threshold=1.9)
+        g, vol, n = op.PairGeometry(mgr.pairs, p.x, p.h), p.m / p.rho, p.n_owned
         solver = PressureSolver(comm)
         solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
-        held = solver.solve(w, fixed > 0.5, rhs, np.zeros(n))
-        term = np.where(fixed[:n] > 0.5, surface_extrapolation(g, w, vol, p.h, lattice), 0.0)
+        held = solver.solve(w, fixed, rhs, np.zeros(n))
+        term = np.where(fixed[:n], surface_extrapolation(g, w, vol, p.h, lattice), 0.0)
         free = solver.solve(w, np.zeros(p.n_total, bool), rhs, np.zeros(n), diagonal=term)
         assert solver.reason > 0
         errors.append(comm.allreduce(float(np.abs(free - exact).max(initial=0.0)), op=MPI.MAX) / P0)
