@@ -153,13 +153,12 @@ def surface_normal(g: PairGeometry, vol: np.ndarray, moment: np.ndarray | None =
     return np.linalg.eigh(0.5 * (m + np.swapaxes(m, 1, 2)))[1][:, :, 0]
 
 
-def gradient_correction(g: PairGeometry, vol: np.ndarray, moment: np.ndarray | None = None) -> np.ndarray:
+def gradient_correction(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     """The kernel-gradient correction (Randles & Libersky 1996; Bonet & Lok
     1999) of the difference form, (n_owned, 2, 2): M^-1 for the moment matrix
-    (:func:`moment_matrix`, or ``moment`` when already at hand), so that
-    (grad u) M^-1 is exact for every linear u; the identity where det M <
-    CORRECTION_MIN_DET."""
-    m = moment_matrix(g, vol) if moment is None else moment
+    (:func:`moment_matrix`), so that (grad u) M^-1 is exact for every linear
+    u; the identity where det M < CORRECTION_MIN_DET."""
+    m = moment_matrix(g, vol)
     a, b, c, d = m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1]
     det = a * d - b * c
     ok = det >= CORRECTION_MIN_DET
@@ -197,6 +196,12 @@ def position_divergence(g: PairGeometry, vol: np.ndarray) -> np.ndarray:
     """div r = -sum_b V_b r_ab . grad_a W_ab: ``dim`` with full kernel support,
     smaller near a free surface (the free-surface criterion)."""
     return g.weighted_sum(-g.rdotg, vol)
+
+
+def sparse_support(divr: np.ndarray, dim: int) -> np.ndarray:
+    """The particles with less than half a full neighbourhood, div r < dim / 2
+    (``divr``: :func:`position_divergence`; corners, debris, a jet's tip)."""
+    return divr < 0.5 * dim
 
 
 def kernel_sum(g: PairGeometry, vol: np.ndarray, h: np.ndarray) -> np.ndarray:

@@ -40,6 +40,7 @@ Choices the method leaves open (see docs/METHOD.md):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from mpi4py import MPI
@@ -129,8 +130,7 @@ def surface_pressure(g: op.PairGeometry, vol: np.ndarray, s: np.ndarray) -> np.n
 MIN_SURFACE_DEPTH = 0.1
 
 
-def surface_extrapolation(g: op.PairGeometry, w: np.ndarray, vol: np.ndarray, h: np.ndarray,
-                          lattice_sum: float) -> np.ndarray:
+def surface_extrapolation(g: op.PairGeometry, w: np.ndarray, gamma: np.ndarray, h: np.ndarray) -> np.ndarray:
     """E32's coefficient D_a (n_owned,) [as the PPE weights w]: the E12 row
     of a particle whose support the free surface cuts, sum_b w_ab (P_a -
     P_b), lacks the neighbours beyond the surface. For a pressure linear in
@@ -141,35 +141,50 @@ def surface_extrapolation(g: op.PairGeometry, w: np.ndarray, vol: np.ndarray, h:
 
     (the weights' first moment vanishes over a full support, so the missing
     neighbours' is minus the present ones'), d_a the particle's depth below
-    the surface: h_a kernel.surface_depth of its kernel sum over the
-    lattice's (at least MIN_SURFACE_DEPTH h_a)."""
+    the surface: h_a kernel.surface_depth of ``gamma``, its kernel sum
+    (operators.kernel_sum) over the lattice's (at least MIN_SURFACE_DEPTH h_a)."""
     first = [g.weighted_sum(w * c, None, -1.0) for c in (g.rx, g.ry)]
-    gamma = op.kernel_sum(g, vol, h) / lattice_sum
     depth = h[: g.n] * np.maximum(g.kernel.surface_depth(gamma), MIN_SURFACE_DEPTH)
     return np.hypot(*first) / depth
 
 
+def field_carry(manager: ParticleManager, g: op.PairGeometry, vol: np.ndarray, m: np.ndarray,
+                dr: np.ndarray, carry: str) -> Callable[[np.ndarray], np.ndarray]:
+    """The increment of the fields the shifts ``dr`` [m] (n_owned, 2) carry,
+    over the pairs of ``g``: shifting.taylor_carry or, for ``carry`` =
+    "conservative", shifting.conservative_carry of the corrected shifts
+    C_a dr_a, whose ghosts it updates. Collective."""
+    n = g.n
+    correction = op.gradient_correction(g, vol)
+    if carry != "conservative":
+        return shifting.taylor_carry(g, vol, dr, correction)
+    s = np.zeros((len(vol), 2))
+    s[:n] = np.einsum("akj,aj->ak", correction, dr)  # C_a dr_a
+    manager.update_arrays([s], n)
+    return shifting.conservative_carry(g, vol, m, s)
+
+
 def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
                  rho0: np.ndarray, threshold: float, dim: int = 2,
-                 h: np.ndarray | None = None) -> np.ndarray:
+                 kernel_sums: np.ndarray | None = None, divr: np.ndarray | None = None) -> np.ndarray:
     """Owned particles that get the Dirichlet condition P = 0: position
     divergence below ``threshold`` (truncated kernel support) and not
     compressed (rho <= rho0 (1 + SURFACE_COMPRESSION)), so two surfaces being
     pushed together (a contact) are projected like the bulk; and, compressed
-    or not, every particle with less than half a full neighbourhood
-    (div r < dim / 2: corners, debris), whose PPE row would be nearly empty.
+    or not, every particle of operators.sparse_support, whose PPE row would be
+    nearly empty. ``divr``: operators.position_divergence when at hand.
 
-    With the smoothing lengths ``h`` (``free_surface_test =
-    "truncated_support"``) the first rule also asks for a kernel sum below
-    one (operators.kernel_sum): a close pair adds little to div r (r_ab .
+    With the particles' ``kernel_sums`` (operators.kernel_sum;
+    ``free_surface_test = "truncated_support"``) the first rule also asks
+    for a kernel sum below one: a close pair adds little to div r (r_ab .
     grad W_ab -> 0) and pushes it below the threshold although the support
     is full; its kernel sum is above one, a cut support's below."""
     n = g.n
-    divr = op.position_divergence(g, vol)
+    divr = op.position_divergence(g, vol) if divr is None else divr
     surface = (divr < threshold) & (rho[:n] <= rho0[:n] * (1.0 + SURFACE_COMPRESSION))
-    if h is not None:
-        surface &= op.kernel_sum(g, vol, h) < 1.0
-    return surface | (divr < 0.5 * dim)
+    if kernel_sums is not None:
+        surface &= kernel_sums < 1.0
+    return surface | op.sparse_support(divr, dim)
 
 
 class ProjectionScheme:
@@ -271,23 +286,13 @@ class ProjectionScheme:
 
     def displace(self, p: Particles, g: op.PairGeometry, dr: np.ndarray) -> None:
         """Move the owned particles by ``dr`` [m] (n_owned, 2) with their fields,
-        carried as ``shift_carry`` says (shifting.taylor_carry or
-        shifting.conservative_carry over the pairs of the geometry ``g``
-        within each body); ghosts updated. Collective."""
+        carried as ``shift_carry`` says (:func:`field_carry` over the pairs of
+        the geometry ``g`` within each body); ghosts updated. Collective."""
         mgr, n = self.manager, p.n_owned
         mgr.update_ghosts(p, ["eps_p"])
-        vol = p.m / p.rho
         # Within each body: across a contact the fields jump (rho between two
         # materials, u along a sliding contact), and a carry across it mixes them.
-        g = g.within(p.arrays["body"])
-        correction = op.gradient_correction(g, vol)
-        if self.params.shift_carry == "conservative":
-            s = np.zeros((len(vol), 2))
-            s[:n] = np.einsum("akj,aj->ak", correction, dr)  # C_a dr_a
-            mgr.update_arrays([s], n)
-            increment = shifting.conservative_carry(g, vol, p.m, s)
-        else:
-            increment = shifting.taylor_carry(g, vol, dr, correction)
+        increment = field_carry(mgr, g.within(p.arrays["body"]), p.m / p.rho, p.m, dr, self.params.shift_carry)
         moved = shifting.shifted_fields({k: p.arrays[k] for k in shifting.SHIFTED_FIELDS}, increment, n)
         for name, value in moved.items():
             p.arrays[name][:n] = value
@@ -344,11 +349,18 @@ class ProjectionScheme:
         with event("SPH continuity"):
             rho1 = rho.copy()
             rho1[:n] += dt * op.continuity(g1, u2, rho, vol, du2)
-            free = np.zeros(len(rho), dtype=float)
+            truncated = prm.free_surface_test == "truncated_support"
+            extrapolated = prm.free_surface_condition == "extrapolated"
+            divr = op.position_divergence(g1, vol)
+            sums = op.kernel_sum(g1, vol, h) if truncated or extrapolated else None
+            free = np.zeros(len(rho), dtype=float)  # 1: the free surface; 2: also its sparse support (E32)
             free[:n] = free_surface(g1, vol, rho1, p.rho0, prm.free_surface_threshold, prm.dim,
-                                    h if prm.free_surface_test == "truncated_support" else None)
+                                    sums if truncated else None, divr)
+            if extrapolated:
+                free[:n] += op.sparse_support(divr, prm.dim)
         mgr.update_arrays([rho1, free], n)
-        surface = dirichlet = free > 0.5  # the PPE's Dirichlet rows: the free surface (E32: its debris)
+        surface = free > 0.5
+        dirichlet = free > 1.5 if extrapolated else surface  # the PPE's Dirichlet rows
         with event("PPE assemble"):
             rho_sum = g1.sum_ends(rho1)  # rho~_a + rho~_b: E12's density average, and E21's
             w = op.laplacian_weights(g1, m, rho1, rho_sum=rho_sum)  # E12 with rho~ in the weights
@@ -359,13 +371,9 @@ class ProjectionScheme:
             boundary = np.zeros(len(rho), dtype=float)
             boundary[:n] = surface_pressure(g1, vol, p.S)
             mgr.update_arrays([boundary], n)
-        if prm.free_surface_condition == "extrapolated":  # E32 on the surface rows, P = P_s on the debris
+        if extrapolated:  # E32 on the surface rows, P = P_s on their sparse support
             with event("PPE assemble"):
-                sparse = np.zeros(len(rho), dtype=float)
-                sparse[:n] = op.position_divergence(g1, vol) < 0.5 * prm.dim
-                mgr.update_arrays([sparse], n)
-                dirichlet = sparse > 0.5
-                term = surface_extrapolation(g1, w, vol, h, self.lattice_sum)
+                term = surface_extrapolation(g1, w, sums / self.lattice_sum, h)
                 term[~surface[:n] | dirichlet[:n]] = 0.0
                 diagonal = term if diagonal is None else diagonal + term
                 if boundary is not None:

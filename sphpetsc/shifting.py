@@ -76,7 +76,7 @@ def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivit
         # Debris and a jet's tip (less than half a full neighbourhood) stay: their
         # grad C points back into the cluster, the shift along it would carry the
         # fields beyond the particles they are interpolated from.
-        dr[np.trace(m, axis1=1, axis2=2) < 0.5 * g.dim] = 0.0  # div r = tr M
+        dr[op.sparse_support(np.trace(m, axis1=1, axis2=2), g.dim)] = 0.0  # div r = tr M
     else:
         dr[surface] = 0.0
     return dr

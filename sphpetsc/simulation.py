@@ -5,6 +5,7 @@ from __future__ import annotations
 import datetime
 import subprocess
 import time as wallclock
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 
 import numpy as np
@@ -93,18 +94,9 @@ class Simulation:
                 self.manager.boxes = boxes
             self.manager.room = state.get("pair_room", 0.0)  # the written list's search radius
             self.particles = self.manager.rebuild(checkpoint.share(comm, fields), rebalance=False)
-        params = StepParams(gravity=tuple(num.gravity),
-                            free_surface_threshold=num.free_surface_threshold,
-                            szz_in_yield=num.szz_in_yield, dim=num.dim,
-                            pressure_gradient=num.pressure_gradient,
-                            relaxation=num.projection_relaxation, kernel=num.kernel,
-                            gradient_correction=num.gradient_correction, shifting=num.shifting,
-                            shifting_form=num.shifting_form, shift_carry=num.shift_carry,
-                            surface_pressure=num.surface_pressure,
-                            free_surface_test=num.free_surface_test,
-                            free_surface_condition=num.free_surface_condition,
-                            density_invariance=num.density_invariance, h_over_dx=num.h_over_dx,
-                            artificial_stress=num.artificial_stress, dx=num.dx)
+        # The scheme's constants are the numerics of the same names, and the relaxation.
+        same = {f.name: getattr(num, f.name) for f in dataclass_fields(StepParams) if hasattr(num, f.name)}
+        params = StepParams(**{**same, "gravity": tuple(num.gravity), "relaxation": num.projection_relaxation})
         self.scheme = ProjectionScheme(comm, self.manager, self.mu, self.y0, params, pressure_density(case))
         self.scheme.structure_changed()
         self.meta = {"case": case.to_dict(), "ranks": comm.size, "version": __version__,

@@ -467,8 +467,8 @@ def test_kernel_sum_tells_a_cut_support_from_a_close_pair(comm):
     # The divergence test alone takes the pair for a free surface (div r 1.88,
     # below 1.9); with the kernel sum it keeps the surface layers and not the pair.
     flags = {}
-    for test, h in (("divergence", None), ("truncated_support", p.h)):
-        fixed = free_surface(g, vol, p.rho, p.rho0, 1.9, 2, h).astype(float)
+    for test, sums in (("divergence", None), ("truncated_support", op.kernel_sum(g, vol, p.h))):
+        fixed = free_surface(g, vol, p.rho, p.rho0, 1.9, 2, sums).astype(float)
         flags[test] = gather_by_gid(comm, p, fixed, n_global) > 0.5
     assert flags["divergence"][[k, k + 1]].all()
     assert not flags["truncated_support"][[k, k + 1]].any()

@@ -38,7 +38,7 @@ def _corrected(comm, lat, beta):
     vol = p.m / p.rho
     g = op.PairGeometry(mgr.pairs, p.x, p.h)
     dirichlet = np.zeros(p.n_total)
-    dirichlet[:n] = free_surface(g, vol, p.rho, p.rho0, 1.9, 2, p.h)
+    dirichlet[:n] = free_surface(g, vol, p.rho, p.rho0, 1.9, 2, op.kernel_sum(g, vol, p.h))
     mgr.update_arrays([dirichlet], n)
     before = gather_by_gid(comm, p, p.x[:n], n_global), gather_by_gid(comm, p, op.kernel_sum(g, vol, p.h), n_global)
     scheme.restore_positions(p, g, dirichlet > 0.5, 1e-9)

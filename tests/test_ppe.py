@@ -99,7 +99,7 @@ def test_extrapolated_surface_rows_are_ten_times_closer_to_the_field(comm):
         solver = PressureSolver(comm)
         solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
         held = solver.solve(w, fixed, rhs, np.zeros(n))
-        term = np.where(fixed[:n], surface_extrapolation(g, w, vol, p.h, lattice), 0.0)
+        term = np.where(fixed[:n], surface_extrapolation(g, w, op.kernel_sum(g, vol, p.h) / lattice, p.h), 0.0)
         free = solver.solve(w, np.zeros(p.n_total, bool), rhs, np.zeros(n), diagonal=term)
         assert solver.reason > 0
         errors.append(comm.allreduce(float(np.abs(free - exact).max(initial=0.0)), op=MPI.MAX) / P0)

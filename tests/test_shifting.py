@@ -9,6 +9,7 @@ from sphpetsc import operators as op
 from sphpetsc import shifting
 from sphpetsc.config import case_from_dict
 from sphpetsc.errors import CaseError
+from sphpetsc.projection import field_carry
 from sph_setup import distribute, gather_by_gid, lattice_block
 
 DX = 1e-4
@@ -53,17 +54,9 @@ def test_a_crowded_pair_is_pushed_apart(comm):
 
 
 def _carry(mgr, p, g, vol, dr, conservative=False):
-    """The fields u, S carried by the shifts ``dr`` (shifting.taylor_carry or conservative_carry)."""
-    n = p.n_owned
-    correction = op.gradient_correction(g, vol)
-    if conservative:
-        s = np.zeros((len(vol), 2))
-        s[:n] = np.einsum("akj,aj->ak", correction, dr)
-        mgr.update_arrays([s], n)
-        increment = shifting.conservative_carry(g, vol, p.m, s)
-    else:
-        increment = shifting.taylor_carry(g, vol, dr, correction)
-    return shifting.shifted_fields({"u": p.u, "S": p.S}, increment, n)
+    """The fields u, S carried by the shifts ``dr`` (projection.field_carry)."""
+    increment = field_carry(mgr, g, vol, p.m, dr, "conservative" if conservative else "taylor")
+    return shifting.shifted_fields({"u": p.u, "S": p.S}, increment, p.n_owned)
 
 
 def _linear_fields(p):
