@@ -1,6 +1,7 @@
 # sphpetsc: install, test, demo.
 #   make install                      Debian packages (if missing), .venv, editable install
 #   make test [PYTEST_ARGS=...]       the suite on 1 process, then on 2 MPI ranks
+#   make test-quick                   the tests not marked slow, on 1 process and on 2 MPI ranks (< 90 s)
 #   make demo                         coarse Al-Al Howell-Ball impact on 2 ranks -> runs/demo
 #   make clean / make distclean       remove outputs / also the venv
 
@@ -44,7 +45,7 @@ define run_pytest
 	echo "make test: passed on $(1)"
 endef
 
-.PHONY: install test demo clean distclean
+.PHONY: install test test-quick demo clean distclean
 
 install:
 	@bash scripts/bootstrap.sh
@@ -52,6 +53,10 @@ install:
 test: install
 	$(call run_pytest,1 process,$(PYTHON) -m pytest $(PYTEST_ARGS))
 	$(call run_pytest,2 MPI ranks,timeout 900 $(MPIRUN) -n 2 --oversubscribe $(PYTHON) -m pytest $(PYTEST_ARGS))
+
+test-quick: install
+	$(call run_pytest,1 process (quick),$(PYTHON) -m pytest -q -m "not slow" $(PYTEST_ARGS))
+	$(call run_pytest,2 MPI ranks (quick),timeout 300 $(MPIRUN) -n 2 --oversubscribe $(PYTHON) -m pytest -q -m "not slow" $(PYTEST_ARGS))
 
 demo: install
 	$(MPIRUN) -n 2 $(PYTHON) -m sphpetsc run $(DEMO_CASE) --out $(DEMO_OUT)

@@ -12,7 +12,7 @@ python3-petsc4py / python3-mpi4py / python3-h5py-mpi (see scripts/bootstrap.sh).
 import re
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 HERE = Path(__file__).resolve().parent
 
@@ -40,7 +40,7 @@ setup(
     ),
     long_description=read_long_description(),
     long_description_content_type="text/markdown",
-    packages=["sphpetsc", "sphpetsc.parallel", "sphpetsc.schemes"],
+    packages=find_packages(include=["sphpetsc", "sphpetsc.*"]),
     python_requires=">=3.11",
     install_requires=[
         "numpy",

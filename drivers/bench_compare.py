@@ -29,11 +29,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from sphpetsc.analysis.tables import phase_table
+from sphpetsc.petsc_setup import ensure_petsc_dir
+
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "drivers"))
-from bench_summary import phase_table  # noqa: E402
-from sphpetsc.petsc_setup import ensure_petsc_dir  # noqa: E402
 
 WINDOW = ["cases/howell_ball_al_al.toml", "--dt", "2.5e-10", "--advance", "100", "--steps", "80",
           "--set", "output.times=[]"]

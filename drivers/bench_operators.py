@@ -61,11 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     init_petsc([])
     from mpi4py import MPI
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-    from sph_setup import distribute, lattice_block
-
-    from sphpetsc import operators as op
-    from sphpetsc.ppe import PressureSolver
+    from sphpetsc.core import operators as op
+    from sphpetsc.setup.blocks import distribute, lattice_block
+    from sphpetsc.solvers.ppe import PressureSolver
 
     dx = 1e-4
     mgr, p = distribute(MPI.COMM_SELF, lattice_block(args.side, dx, jitter=0.05), 0.5 * dx)

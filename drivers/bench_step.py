@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     PETSc.Log.begin()
     from mpi4py import MPI
 
-    from sphpetsc.simulation import study_simulation
+    from sphpetsc.run.simulation import study_simulation
 
     comm = MPI.COMM_WORLD
     sets = list(args.set) + ([f"numerics.dt={args.dt!r}"] if args.dt else [])

@@ -22,8 +22,9 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from sphpetsc.config import VALIDATED_DT_FROM
+from sphpetsc.analysis.tables import median, phase_table
 from sphpetsc.cli import driver_parser
+from sphpetsc.setup.case import VALIDATED_DT_FROM
 
 T_END = 8e-6  # s, the benchmark's measuring time
 (T_SWITCH, DT_LATE), = VALIDATED_DT_FROM  # s: the validated schedule's longer step dt from t
@@ -31,36 +32,6 @@ T_END = 8e-6  # s, the benchmark's measuring time
 
 def load(out: Path, stem: str) -> list[dict]:
     return [json.loads(f.read_text()) for f in sorted(out.glob(f"{stem}_*.json"))]
-
-
-def median(rows: list[dict], key: str) -> float:
-    return statistics.median(r[key] for r in rows)
-
-
-def phase_table(runs: dict[str, list[dict]]) -> list[str]:
-    labels = [k for k, rows in runs.items() if rows]
-    lines = ["| phase (ms/step) | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
-    names = runs[labels[0]][0]["phases"]
-    for name in names:
-        cells = [f"{statistics.median(r['phases'][name] for r in runs[k]) * 1e3:.1f}" for k in labels]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    for key, label in (("ppe_s_per_step", "**PPE setup + solve**"),
-                       ("other_s_per_step", "**everything else**"), ("wall_s_per_step", "wall per step")):
-        lines.append(f"| {label} | " + " | ".join(f"{median(runs[k], key) * 1e3:.1f}" for k in labels) + " |")
-    for key, label, digits in (("ppe_iterations_per_step", "PPE iterations per step", 1),
-                               ("ppe_setups_per_step", "PPE set-ups per step", 2)):
-        if all(key in r for k in labels for r in runs[k]):
-            lines.append(f"| {label} | " + " | ".join(
-                f"{median(runs[k], key):.{digits}f}" for k in labels) + " |")
-    lines.append("| particle-steps per second | "
-                 + " | ".join(f"{median(runs[k], 'particle_steps_per_s'):.3g}" for k in labels) + " |")
-    lines.append("| peak RSS per rank (MB) | " + " | ".join(
-        ", ".join(f"{x:.0f}" for x in runs[k][0]["peak_rss_mb_per_rank"]) for k in labels) + " |")
-    lines.append("| particles, ranks | " + " | ".join(
-        f"{runs[k][0]['n_particles']}, {runs[k][0]['ranks']}" for k in labels) + " |")
-    lines.append("| walls of the runs (ms/step) | " + " | ".join(
-        ", ".join(f"{r['wall_s_per_step'] * 1e3:.1f}" for r in runs[k]) for k in labels) + " |")
-    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench_summary.py: error: no benchmark results (paper_1rank_*.json) in {out}", file=sys.stderr)
         return 2
     if args.plot:
-        from sphpetsc.plot import plot_phases
+        from sphpetsc.analysis.plot import plot_phases
 
         plot_phases({k: {name: statistics.median(r["phases"][name] for r in rows) for name in rows[0]["phases"]}
                      for k, rows in runs.items() if rows}, args.plot)

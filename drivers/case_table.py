@@ -7,7 +7,7 @@
 Each case is one `sphpetsc run cases/<case>.toml --out OUT/<case>` (extra
 ``--set`` and PETSc flags go to every run). The table has, per run: the
 case, its scheme and dx, the particles, the figures of its
-``measure.kind`` (sphpetsc.motion: a rebound's speed, restitution, contact
+``measure.kind`` (sphpetsc.analysis.motion: a rebound's speed, restitution, contact
 time, pieces and smallest inner radius; a Taylor bar's length and foot
 width against the initial ones, its largest plastic strain, and the flow
 stress Taylor's theory infers from its lengths beside the plane-strain

@@ -24,11 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from sphpetsc.cli import report_driver
-from sphpetsc.config import changed_settings
+from sphpetsc.setup.case import changed_settings
 
 def report(run: Path) -> dict:
     """The collapse figures of one finished run directory. Serial."""
-    from sphpetsc import collapse, io
+    from sphpetsc.analysis import collapse
+    from sphpetsc.io import snapshots as io
     from sphpetsc.errors import CaseError
 
     snaps = io.list_snapshots(run)

@@ -22,32 +22,9 @@ import json
 import sys
 from pathlib import Path
 
+from sphpetsc.analysis.lengths import LENGTHS
+from sphpetsc.analysis.tables import dt_study_table
 from sphpetsc.cli import driver_parser
-
-LENGTHS = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
-
-
-def table(runs: list[Path], tolerance: float) -> dict:
-    """Rows per run, sorted by dt (a fixed-dt run before one with the same
-    first dt that changes it; runs alike in both in the order given),
-    compared with the first run of the smallest fixed dt."""
-    rows = []
-    for run in runs:
-        m = json.loads((run / "metrics.json").read_text())
-        num = m["case"]["numerics"]
-        rows.append({"run": str(run), "dt_s": num["dt"], "dt_from": num.get("dt_from", []),
-                     "steps": m["steps"], "wall_s": m["wall_s"],
-                     "p_center_1us_GPa": m.get("p_center_1us_GPa"), "commit": m.get("git_revision"),
-                     **{k: m[k] for k in LENGTHS}})
-    rows.sort(key=lambda r: (r["dt_s"], len(r["dt_from"])))
-    ref = rows[0]
-    for r in rows:
-        r["max_diff_cm"] = max(abs(r[k] - ref[k]) for k in LENGTHS)
-        r["matches_reference"] = r["max_diff_cm"] <= tolerance
-    largest = max((r["dt_s"] for r in rows if r["matches_reference"] and not r["dt_from"]),
-                  default=ref["dt_s"])
-    return {"reference_dt_s": ref["dt_s"], "tolerance_cm": tolerance, "rows": rows,
-            "largest_matching_dt_s": largest}
 
 
 def print_table(result: dict) -> None:
@@ -75,7 +52,8 @@ def lengths_over_time(run: Path, every: float) -> dict[float, list[float]]:
     """The three lengths (cm) of a run at its snapshots every ``every`` [s]:
     measured from the snapshots, or read from the run's kept
     ``lengths_over_time.json`` (``--history --keep``) when it has none."""
-    from sphpetsc import diagnostics, io
+    from sphpetsc.analysis import diagnostics
+    from sphpetsc.io import snapshots as io
 
     snaps = io.list_snapshots(run)
     if not snaps and (run / HISTORY_FILE).exists():
@@ -141,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.history:
         print(history(runs, args.every, args.keep))
         return 0
-    result = table(runs, args.tolerance)
+    result = dt_study_table(runs, args.tolerance)
     print(json.dumps(result, indent=2) if args.json else "", end="")
     if not args.json:
         print_table(result)

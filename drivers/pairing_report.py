@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from sphpetsc.cli import report_driver
-from sphpetsc.config import changed_settings
+from sphpetsc.setup.case import changed_settings
 
 #: the early time [s] of the report (the centre-pressure time of the benchmark)
 EARLY = 1e-6
@@ -36,7 +36,8 @@ EARLY = 1e-6
 
 def report(run: Path) -> dict:
     """The pairing figures of one finished run directory. Serial."""
-    from sphpetsc import diagnostics, io
+    from sphpetsc.analysis import diagnostics
+    from sphpetsc.io import snapshots as io
     from sphpetsc.errors import CaseError
 
     snaps = io.list_snapshots(run)
@@ -62,7 +63,7 @@ def _pct(v: float | None) -> str:
 
 def table(rows: list[tuple[str, dict]]) -> str:
     """The Markdown table of the runs, then each run's settings and command."""
-    from sphpetsc.diagnostics import ROW_CLASSES
+    from sphpetsc.analysis.diagnostics import ROW_CLASSES
 
     head = " | ".join(f"{c.replace('_', ' ')}: share / paired" for c in ROW_CLASSES)
     out = [f"| run | t (us) | nearest < dx/2 | {head} | tension along the axis: paired / all |",

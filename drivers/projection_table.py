@@ -24,9 +24,8 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from dt_study import table as dt_table  # noqa: E402
-from sphpetsc.cli import driver_parser  # noqa: E402
+from sphpetsc.analysis.tables import dt_study_table
+from sphpetsc.cli import driver_parser
 
 IMPACTS = (("al_al", "Al-Al 0.1 mm"), ("steel_al", "steel-Al 0.1 mm"), ("al_al_coarse", "Al-Al 0.25 mm"))
 PROJECTIONS = ("", "_compressible")
@@ -51,7 +50,7 @@ def _pressure(r: dict) -> str:
 def _largest_dt(runs: list[Path]) -> str:
     """The largest fixed dt within 0.05 cm of the smallest one's lengths, with
     the dt values run."""
-    result = dt_table(runs, 0.05)
+    result = dt_study_table(runs, 0.05)
     tried = ", ".join(f"{r['dt_s'] * 1e9:g}" for r in result["rows"])
     return f"{result['largest_matching_dt_s'] * 1e9:g} ns (of {tried})"
 
@@ -67,7 +66,7 @@ def _iterations(runs: list[Path]) -> str:
 
 def table(data: Path) -> str:
     """The side-by-side table of the data directory (see the module docstring)."""
-    from sphpetsc.diagnostics import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
+    from sphpetsc.analysis.diagnostics import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
 
     hb = REFERENCE[0]
     out = ["| quantity | incompressible | compressible (linear) | reference | runs |", "|---|---|---|---|---|"]

@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     init_petsc(petsc_args)
     from mpi4py import MPI
 
-    from sphpetsc.simulation import study_simulation
+    from sphpetsc.run.simulation import study_simulation
 
     comm = MPI.COMM_WORLD
     root = comm.rank == 0

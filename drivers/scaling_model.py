@@ -478,8 +478,8 @@ def assumptions(model: Model, args: argparse.Namespace) -> list[str]:
 
 def build_case(case_path: Path, overrides: Sequence[str], dx: float | None = None):
     """The case, optionally at another dx, and its lattice positions [m]."""
-    from sphpetsc import geometry
-    from sphpetsc.config import load_case
+    from sphpetsc.setup import lattice as geometry
+    from sphpetsc.setup.case import load_case
 
     sets = list(overrides) + ([f"numerics.dx={dx!r}"] if dx else [])
     case = load_case(case_path, sets)
@@ -494,7 +494,7 @@ def weak_rows(model: Model, args: argparse.Namespace, case, ranks: Sequence[int]
     """At ``args.weak`` particles per rank: the case at dx sqrt(N / (P N_rank));
     a lattice above ``args.max_build`` particles is decomposed at the dx of
     ``max_build`` particles and its counts scaled (:meth:`Layout.scaled`)."""
-    from sphpetsc import geometry
+    from sphpetsc.setup import lattice as geometry
 
     n_case = sum(geometry.lattice_count(body, case.numerics.dx) for body in case.bodies)
     out = []

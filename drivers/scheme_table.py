@@ -26,8 +26,8 @@ import sys
 from pathlib import Path
 
 from sphpetsc.cli import driver_parser, energy_cell, print_markdown, run_then_tabulate, share_cell
-from sphpetsc.config import SCHEMES
-from sphpetsc.diagnostics import LENGTHS, REFERENCE
+from sphpetsc.setup.case import SCHEMES
+from sphpetsc.analysis.diagnostics import LENGTHS, REFERENCE
 
 #: [s] numerics.dt of the explicit schemes' runs: above their stable step
 #: (E37: about 6 ns at 0.25 mm, 2.5 ns at 0.1 mm), so that E37 sets it

@@ -8,7 +8,7 @@
 Advances the case to ``--time`` (default 1 us), keeps that step's pressure
 Poisson system (matrix and right-hand side, and its near operator of radius
 ``--near-radius`` for the sets that build their preconditioner on it,
-``-ppe_pc_near_radius``, sphpetsc.ppe), writes it as PETSc binary to
+``-ppe_pc_near_radius``, sphpetsc.solvers.ppe), writes it as PETSc binary to
 ``DIR/ppe_A.bin``, ``DIR/ppe_b.bin``, ``DIR/ppe_P.bin`` and its radius to
 ``DIR/ppe_near.json`` (``--save DIR``, default
 ``runs/<case file's stem>_ppe_<time>s``), then solves it with each option set
@@ -57,8 +57,8 @@ def frozen_system(args, petsc_args):
     PETSc = init_petsc(petsc_args)
     from mpi4py import MPI
 
-    from sphpetsc.ppe import NEAR_RADIUS
-    from sphpetsc.simulation import study_simulation
+    from sphpetsc.solvers.ppe import NEAR_RADIUS
+    from sphpetsc.run.simulation import study_simulation
 
     comm = MPI.COMM_WORLD
     sets = list(args.set) + ([f"numerics.dt={args.dt!r}"] if args.dt else [])
@@ -104,9 +104,9 @@ def options_of(option_set: str) -> dict[str, str]:
 
 
 def builtin_sets() -> list[str]:
-    """The run's default PPE solver (sphpetsc.ppe.default_options, without
+    """The run's default PPE solver (sphpetsc.solvers.ppe.default_options, without
     its tolerance and set-up reuse) first, then the other built-in sets."""
-    from sphpetsc.ppe import NEAR_RADIUS, PREFIX, default_options
+    from sphpetsc.solvers.ppe import NEAR_RADIUS, PREFIX, default_options
 
     skip = {PREFIX + "ksp_rtol", PREFIX + "pc_reuse"}
     default = " ".join(f"-{k.removeprefix(PREFIX)} {v}" for k, v in default_options() if k not in skip)
@@ -219,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--options-file", type=Path, help="one PETSc option set per line ('#' comments)")
     ap.add_argument("--rtol", type=float, default=1e-8)
     ap.add_argument("--near-radius", type=float,
-                    help="radius [h_ab] of the near operator kept with the system (default sphpetsc.ppe.NEAR_RADIUS; 0: none)")
+                    help="radius [h_ab] of the near operator kept with the system (default sphpetsc.solvers.ppe.NEAR_RADIUS; 0: none)")
     ap.add_argument("--max-it", type=int, default=1000000)
     ap.add_argument("--save", type=Path, help="directory for ppe_A.bin, ppe_b.bin (and the near operator); "
                     "default runs/<case file's stem>_ppe_<time>s (not with --load)")

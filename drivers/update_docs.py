@@ -12,8 +12,10 @@ A generated block in a Markdown file is the text between a line
 and the line ``<!-- end of generated block -->``. The command is run from
 the repository's top (serially, with this Python) and its standard output
 replaces the block. Commands may only be drivers of this repository
-reading files under docs/data, so that the documents' tables are what
-anyone gets from the kept data (tests/test_docs.py checks every block).
+reading files under docs/data, or ``python -m sphpetsc settings`` (the
+case-file reference, from the settings' declarations), so that the
+documents' tables are what anyone gets from the kept data and the code
+(tests/test_docs.py checks every block).
 """
 from __future__ import annotations
 
@@ -45,7 +47,8 @@ def regenerate(command: str, repo: Path = REPO) -> str:
     """The output of a block's command, run from ``repo`` (ends with a newline).
     Raises ValueError for a command that is not a driver reading docs/data."""
     words = shlex.split(command)
-    if len(words) < 2 or words[0] != "python" or not re.fullmatch(r"drivers/\w+\.py", words[1]):
+    reference = words[:4] == ["python", "-m", "sphpetsc", "settings"]
+    if not reference and (len(words) < 2 or words[0] != "python" or not re.fullmatch(r"drivers/\w+\.py", words[1])):
         raise ValueError(f"generated block: {command!r} is not 'python drivers/NAME.py ...'")
     paths = [w for w in words[2:] if not w.startswith("-") and ("/" in w or "." in w)]
     if any(not p.startswith("docs/") for p in paths):

@@ -42,7 +42,8 @@ SUMMARY_KEYS = ("case", "projection", "command", "ranks", "commit", "date_utc", 
 
 def report(run: Path) -> dict:
     """The summary of a finished run directory (see the module docstring). Serial."""
-    from sphpetsc import diagnostics, io
+    from sphpetsc.analysis import diagnostics
+    from sphpetsc.io import snapshots as io
 
     snaps = io.list_snapshots(run)
     _, first, _ = io.read_snapshot(snaps[0])
@@ -111,7 +112,7 @@ def _cell(value, fmt: str) -> str:
 def tables(rows: list[tuple[str, dict]]) -> str:
     """The Markdown tables of docs/VALIDATION.md (lengths and pressure;
     conservation and particle order), and how each run was made."""
-    from sphpetsc.diagnostics import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
+    from sphpetsc.analysis.diagnostics import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
 
     hb = REFERENCE[0]
     out = ["| run | projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | p centre, 1 us (GPa) |",

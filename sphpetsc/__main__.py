@@ -1,6 +1,6 @@
 """``python -m sphpetsc``: the same command line as ``sphpetsc``."""
 import sys
 
-from .cli import main
+from sphpetsc.cli import main
 
 sys.exit(main())

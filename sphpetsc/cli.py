@@ -1,4 +1,4 @@
-"""Command line: ``sphpetsc run | measure | plot`` (also ``python -m sphpetsc``).
+"""Command line: ``sphpetsc run | measure | plot | settings`` (also ``python -m sphpetsc``).
 
 ``sphpetsc run CASE [--set section.key=value ...] [--out DIR] [--vtu] [PETSc flags]``
 Flags the driver does not know go to PETSc (``-ppe_ksp_type gmres``,
@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 from typing import Callable, NoReturn, Sequence
 
-from .errors import CaseError, LibraryError, SimulationError
-from .petsc_setup import is_flag
+from sphpetsc.errors import CaseError, LibraryError, SimulationError
+from sphpetsc.petsc_setup import is_flag
 
 # Files a run writes into its directory; a new run into the same directory removes them first.
 RUN_OUTPUTS = ("snap_*.h5", "snap_*.vtu", "particles.xdmf", "metrics.json", "probe.csv", "*.png", "*.tmp")
@@ -48,6 +48,9 @@ def _parser() -> argparse.ArgumentParser:
                            "quarters of the run)")
     plot.add_argument("--out", type=Path, help="where the comparison goes (default: the first run directory)")
     plot.add_argument("--labels", nargs="+", help="row labels of the comparison, one per run (default: name and dx)")
+    ref = sub.add_parser("settings", help="print the reference of every case-file setting (Markdown)")
+    ref.add_argument("--json-schema", action="store_true",
+                     help="print the JSON Schema of a case file instead (for an editor's completion and checks)")
     return ap
 
 
@@ -160,7 +163,7 @@ def run_then_tabulate(finished: Sequence[Path], planned: Callable[[], Sequence[t
 def run_driver(main: Callable[[], int | None]) -> int:
     """A study driver's ``main`` with the exits of ``sphpetsc run``
     (:func:`_stop`); any other exception aborts the communicator."""
-    from .mpiutil import install_abort_hook
+    from sphpetsc.mpiutil import install_abort_hook
 
     install_abort_hook()
     try:
@@ -176,7 +179,7 @@ def _stop(exc: CaseError | SimulationError, prog: str = "sphpetsc", kept: str = 
     communicator); ``kept`` ends the message (what the run leaves)."""
     from mpi4py import MPI
 
-    from .mpiutil import abort
+    from sphpetsc.mpiutil import abort
 
     rank = MPI.COMM_WORLD.Get_rank()
     if isinstance(exc, CaseError):
@@ -201,7 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if petsc_args:
         _fail(f"unknown arguments {' '.join(petsc_args)}; see sphpetsc {args.command} --help", 2)
     try:
-        return _measure(args) if args.command == "measure" else _plot(args)
+        return {"measure": _measure, "plot": _plot, "settings": _settings}[args.command](args)
     except CaseError as exc:
         _fail(str(exc), 2)
     return 0
@@ -253,14 +256,14 @@ def _prepare_outdir(path: Path, keep_outputs: bool = False) -> None:
 
 
 def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> int:
-    from .mpiutil import install_abort_hook, root_print
-    from .petsc_setup import apply_defaults, init_petsc
+    from sphpetsc.mpiutil import install_abort_hook, root_print
+    from sphpetsc.petsc_setup import apply_defaults, init_petsc
 
     install_abort_hook()
     init_petsc(petsc_args)
     from mpi4py import MPI
 
-    from . import checkpoint
+    from sphpetsc.run import checkpoint
 
     comm = MPI.COMM_WORLD
     try:
@@ -272,8 +275,9 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
         _check_outdir(outdir)
     except CaseError as exc:
         _fail(str(exc), 2, comm.rank)
-    from . import diagnostics, ppe
-    from .simulation import Simulation
+    from sphpetsc.analysis import diagnostics
+    from sphpetsc.solvers import ppe
+    from sphpetsc.run.simulation import Simulation
 
     # Report misspelt or unused options (case [petsc] table and command line)
     # when PETSc finalises; -options_left 0 silences it.
@@ -306,7 +310,7 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
 
 
 def _measure(args: argparse.Namespace) -> int:
-    from . import diagnostics
+    from sphpetsc.analysis import diagnostics
 
     metrics = diagnostics.measure_run(args.outdir)
     if args.json or not args.compare:
@@ -316,8 +320,18 @@ def _measure(args: argparse.Namespace) -> int:
     return 0
 
 
+def _settings(args: argparse.Namespace) -> int:
+    from sphpetsc.setup import reference
+
+    if args.json_schema:
+        print(json.dumps(reference.json_schema(), indent=1))
+    else:
+        print(reference.markdown(), end="")
+    return 0
+
+
 def _plot(args: argparse.Namespace) -> int:
-    from .plot import plot_run, plot_runs
+    from sphpetsc.analysis.plot import plot_run, plot_runs
 
     if args.labels is not None and len(args.labels) != len(args.outdir):
         raise CaseError(f"--labels: {len(args.labels)} labels for {len(args.outdir)} run directories; give one per run")

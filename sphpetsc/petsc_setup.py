@@ -2,7 +2,9 @@
 
 petsc4py is initialised by the driver (never at package import): call
 :func:`init_petsc` with the PETSc part of the command line before the first
-``from petsc4py import PETSc`` anywhere else.
+use of PETSc. The package's modules reach PETSc through :data:`PETSc`, which
+imports petsc4py at its first use, not at import: the case file's settings
+(declared beside the solvers that read them) load without PETSc.
 """
 from __future__ import annotations
 
@@ -52,6 +54,24 @@ def init_petsc(argv: Sequence[str] = ()):
     for name, value in option_pairs(argv):
         opts.setValue(name, value)
     return PETSc
+
+
+class _PETScOnFirstUse:
+    """``petsc4py.PETSc``, imported at the first attribute access (initialised
+    with no flags if :func:`init_petsc` has not run)."""
+
+    def __getattr__(self, name: str):
+        return getattr(init_petsc() if not getattr(init_petsc, "_done", False) else _petsc(), name)
+
+
+def _petsc():
+    from petsc4py import PETSc as module
+
+    return module
+
+
+#: petsc4py's PETSc module, imported at its first use
+PETSc = _PETScOnFirstUse()
 
 
 def option_pairs(argv: Sequence[str]) -> Iterable[tuple[str, str]]:

@@ -1,5 +1,8 @@
 """Shared set-up for the tests: lattice patches of particles, distributed over
-a communicator with the real decomposition, migration and halo code."""
+a communicator with the real decomposition, migration and halo code
+(:mod:`sphpetsc.setup.blocks`, which drivers/bench_operators.py times the
+operators on), values gathered by global id, the environment of a nested
+mpirun and the PPE's options."""
 from __future__ import annotations
 
 import os
@@ -10,35 +13,10 @@ from typing import Iterator, Sequence
 import numpy as np
 from mpi4py import MPI
 
-from sphpetsc.parallel.manager import ParticleManager
-from sphpetsc.particles import Particles
+from sphpetsc.core.particles import Particles
+from sphpetsc.setup.blocks import RHO0, distribute, lattice_block  # noqa: F401 (the tests' lattice patches)
 
-RHO0 = 2785.0
 REPO = Path(__file__).resolve().parents[1]
-
-
-def lattice_block(n: int, dx: float, jitter: float = 0.0, seed: int = 1,
-                  disk: bool = False) -> dict[str, np.ndarray]:
-    """n x n square lattice (or the disk inscribed in it) centred at the origin,
-    positions jittered by ``jitter * dx``; uniform rho0, h0 = 1.5 dx."""
-    g = (np.arange(n) - (n - 1) / 2) * dx
-    X, Y = np.meshgrid(g, g, indexing="ij")
-    x = np.stack([X.ravel(), Y.ravel()], axis=1)
-    if disk:
-        x = x[np.hypot(x[:, 0], x[:, 1]) < n * dx / 2]
-    rng = np.random.default_rng(seed)
-    x = x + jitter * dx * rng.uniform(-1, 1, x.shape)
-    m = len(x)
-    return {"x": x, "u": np.zeros_like(x), "m": np.full(m, RHO0 * dx * dx), "rho0": np.full(m, RHO0),
-            "h0": np.full(m, 1.5 * dx), "mat": np.zeros(m, np.int32), "body": np.zeros(m, np.int32),
-            "gid": np.arange(m, dtype=np.int64)}
-
-
-def distribute(comm: MPI.Comm, lat: dict[str, np.ndarray], skin: float) -> tuple[ParticleManager, Particles]:
-    """All particles start on rank 0; the manager bisects, migrates and builds ghosts."""
-    share = lat if comm.rank == 0 else {k: v[:0] for k, v in lat.items()}
-    manager = ParticleManager(comm, skin=skin)
-    return manager, manager.rebuild(Particles.from_lattice(share))
 
 
 def on_full_list(g, values: np.ndarray, n_full: int) -> np.ndarray:
@@ -102,7 +80,7 @@ def ppe_options(pinned: Sequence[tuple[str, str]] = ()) -> Iterator:
     from petsc4py import PETSc
 
     from sphpetsc.petsc_setup import apply_defaults
-    from sphpetsc.ppe import default_options
+    from sphpetsc.solvers.ppe import default_options
 
     opts = PETSc.Options()
     before = opts.getAll()

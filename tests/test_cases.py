@@ -1,15 +1,16 @@
 """The standard solid cases (cases/gms_rings.toml, ring_wall.toml,
 taylor_bar.toml) at a coarse resolution, and the figures of bodies in motion
-(sphpetsc.motion) against hand-made snapshot series."""
+(sphpetsc.analysis.motion) against hand-made snapshot series."""
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from sphpetsc.config import load_case
-from sphpetsc.motion import measure_rebound, measure_taylor
-from sphpetsc.simulation import Simulation
+from sphpetsc.setup.case import load_case
+from sphpetsc.analysis.measures import MEASURE_KINDS
+from sphpetsc.analysis.motion import measure_rebound, measure_taylor
+from sphpetsc.run.simulation import Simulation
 
 from test_physics import _gathered
 
@@ -42,6 +43,7 @@ def test_rebound_figures_of_a_made_up_collision():
     assert out["restitution"] == pytest.approx(0.6) and out["rebound_speed_m_s"] == pytest.approx(6.0)
     assert out["contact_time_s"] == pytest.approx(3e-6) and out["contact_from_s"] == pytest.approx(2e-6)
     assert out["fragments_max"] == 1 and out["stray_max"] == 0 and out["min_inner_radius_m"] is None
+    assert set(MEASURE_KINDS["rebound"].metrics) <= set(out)  # the keys metrics.json reports
 
 
 def test_taylor_figures_of_a_made_up_bar():
@@ -65,6 +67,7 @@ def test_taylor_figures_of_a_made_up_bar():
     assert out["undeformed_length_m"] == pytest.approx(x_undeformed)
     expected = 7850.0 * 100.0 ** 2 * (10 * dx - x_undeformed) / (2 * 4 * dx * np.log(10 * dx / x_undeformed))
     assert out["taylor_yield_Pa"] == pytest.approx(expected)
+    assert set(MEASURE_KINDS["taylor"].metrics) <= set(out)
 
 
 @pytest.mark.skip_in_parallel  # (the suite's time; every case on 2 ranks: tests/test_cli.py)
@@ -87,7 +90,7 @@ def test_ring_on_a_wall_is_half_of_two_rings(comm, mpi_tmp_path):
     for name in ("x", "u", "P", "S"):
         assert np.abs(a[name] - b[name][left]).max() <= 1e-9 * np.abs(b[name]).max(), name
     assert wall.total_energy() == pytest.approx(e0, rel=1e-3)
-    from sphpetsc.diagnostics import particle_order_of
+    from sphpetsc.analysis.diagnostics import particle_order_of
 
     order = particle_order_of(a, wall.meta["case"])
     assert order["share_nearest_below_half_dx"] == 0.0 and order["min_pair_distance_over_dx"] > 0.5

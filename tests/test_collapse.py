@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from sphpetsc import collapse, geometry
-from sphpetsc.config import case_from_dict
+from sphpetsc.analysis import collapse
+from sphpetsc.setup import lattice as geometry
+from sphpetsc.setup.case import case_from_dict
 from sphpetsc.errors import CaseError
 
 Y0, A0, B0 = 3e8, 4e-3, 8e-3  # Pa, m
@@ -93,8 +94,8 @@ def test_a_collapsing_annulus_strains_and_dissipates_as_its_deformation_implies(
     # of the inner radius reached (measured 1.009 / 1.002; with one Dirichlet
     # surface row instead 0.85 / 0.83, whose surface rows are not held
     # incompressible: docs/METHOD.md 6.8-6.9), and the energy never rises.
-    from sphpetsc.config import load_case
-    from sphpetsc.simulation import Simulation
+    from sphpetsc.setup.case import load_case
+    from sphpetsc.run.simulation import Simulation
     from sph_setup import REPO
 
     case = load_case(REPO / "cases" / "annulus_collapse.toml", [

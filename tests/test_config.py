@@ -1,4 +1,4 @@
-"""Case files, defaults, overrides and bad input of sphpetsc.config (pure
+"""Case files, defaults, overrides and bad input of sphpetsc.setup.case (pure
 functions: the same on every MPI rank)."""
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sphpetsc.config import Case, case_from_dict, load_case
+from sphpetsc.setup.case import Case, case_from_dict, load_case
 from sphpetsc.errors import CaseError
-from sphpetsc.materials import BUILTIN, Material, resolve_materials
+from sphpetsc.materials.library import BUILTIN, Material, resolve_materials
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
 CASE_FILES = ["howell_ball_al_al", "howell_ball_steel_al",
@@ -134,7 +134,7 @@ def test_defaults():
     # default domain: bounding box [-0.02, -0.004]..[0.02, 0.01], grown by its largest extent 0.04
     assert case.domain.lower == pytest.approx((-0.06, -0.044))
     assert case.domain.upper == pytest.approx((0.06, 0.05))
-    assert case.to_dict()["measure"] == {"projectile": "ball", "target": "plate"}
+    assert case.to_dict()["measure"] == {"projectile": "ball", "target": "plate", "shock_times": []}
     assert case_from_dict(case.to_dict()) == case
 
 
@@ -284,7 +284,7 @@ def test_unknown_section(tmp_path):
 
 def test_unknown_key():
     msg = bad(with_("numerics.dxx", 1e-4))
-    assert msg.startswith("numerics.dxx: unknown key; known keys: dim, dx,")
+    assert msg.startswith("numerics.dxx: unknown key; known keys: ") and ", dx" in msg and "dim, " in msg
     assert bad(with_("output.format", "h5")).startswith("output.format: unknown key")
     assert bad(with_("bodies.0.colour", "red")).startswith("bodies.plate.colour: unknown key")
 
@@ -362,13 +362,13 @@ def test_overlapping_bodies():
 
 def test_h_over_dx_range():
     for v in (0.99, 3.01):
-        assert bad(with_("numerics.h_over_dx", v)).startswith("numerics.h_over_dx: must be in 1.0..3.0")
+        assert bad(with_("numerics.h_over_dx", v)).startswith("numerics.h_over_dx: must be in [1, 3]")
     for v in (1.0, 3.0, 2):
         assert case_from_dict(with_("numerics.h_over_dx", v)).numerics.h_over_dx == v
 
 
 def test_other_numerics_ranges():
-    assert bad(with_("numerics.dim", 3)).startswith("numerics.dim: only 2")
+    assert bad(with_("numerics.dim", 3)).startswith("numerics.dim: must be one of 2 (got 3)")
     assert bad(with_("numerics.cfl", 0)).startswith("numerics.cfl")
     assert bad(with_("numerics.cfl", 1.5)).startswith("numerics.cfl")
     assert bad(with_("numerics.dt_max", -1)).startswith("numerics.dt_max")
@@ -450,9 +450,9 @@ def test_fixed_step_changes():
     assert num.steps_between(5e-7, 9e-7) == pytest.approx(150.0 + 20.0, rel=1e-12)
     assert num.steps_between(9e-7, 9e-7) == 0.0
     assert case_from_dict({**minimal(), "numerics": num.to_dict()}).numerics == num  # the round trip of a checkpoint
-    assert bad(with_("numerics.dt_from", 1e-7)).startswith("numerics.dt_from: expected an array of [time, dt] pairs")
-    assert bad(with_("numerics.dt_from", [1e-7, 2e-9])).startswith("numerics.dt_from[0]: expected a [time, dt] pair")
-    assert bad(with_("numerics.dt_from", [[1e-7, 2e-9, 3e-9]])).startswith("numerics.dt_from[0]: expected a [time, dt] pair")
+    assert bad(with_("numerics.dt_from", 1e-7)).startswith("numerics.dt_from: expected an array of pairs")
+    assert bad(with_("numerics.dt_from", [1e-7, 2e-9])).startswith("numerics.dt_from[0]: expected an array of numbers")
+    assert bad(with_("numerics.dt_from", [[1e-7, 2e-9, 3e-9]])).startswith("numerics.dt_from[0]: expected 2 numbers")
     assert bad(with_("numerics.dt_from", [[1e-7, "fast"]])).startswith("numerics.dt_from[0][1]: expected a number")
     assert bad(with_("numerics.dt_from", [[1e-6, 2e-9]])).startswith("numerics.dt_from[0]: time 1e-06 is not in (0,")
     assert bad(with_("numerics.dt_from", [[0.0, 2e-9]])).startswith("numerics.dt_from[0]: time 0.0 is not in (0,")
@@ -525,7 +525,7 @@ def test_body_outside_domain():
 
 
 def test_body_shape_and_name_errors():
-    assert bad(with_("bodies.1.shape", "sphere")).startswith('bodies.ball.shape: unknown shape "sphere"')
+    assert bad(with_("bodies.1.shape", "sphere")).startswith("bodies.ball.shape: unknown shape 'sphere'; give one of 'disk',")
     assert bad(with_("bodies.1.name", "plate")).startswith("bodies[1].name: duplicate body name")
     assert bad(with_("bodies.1.name", "")).startswith("bodies[1].name: bad body name")
     assert bad(with_("bodies.1.name", 7)).startswith("bodies[1].name: expected a string")

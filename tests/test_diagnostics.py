@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sphpetsc import diagnostics as dg
-from sphpetsc import io
+from sphpetsc.analysis import diagnostics as dg
+from sphpetsc.io import snapshots as io
 from sphpetsc.errors import CaseError
 
 DX = 1.0e-4
@@ -128,6 +128,7 @@ def test_measure_run_from_snapshots(comm, mpi_tmp_path):
         f = {"gid": gid[mine], "x": x[mine], "body": body[mine], "P": np.full(mine.sum(), -1e9 * k)}
         w.write(k, t, f)
     m = dg.measure_run(mpi_tmp_path)
+    assert set(dg.MEASURE_KINDS["impact"].metrics) <= set(m) and m["snapshot"] == "snap_00001.h5"
     assert m["t_s"] == 8e-6
     assert m["L_exten_cm"] == pytest.approx(0.7, abs=1e-9)
     assert m["d_cra_cm"] == pytest.approx(1.9, abs=1.5 * DX * 100)
@@ -202,7 +203,7 @@ def test_elastic_energy_and_plastic_work():
 
 def test_plot_run(comm, mpi_tmp_path):
     pytest.importorskip("matplotlib")
-    from sphpetsc import plot
+    from sphpetsc.analysis import plot
 
     x, body = _scene()
     n = len(x)
@@ -231,7 +232,7 @@ def test_plot_runs_side_by_side(comm, mpi_tmp_path):
     # Two runs of one scene at two spacings: one grid of frames (a row per run,
     # the same times) and their centre-pressure histories on one axis.
     pytest.importorskip("matplotlib")
-    from sphpetsc import plot
+    from sphpetsc.analysis import plot
     from sphpetsc.cli import main
 
     x, body = _scene()

@@ -484,7 +484,7 @@ def test_run_scripts_say_what_they_run(script, tmp_path):
     # writes nothing; every case a command runs loads with its overrides.
     import shlex
 
-    from sphpetsc.config import load_case
+    from sphpetsc.setup.case import load_case
 
     helped = subprocess.run(["bash", str(REPO / "drivers" / script), "--help"], capture_output=True, text=True,
                             timeout=30, cwd=REPO)

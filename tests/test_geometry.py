@@ -1,4 +1,4 @@
-"""Lattice generation (sphpetsc.geometry): counts, mass, ids, contact gap."""
+"""Lattice generation (sphpetsc.setup.lattice): counts, mass, ids, contact gap."""
 from __future__ import annotations
 
 import math
@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from sphpetsc.config import Body, case_from_dict, load_case
+from sphpetsc.setup.bodies import Body
+from sphpetsc.setup.case import case_from_dict, load_case
 from sphpetsc.errors import CaseError
-from sphpetsc.geometry import check_body, lattice, lattice_count
+from sphpetsc.setup.lattice import body_points, check_body, lattice, lattice_count
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
 
@@ -116,7 +117,6 @@ def _brute_disk(cx, cy, r, dx):
                                   (0.25 * math.sqrt(2), 1.0)])
 def test_disk_matches_brute_force(r, dx):
     body = Body(name="d", shape="disk", material="steel", centre=(0.1, -0.2), radius=r)
-    from sphpetsc.geometry import body_points
     brute = _brute_disk(0.1, -0.2, r, dx)
     assert lattice_count(body, dx) == len(brute)
     if len(brute):

@@ -8,7 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
-from sphpetsc import io
+from sphpetsc.io import snapshots as io
 
 
 def _global_fields(n: int, seed: int) -> dict[str, np.ndarray]:

@@ -1,10 +1,14 @@
 """Smoothing kernels (E7, E9; Wendland C2/C4): normalisation, support,
-derivative, and the Fourier-transform sign that decides the pairing mode."""
+derivative, the Fourier-transform sign that decides the pairing mode, and
+the registry that chooses one by name."""
 import numpy as np
 import pytest
 from scipy.special import j0
 
-from sphpetsc import kernel
+from sphpetsc.core import kernel
+from sphpetsc.errors import CaseError
+from sphpetsc.registry import Registry
+from sphpetsc.settings import section
 
 # Every kernel with every dimension it supports.
 KERNEL_DIMS = [(name, dim) for name, k in kernel.KERNELS.items() for dim in sorted(k.KAPPA)]
@@ -22,14 +26,14 @@ def test_lattice_sum_is_one(name, dim, h_over_dx):
     # sum_b W(r_ab) dx^nu over a unit lattice (dx = 1) around an interior point:
     # within 1e-3 for the cubic spline; the Wendland functions' larger central
     # value biases the sum up (Dehnen & Aly 2012: 1.2e-3 for C2 in 2D at h = 2 dx).
-    total = kernel.KERNELS[name].w(_lattice_r(dim), h_over_dx, dim).sum()
+    total = kernel.KERNELS.get(name)().w(_lattice_r(dim), h_over_dx, dim).sum()
     assert abs(total - 1.0) < (1e-3 if name == "cubic_spline" else 2e-3)
 
 
 @pytest.mark.parametrize("name,dim", KERNEL_DIMS)
 def test_lattice_sum_at_benchmark_ratio(name, dim):
     # At h = 1.5 dx (the benchmark) the lattice error is a few 1e-3 (C2 in 2D: 5.1e-3).
-    total = kernel.KERNELS[name].w(_lattice_r(dim), 1.5, dim).sum()
+    total = kernel.KERNELS.get(name)().w(_lattice_r(dim), 1.5, dim).sum()
     assert abs(total - 1.0) < (5e-3 if name == "cubic_spline" else 6e-3)
 
 
@@ -39,12 +43,12 @@ def test_continuum_normalisation(name, dim):
     h = 0.7
     r = np.linspace(0.0, 2 * h, 200001)
     shell = {1: 2.0, 2: 2 * np.pi * r, 3: 4 * np.pi * r**2}[dim]
-    assert np.trapz(kernel.KERNELS[name].w(r, h, dim) * shell, r) == pytest.approx(1.0, rel=1e-8)
+    assert np.trapz(kernel.KERNELS.get(name)().w(r, h, dim) * shell, r) == pytest.approx(1.0, rel=1e-8)
 
 
 @pytest.mark.parametrize("name,dim", KERNEL_DIMS)
 def test_zero_outside_support(name, dim):
-    k = kernel.KERNELS[name]
+    k = kernel.KERNELS.get(name)()
     h = 0.3
     r = np.array([2 * h, 2 * h * (1 + 1e-12), 3 * h, 10 * h])
     assert np.all(k.w(r, h, dim) == 0.0)
@@ -53,7 +57,7 @@ def test_zero_outside_support(name, dim):
 
 @pytest.mark.parametrize("name,dim", KERNEL_DIMS)
 def test_derivative_matches_finite_difference(name, dim):
-    k = kernel.KERNELS[name]
+    k = kernel.KERNELS.get(name)()
     h = 1.3e-4
     r = np.linspace(0.01 * h, 1.99 * h, 397)
     eps = 1e-7 * h
@@ -66,7 +70,7 @@ def test_derivative_matches_finite_difference(name, dim):
 @pytest.mark.parametrize("name", list(kernel.KERNELS))
 def test_grad_factor_with_a_shared_scale_is_bitwise_the_same(name):
     # Pairs whose h_ab did not change share kappa / h^(dim+2) (the geometry at x~).
-    k = kernel.KERNELS[name]
+    k = kernel.KERNELS.get(name)()
     rng = np.random.default_rng(3)
     h = rng.uniform(1e-4, 2e-4, 500)
     r = rng.uniform(0.0, 2.2, 500) * h
@@ -76,13 +80,13 @@ def test_grad_factor_with_a_shared_scale_is_bitwise_the_same(name):
 
 def test_unsupported_dimension_is_refused():
     with pytest.raises(ValueError, match="wendland_c2 kernel supports dimensions"):
-        kernel.KERNELS["wendland_c2"].w(np.ones(3), 1.0, 1)
+        kernel.KERNELS.get("wendland_c2")().w(np.ones(3), 1.0, 1)
 
 
 def _fourier_2d(name: str, kh: np.ndarray) -> np.ndarray:
     """The 2D Fourier transform (Hankel transform of order 0) of W(r, h = 1)."""
     r = np.linspace(0.0, 2.0, 20001)
-    w = kernel.KERNELS[name].w(r, 1.0, 2)
+    w = kernel.KERNELS.get(name)().w(r, 1.0, 2)
     return np.array([np.trapz(w * j0(k * r) * 2 * np.pi * r, r) for k in kh])
 
 
@@ -95,3 +99,36 @@ def test_pairing_mode_is_the_cubic_splines_negative_fourier_transform():
     assert _fourier_2d("cubic_spline", kh).min() < -5e-4
     for name in ("wendland_c2", "wendland_c4"):
         assert _fourier_2d(name, kh).min() > -1e-6
+
+
+def test_kernels_are_a_registry_chosen_by_name():
+    assert kernel.KERNELS.names() == ("cubic_spline", "wendland_c2", "wendland_c4")
+    assert kernel.KERNELS.default == "cubic_spline" == section("numerics")["kernel"].default
+    assert section("numerics")["kernel"].choices is kernel.KERNELS
+    assert isinstance(kernel.KERNELS.get("wendland_c4")(), kernel.WendlandC4)
+    with pytest.raises(CaseError) as info:
+        kernel.KERNELS.get("gaussian")
+    assert str(info.value) == ("numerics.kernel: unknown kernel 'gaussian'; give one of 'cubic_spline', "
+                               "'wendland_c2', 'wendland_c4'")
+
+
+def test_a_new_kernel_is_one_registered_class():
+    # A kernel class in a registry of its own is found by name with nothing else changed.
+    kernels = Registry("kernel", "numerics.kernel")
+
+    @kernels.register
+    class Quartic(kernel.Kernel):  # f = (1 - q/2)^4, in 2D only
+        name = "quartic"
+        KAPPA = {2: 15.0 / (4.0 * np.pi)}
+
+        def shape(self, q):
+            return np.maximum(1.0 - 0.5 * q, 0.0) ** 4
+
+        def grad_shape(self, q):
+            return -2.0 * np.maximum(1.0 - 0.5 * q, 0.0) ** 3 / np.maximum(q, 1e-300)
+
+    k = kernels.get("quartic")()
+    assert k.w(np.array([0.0, 2.0]), 1.0, 2).tolist() == [15.0 / (4.0 * np.pi), 0.0]
+    r = np.linspace(0.0, 2.0, 200001)
+    assert np.trapz(k.w(r, 1.0, 2) * 2 * np.pi * r, r) == pytest.approx(1.0, rel=1e-8)
+    assert kernels.names() == ("quartic",) and "quartic" not in kernel.KERNELS

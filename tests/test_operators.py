@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from sphpetsc import kernel
-from sphpetsc import operators as op
+from sphpetsc.core import kernel
+from sphpetsc.core import operators as op
 from sphpetsc.schemes.projection import free_surface
 from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, on_full_list
 
@@ -68,7 +68,7 @@ def test_corrected_gradient_exact_for_linear_fields_at_every_particle(comm, smoo
     A = np.array([[3.0, -1.5], [0.7, 2.0]]) * 1e5  # 1/s
     u = p.x @ A.T + np.array([10.0, -4.0])
     vol = p.m / p.rho
-    g = op.PairGeometry(mgr.pairs, p.x, p.h, smoothing=kernel.KERNELS[smoothing])
+    g = op.PairGeometry(mgr.pairs, p.x, p.h, smoothing=kernel.KERNELS.get(smoothing)())
     corrected = op.velocity_gradient(g, u, vol, op.gradient_correction(g, vol))
     assert np.abs(corrected - A).max() < 1e-10 * np.abs(A).max()
     assert np.abs(op.velocity_gradient(g, np.full_like(u, 7.0), vol, op.gradient_correction(g, vol))).max() == 0.0
@@ -357,7 +357,7 @@ def test_support_cut_is_reused_only_while_no_pair_can_have_entered(comm):
     # positions while 2 max|displacement| + 2 max(growth of h) + margin fits in
     # its width; every call returns a superset of the pairs within the support
     # plus the margin at the new positions, and the left-out pairs carry zeros.
-    from sphpetsc.neighbours import SupportCut
+    from sphpetsc.core.neighbours import SupportCut
 
     mgr, p = distribute(comm, lattice_block(16, DX, jitter=0.3, seed=5), 0.5 * DX)
     margin, reserve = 0.02 * DX, 0.1 * DX
@@ -389,7 +389,7 @@ def test_support_cut_is_reused_only_while_no_pair_can_have_entered(comm):
 
 
 def test_geometry_refuses_a_cut_of_another_pair_list(comm):
-    from sphpetsc.neighbours import SupportCut
+    from sphpetsc.core.neighbours import SupportCut
 
     mgr, p = distribute(comm, lattice_block(10, DX), 0.5 * DX)
     other, _ = distribute(comm, lattice_block(10, DX), 0.5 * DX)
@@ -401,7 +401,7 @@ def test_row_major_order_is_lexsort_for_narrow_and_wide_matrices():
     # Distinct entries sorted by (row, column): the radix path (at most 2^16
     # columns: a rank's particles) and the plain sparse conversion (a global
     # numbering) against numpy's lexsort, with the permutation that sorts them.
-    from sphpetsc.neighbours import row_major_order
+    from sphpetsc.core.neighbours import row_major_order
 
     rng = np.random.default_rng(11)
     for n_cols in (40_000, 1 << 16, 300_000):

@@ -1,17 +1,22 @@
 """Remedies for pairing beside the method: density invariance (E29-E30,
 ProjectionScheme.restore_positions: the lattice's kernel sum, a close pair
-moved apart by the position correction, a lattice left where it is) and
+moved apart by the position correction, a lattice left where it is; its
+solve's own options prefix dinv_, and unused options reported) and
 Monaghan's artificial stress (E31: tension only, a pair under tension pushed
 apart with momentum kept, a lattice unmoved); the settings' checks."""
+import re
+
 import numpy as np
 import pytest
 
-from sphpetsc import kernel, stress
-from sphpetsc import operators as op
-from sphpetsc.config import case_from_dict
+from sphpetsc.core import kernel
+from sphpetsc.core import stress
+from sphpetsc.core import operators as op
+from sphpetsc.setup.case import case_from_dict
 from sphpetsc.errors import CaseError
 from sphpetsc.schemes.projection import ProjectionScheme, StepParams, free_surface
-from sph_setup import distribute, gather_by_gid, lattice_block, ppe_options
+from sphpetsc.solvers.ppe import DENSITY_INVARIANCE_PREFIX, PREFIX, default_options
+from sph_setup import REPO, distribute, gather_by_gid, lattice_block, ppe_options
 
 DX = 1e-4
 N_SIDE = 16
@@ -19,7 +24,7 @@ N_SIDE = 16
 
 def test_lattice_sum_is_the_kernel_sum_of_a_lattice_bulk():
     # The infinite lattice's sum against the direct sum at the middle of a large patch.
-    for smoothing in kernel.KERNELS.values():
+    for smoothing in [part() for _, part in kernel.KERNELS.items()]:
         g = np.arange(-6.0, 7.0)
         r = np.hypot(*np.meshgrid(g, g, indexing="ij"))
         assert smoothing.lattice_sum(1.5) == pytest.approx(float(np.sum(smoothing.w(r, 1.5))), rel=1e-14)
@@ -49,7 +54,7 @@ def _corrected(comm, lat, beta):
 
 
 def test_a_close_pair_is_moved_apart_and_a_lattice_is_not_moved(comm):
-    with ppe_options([("ppe_ksp_rtol", "1e-10")]):
+    with ppe_options([("dinv_ksp_rtol", "1e-10")]):  # the density invariance's solve (E29-E30)
         # A lattice: its bulk is at the lattice sum and its outer layers are Dirichlet rows: nothing moves.
         (x0, _), (x1, _) = _corrected(comm, lattice_block(N_SIDE, DX), 0.5)
         assert np.abs(x1 - x0).max() < 1e-9 * DX
@@ -63,6 +68,109 @@ def test_a_close_pair_is_moved_apart_and_a_lattice_is_not_moved(comm):
     assert e0.min() > 0.04 and np.all(e1 < 0.8 * e0)
     assert np.linalg.norm(x1[k + 1] - x1[k]) > np.linalg.norm(x0[k + 1] - x0[k])
     assert np.abs(x1 - x0).max() <= 0.05 * 1.5 * DX * (1 + 1e-12)  # the shift's cap
+
+
+def _invariance_scheme(comm, beta=0.5):
+    """A ProjectionScheme with density invariance beta on a small lattice, its
+    solvers set up (structure_changed)."""
+    mgr, p = distribute(comm, lattice_block(8, DX), 0.5 * DX)
+    params = StepParams(gravity=(0.0, 0.0), free_surface_threshold=1.9, szz_in_yield=False, dim=2,
+                        density_invariance=beta)
+    scheme = ProjectionScheme(comm, mgr, np.array([27.6e9]), np.array([0.3e9]), params)
+    scheme.structure_changed()
+    return scheme
+
+
+def test_density_invariance_solve_has_its_own_options_prefix(comm):
+    # E29-E30's second solve has a KSP of its own, prefix dinv_: it reads
+    # -dinv_ksp_rtol and the PPE does not; -ppe_* options do not carry over to
+    # it (it takes the same code defaults instead).
+    assert (PREFIX, DENSITY_INVARIANCE_PREFIX) == ("ppe_", "dinv_")
+    with ppe_options([("dinv_ksp_rtol", "1e-3"), ("ppe_ksp_rtol", "1e-10")]):
+        scheme = _invariance_scheme(comm)
+        ppe, dinv = scheme.ppe.ksp, scheme.invariance_solver.ksp
+        assert (ppe.getOptionsPrefix(), dinv.getOptionsPrefix()) == ("ppe_", "dinv_")
+        assert dinv.getTolerances()[0] == 1e-3 and ppe.getTolerances()[0] == 1e-10
+        assert scheme.solvers == [scheme.ppe, scheme.invariance_solver]
+    # The PPE's options given (a case's [petsc] table of ppe_* only): the second
+    # solve has the code defaults, put in place when it is made.
+    with ppe_options([("ppe_ksp_rtol", "1e-10"), ("ppe_ksp_type", "gmres")]):
+        scheme = _invariance_scheme(comm)
+        ppe, dinv = scheme.ppe.ksp, scheme.invariance_solver.ksp
+        assert (ppe.getType(), ppe.getTolerances()[0]) == ("gmres", 1e-10)
+        defaults = dict(default_options(DENSITY_INVARIANCE_PREFIX))
+        assert (dinv.getType(), dinv.getTolerances()[0]) == (defaults["dinv_ksp_type"], 1e-8) == ("cg", 1e-8)
+        assert dinv.getPC().getType() == defaults["dinv_pc_type"]
+        assert scheme.invariance_solver.pc_reuse == 5
+    # Its own -dinv_pc_reuse, and no second solver (nor its stage) without density invariance.
+    with ppe_options([("dinv_pc_reuse", "2")]):
+        assert _invariance_scheme(comm).invariance_solver.pc_reuse == 2
+        assert _invariance_scheme(comm).ppe.pc_reuse == 5
+        scheme = _invariance_scheme(comm, beta=0.0)
+        assert scheme.invariance_solver is None and scheme.solvers == [scheme.ppe]
+        assert "restore_density_invariance" not in scheme.stage_names
+
+
+def test_the_steps_stages_are_chosen_by_the_settings(comm):
+    # Every optional setting is a stage in the step's sequence or not (a setting
+    # with two forms picks one of two stages), in the method's order.
+    mgr, _ = distribute(comm, lattice_block(8, DX), 0.5 * DX)
+
+    def stages(**settings):
+        params = StepParams(gravity=(0.0, 0.0), free_surface_threshold=1.9, szz_in_yield=False, dim=2, **settings)
+        with ppe_options():  # (the density invariance's solver puts its defaults in the database)
+            return ProjectionScheme(comm, mgr, np.array([27.6e9]), np.array([0.3e9]), params).stage_names
+
+    default = stages()
+    assert default == ["body_force", "geometry_at_x", "stress_update", "stress_acceleration", "velocity_update",
+                       "geometry_at_x_tilde", "provisional_density", "surface_by_divergence", "exchange_rows",
+                       "dirichlet_at_surface", "ppe_operator", "incompressible_source", "solve_ppe", "project", "positions",
+                       "smoothing_lengths"]
+    every = stages(artificial_stress=0.3, free_surface_test="truncated_support",
+                   free_surface_condition="extrapolated", surface_pressure="traction_free",
+                   density_invariance=0.1, shifting=1.0)
+    added = {"add_artificial_stress", "kernel_sums_at_x_tilde", "flag_sparse_support", "traction_free_surface",
+             "extrapolated_surface_rows", "restore_density_invariance", "shift_particles"}
+    swapped = {"surface_by_divergence": "surface_by_truncated_support",
+               "dirichlet_at_surface": "dirichlet_at_sparse_support"}
+    assert [swapped.get(s, s) for s in default] == [s for s in every if s not in added]
+    assert set(every) - {swapped.get(s, s) for s in default} == added
+    assert every.index("add_artificial_stress") == every.index("stress_acceleration") + 1
+    assert every.index("restore_density_invariance") < every.index("shift_particles") < every.index("smoothing_lengths")
+    assert stages(free_surface_condition="extrapolated")[7:11] == [
+        "kernel_sums_at_x_tilde", "surface_by_divergence", "flag_sparse_support", "exchange_rows"]
+
+
+@pytest.mark.skip_in_parallel  # launches its own mpirun
+@pytest.mark.parametrize("beta", [0.1, 0.0])
+def test_unused_solver_options_are_reported(tmp_path, beta):
+    # -options_left (on for sphpetsc run) reports the options nothing read, of
+    # either prefix (misspelt ones), and none of the code defaults, whether the
+    # run makes the density invariance's solve or not; a -dinv_* option PETSc
+    # refuses stops the run before it writes, like a -ppe_* one.
+    import shutil
+    import subprocess
+    import sys
+
+    from sph_setup import mpi_env
+
+    def run(out, *flags):
+        cmd = [shutil.which("mpirun"), "-n", "2", "--oversubscribe", sys.executable, "-m", "sphpetsc", "run",
+               str(REPO / "cases" / "howell_ball_al_al_coarse.toml"), "--out", str(out),
+               "--set", "numerics.dx=5e-4", "--set", "numerics.dt=1e-9", "--set", "output.every=0.0",
+               "--set", "numerics.t_end=2e-9", "--set", f"numerics.density_invariance={beta}", *flags]
+        return subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=120,
+                              stdin=subprocess.DEVNULL, cwd=REPO)
+
+    proc = run(tmp_path / "o", "-dinv_ksp_typo", "cg", "-ppe_ksp_typo", "cg", "-dinv_ksp_rtol", "1e-9")
+    assert proc.returncode == 0, proc.stderr
+    left = re.findall(r"Option left: name:-(\S+)", proc.stdout + proc.stderr)
+    assert sorted(set(left)) == ["dinv_ksp_typo", "ppe_ksp_typo"], proc.stdout + proc.stderr
+    proc = run(tmp_path / "bad", "-dinv_ksp_type", "nosuch")
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("sphpetsc: error:")]
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert "density-invariance solver" in lines[0] and "-dinv_ksp_type nosuch" in lines[0], proc.stderr
+    assert not (tmp_path / "bad").exists()
 
 
 def test_density_invariance_setting_and_its_checks():

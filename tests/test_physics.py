@@ -5,10 +5,14 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from sphpetsc import operators as op
-from sphpetsc import stress
-from sphpetsc.config import case_from_dict
-from sphpetsc.simulation import Simulation
+from sphpetsc.core import operators as op
+from sphpetsc.core import stress
+from sphpetsc.errors import CaseError
+from sphpetsc.materials.library import BUILTIN
+from sphpetsc.materials.strength import STRENGTH_MODELS, ElasticPerfectlyPlastic, radial_return, strength_model
+from sphpetsc.registry import Registry
+from sphpetsc.setup.case import case_from_dict
+from sphpetsc.run.simulation import Simulation
 from sph_setup import ppe_options
 
 DX = 5e-4
@@ -131,13 +135,59 @@ def test_radial_return_is_on_the_surface():
     s = rng.normal(0.0, 1e9, (1000, 3))
     y0, mu = np.full(1000, 3e8), np.full(1000, 27.6e9)
     for szz in (False, True):
-        out, deps = stress.radial_return(s, y0, mu, szz)
+        out, deps = radial_return(s, y0, mu, szz)
         q = stress.j2_norm2(out, szz)
         over = stress.j2_norm2(s, szz) > (2 / 3) * y0**2
         assert np.allclose(q[over], (2 / 3) * y0[over] ** 2, rtol=1e-12)
         assert np.array_equal(out[~over], s[~over]) and np.all(deps[~over] == 0)
         assert np.allclose(stress.von_mises(out[over], szz), y0[over], rtol=1e-12)
         assert np.all(deps[over] > 0)
+
+
+def test_strength_models_are_a_registry_chosen_by_name():
+    assert STRENGTH_MODELS.names() == ("elastic_perfectly_plastic",)
+    with pytest.raises(CaseError) as info:
+        STRENGTH_MODELS.get("johnson_cook")
+    assert str(info.value) == ("materials.NAME.strength: unknown strength model 'johnson_cook'; give one of "
+                               "'elastic_perfectly_plastic'")
+    # The materials' model is each one's radial return (E5-E6) with its Y0 and mu, bitwise.
+    mats = [BUILTIN["aluminium"], BUILTIN["steel"]]
+    model = strength_model(mats, include_szz=True)
+    assert isinstance(model, ElasticPerfectlyPlastic)
+    rng = np.random.default_rng(1)
+    s, mat = rng.normal(0.0, 1e9, (200, 3)), rng.integers(0, 2, 200)
+    y0, mu = np.array([m.Y0 for m in mats])[mat], np.array([m.mu for m in mats])[mat]
+    for got, want in zip(model.return_map(s, mat), radial_return(s, y0, mu, True)):
+        assert np.array_equal(got, want)
+
+
+def test_a_new_strength_model_is_one_registered_class(monkeypatch):
+    # A model registered in a registry of its own is chosen per material by name;
+    # materials of different models each get their own (elastic: no return).
+    models = Registry("strength model", "materials.NAME.strength")
+    models.register(ElasticPerfectlyPlastic)
+
+    @models.register
+    class Elastic(ElasticPerfectlyPlastic):
+        name = "elastic"
+
+        def return_map(self, s, mat):
+            return s.copy(), np.zeros(len(s))
+
+    from dataclasses import replace
+
+    import sphpetsc.materials.strength as strength
+
+    mats = [BUILTIN["aluminium"], replace(BUILTIN["steel"], strength="elastic")]
+    with monkeypatch.context() as m:
+        m.setattr(strength, "STRENGTH_MODELS", models)
+        model = strength_model(mats)
+    s, mat = np.full((4, 3), 1e9), np.array([0, 1, 0, 1])
+    out, deps = model.return_map(s, mat)
+    assert np.array_equal(out[1::2], s[1::2]) and np.all(deps[1::2] == 0.0)
+    assert np.array_equal(out[::2], radial_return(s[::2], np.full(2, 0.3e9), np.full(2, 27.6e9))[0])
+    with pytest.raises(CaseError, match=r"^materials.steel.strength: unknown strength model 'elastic'"):
+        strength_model(mats)
 
 
 def _impact_case(outdir, t_end, dx=5e-4, dt=5e-10):
@@ -196,7 +246,7 @@ def test_relaxed_projection_removes_the_density_error_geometrically(comm, mpi_tm
 
 
 def _gathered(comm, sim):
-    from sphpetsc.io import gather_fields
+    from sphpetsc.io.snapshots import gather_fields
 
     whole = gather_fields(comm, sim.fields())
     return comm.bcast(whole, root=0)
@@ -213,7 +263,7 @@ EXTRAPOLATED = {"gradient_correction": True, "free_surface_condition": "extrapol
                                                   ("incompressible", REMEDIES), ("incompressible", EXTRAPOLATED)],
                          ids=["incompressible", "compressible", "remedies", "extrapolated"])
 def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, settings):
-    from sphpetsc import diagnostics
+    from sphpetsc.analysis import diagnostics
 
     bodies = _impact_case(mpi_tmp_path, 1e-7)
     # The remedies' free-surface test compares a kernel sum with one: at the solver
@@ -246,7 +296,7 @@ CASES = sorted((__import__("pathlib").Path(__file__).resolve().parents[1] / "cas
 
 @pytest.mark.parametrize("path", CASES, ids=[p.stem for p in CASES])
 def test_case_file_smoke(comm, mpi_tmp_path, path):
-    from sphpetsc.config import load_case
+    from sphpetsc.setup.case import load_case
 
     case = load_case(path)
     sim = Simulation(comm, case, mpi_tmp_path)
@@ -389,7 +439,7 @@ def test_a_step_does_at_least_the_numpy_floor_of_gathers_and_pair_sums(comm, mpi
     # and its pair sums, or the table claims more than the step needs.
     import importlib.util
 
-    from sphpetsc.neighbours import PairList
+    from sphpetsc.core.neighbours import PairList
     from sph_setup import REPO
 
     spec = importlib.util.spec_from_file_location("bench_operators", REPO / "drivers" / "bench_operators.py")
@@ -463,7 +513,7 @@ def test_compressible_density_after_the_step_is_the_relations(comm, mpi_tmp_path
     # 1e-12 after the first steps, 6e-10 at most), the impact compresses
     # the aluminium (by 8 % within 30 ns at 3.1 km/s) and the PPE needs
     # fewer iterations than E20's.
-    from sphpetsc.pressure_density import hugoniot_pressure
+    from sphpetsc.materials.pressure_density import hugoniot_pressure
 
     sim = _compressible(mpi_tmp_path, 60)
     p, n = sim.particles, sim.particles.n_owned

@@ -1,13 +1,16 @@
 """Pressure Poisson solve: manufactured solution on a disk, 1 vs N ranks,
-and the paper's point iteration as a PETSc option set."""
+the paper's point iteration as a PETSc option set, and each solve's options
+under its own prefix (ppe_, and dinv_ for the density invariance's)."""
 import numpy as np
 import pytest
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from sphpetsc import kernel
-from sphpetsc import operators as op
-from sphpetsc.ppe import PressureSolver, default_options
+from sphpetsc.core import kernel
+from sphpetsc.core import operators as op
+from sphpetsc.errors import CaseError
+from sphpetsc.solvers.ppe import (DENSITY_INVARIANCE_PREFIX, PREFIX, SOLVERS, PressureSolver, check_options,
+                                  default_options)
 from sphpetsc.schemes.projection import free_surface, surface_extrapolation
 from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, on_full_list, ppe_options
 
@@ -33,6 +36,39 @@ def test_default_smoother_only_with_boomeramg(ppe_options):
     ppe_options.setValue("ppe_pc_type", "hypre")
     ppe_options.setValue("ppe_pc_hypre_type", "euclid")
     assert not any("boomeramg" in name for name, _ in default_options())
+
+
+def test_each_solve_has_the_same_code_defaults_under_its_own_prefix_and_checked_flags(comm, ppe_options):
+    # The density invariance's solve (E29-E30) has the PPE's code defaults
+    # under its own prefix; its flags are checked like the PPE's, and a
+    # refused one is named with its prefix.
+    assert list(SOLVERS) == [PREFIX, DENSITY_INVARIANCE_PREFIX] == ["ppe_", "dinv_"]
+    assert ([(k.removeprefix("dinv_"), v) for k, v in default_options(DENSITY_INVARIANCE_PREFIX)]
+            == [(k.removeprefix("ppe_"), v) for k, v in default_options()])
+    assert all(k.startswith("dinv_") for k, _ in default_options(DENSITY_INVARIANCE_PREFIX))
+    check_options(comm)
+    ppe_options["dinv_pc_reuse"] = "0"
+    with pytest.raises(CaseError, match=r"^-dinv_pc_reuse 0: give an integer >= 1"):
+        check_options(comm)
+    ppe_options["dinv_pc_reuse"] = "5"
+    ppe_options["dinv_pc_near_radius"] = "-1"
+    with pytest.raises(CaseError, match=r"^-dinv_pc_near_radius -1.0: give a number >= 0"):
+        check_options(comm)
+    ppe_options["dinv_pc_near_radius"] = "0"
+    ppe_options["dinv_ksp_type"] = "nosuch"
+    with pytest.raises(CaseError, match=r"^the density-invariance solver's options were refused "
+                                        r"\(-dinv_ksp_type nosuch\): .*Unable to find requested KSP type nosuch"):
+        check_options(comm)
+    ppe_options.delValue("-dinv_ksp_type")
+    check_options(comm)
+    # A solver of either prefix reads only its own flags.
+    ppe_options["dinv_ksp_rtol"] = "1e-3"
+    solvers = [PressureSolver(comm), PressureSolver(comm, DENSITY_INVARIANCE_PREFIX)]
+    mgr, _ = distribute(comm, lattice_block(6, 1e-4), 0.5e-4)
+    for solver in solvers:
+        solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)
+    assert [s.ksp.getOptionsPrefix() for s in solvers] == ["ppe_", "dinv_"]
+    assert [s.ksp.getTolerances()[0] for s in solvers] == [1e-10, 1e-3]  # (the fixture's -ppe_ksp_rtol)
 
 
 def _disk_problem(comm, n_side, threshold=1.5):

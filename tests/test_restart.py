@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from sphpetsc.checkpoint import checkpoint_info
-from sphpetsc.config import case_from_dict
-from sphpetsc.io import list_snapshots, read_csv, read_snapshot
-from sphpetsc.simulation import Simulation
+from sphpetsc.run.checkpoint import checkpoint_info
+from sphpetsc.setup.case import case_from_dict
+from sphpetsc.io.snapshots import list_snapshots, read_csv, read_snapshot
+from sphpetsc.run.simulation import Simulation
 from sph_setup import ppe_options
 
 FIELDS = ("x", "u", "P", "S", "rho", "h", "eps_p")

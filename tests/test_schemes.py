@@ -2,21 +2,30 @@
 mon, con) on 1 and 2 ranks, and their Mie-Grueneisen equation of state: the
 EOS on its Hugoniot and its isentropic sound speed, a uniform translation,
 1-rank vs N-rank agreement of a short impact, energy in an elastic impact,
-and a planar shock against Rankine-Hugoniot."""
+a planar shock against Rankine-Hugoniot; and the registries that choose a
+scheme, an equation of state and a pressure-density relation by name."""
 import numpy as np
 import pytest
 from mpi4py import MPI
 
-from sphpetsc import diagnostics
-from sphpetsc.config import SCHEMES, load_case
-from sphpetsc.eos import MieGrueneisen
-from sphpetsc.pressure_density import interface_speed, rankine_hugoniot
-from sphpetsc.schemes import ExplicitScheme
-from sphpetsc.simulation import Simulation
+from sphpetsc.analysis import diagnostics
+from sphpetsc.errors import CaseError
+from sphpetsc.setup.case import case_from_dict, load_case
+from sphpetsc.materials import eos as eos_module
+from sphpetsc.materials.eos import EQUATIONS_OF_STATE, MieGrueneisen, equation_of_state
+from sphpetsc.materials.library import BUILTIN, Material, resolve_materials
+from sphpetsc.materials.pressure_density import (RELATIONS, Hugoniot, Linear, PressureDensity, interface_speed,
+                                                 rankine_hugoniot)
+from sphpetsc.registry import Registry
+from sphpetsc.schemes import SCHEMES, ExplicitScheme, ProjectionScheme, make_scheme
+from sphpetsc.schemes.contact import ContactScheme
+from sphpetsc.schemes.viscosity import StandardViscosity1, Viscosity, ViscosityScheme
+from sphpetsc.settings import section
+from sphpetsc.run.simulation import Simulation
 
 from test_physics import _gathered, _impact_case, disk, make_sim
 
-EXPLICIT = [s for s in SCHEMES if s != "projection"]
+EXPLICIT = [name for name, scheme in SCHEMES.items() if issubclass(scheme, ExplicitScheme)]
 ALUMINIUM = MieGrueneisen.of_materials([2785.0], [5328.0], [1.338], [2.0])
 
 
@@ -182,3 +191,151 @@ def test_hot_slab_on_a_cold_one_has_the_exact_contact_pressure(comm, mpi_tmp_pat
     tolerance = {"con": 0.02, "sav1": 0.1}[scheme]
     assert np.median(pressures) == pytest.approx(p_star, rel=0.05)
     assert np.median(speeds) == pytest.approx(u_star, rel=tolerance)
+
+
+# --------------------------------------------------------------------------- registries
+
+
+def _one_line_error(registry, name):
+    with pytest.raises(CaseError) as info:
+        registry.get(name)
+    return str(info.value)
+
+
+def test_schemes_are_a_registry_chosen_by_name():
+    assert SCHEMES.names() == ("projection", "sav1", "sav2", "bal", "mon", "con")
+    assert SCHEMES.default == "projection" and SCHEMES.get("projection") is ProjectionScheme
+    assert SCHEMES.get("con") is ContactScheme and issubclass(SCHEMES.get("mon"), ViscosityScheme)
+    assert section("numerics")["scheme"].choices is SCHEMES
+    assert _one_line_error(SCHEMES, "sph") == ("numerics.scheme: unknown scheme 'sph'; give one of 'projection', "
+                                               "'sav1', 'sav2', 'bal', 'mon', 'con'")
+    # The viscosity schemes differ in their constants and switch only.
+    assert [SCHEMES.get(n).viscosity for n in ("sav1", "sav2", "bal", "mon")] == [
+        Viscosity(1.0, 1.5), Viscosity(2.5, 2.5), Viscosity(1.0, 1.5), Viscosity(0.1, 0.2)]
+
+
+def test_each_scheme_checks_what_it_needs_of_the_materials():
+    no_c0 = {"plate": BUILTIN["aluminium"], "ball": Material("soft", 1000.0, 1e6, 1e6)}
+    numerics = case_from_dict({"numerics": {"dx": 1e-3, "dt": 1e-9, "t_end": 1e-6},
+                               "bodies": [{"name": "b", "shape": "disk", "material": "aluminium",
+                                           "centre": [0, 0], "radius": 0.01}]}).numerics
+    from dataclasses import replace
+
+    SCHEMES.get("projection").check_materials(numerics, no_c0)  # incompressible: no c0 needed
+    with pytest.raises(CaseError) as info:
+        SCHEMES.get("projection").check_materials(replace(numerics, projection="compressible"), no_c0)
+    assert str(info.value) == ("materials.soft.c0: is 0, and numerics.projection = 'compressible' needs the sound "
+                               "speed (bulk modulus rho0 c0^2); give c0 in m/s in [materials.soft] or use "
+                               "projection = 'incompressible'")
+    for name in EXPLICIT:
+        with pytest.raises(CaseError) as info:
+            SCHEMES.get(name).check_materials(replace(numerics, scheme=name), no_c0)
+        assert str(info.value) == (f"materials.soft.c0: is 0, and numerics.scheme = {name!r} needs it for its "
+                                   f"equation of state (with s and gamma0); give c0 in m/s in [materials.soft] "
+                                   f"or use scheme = 'projection'")
+        SCHEMES.get(name).check_materials(numerics, {"plate": BUILTIN["steel"]})
+        assert SCHEMES.get(name).shock_relation(numerics) == "hugoniot"
+    assert SCHEMES.get("projection").shock_relation(replace(numerics, pressure_density="hugoniot")) == "hugoniot"
+
+
+class HalfViscosity(StandardViscosity1):
+    """A test-only scheme: SAV1 at half its viscosity."""
+
+    name = "test_half_viscosity"
+    viscosity = Viscosity(0.5, 0.75)
+
+
+def test_a_new_scheme_is_one_registered_class(comm, mpi_tmp_path, monkeypatch):
+    # Registered (for this test only: monkeypatch puts the registry's own table
+    # back afterwards), the subclass is the case's scheme by its name.
+    monkeypatch.setattr(SCHEMES, "_parts", dict(SCHEMES._parts))
+    SCHEMES.register(HalfViscosity)
+    assert section("numerics")["scheme"].choice_names[-1] == "test_half_viscosity"
+    sim = make_sim(comm, mpi_tmp_path, [disk("a", (0, 0), 2e-3, (100.0, 0.0))], dt=1e-8, dx=5e-4,
+                   scheme="test_half_viscosity")
+    assert type(sim.scheme) is HalfViscosity and sim.scheme.viscosity == Viscosity(0.5, 0.75)
+    scheme = make_scheme(comm, sim.manager, sim.case)
+    assert type(scheme) is HalfViscosity and scheme.eos.c0.tolist() == [5328.0]
+    run_steps(sim, 1)
+    p, n = sim.particles, sim.particles.n_owned
+    assert sim.t > 0 and np.all(p.u[:n] == np.array([100.0, 0.0])) and np.all(p.S[:n] == 0.0)
+
+
+def test_equations_of_state_are_a_registry_chosen_by_name():
+    assert EQUATIONS_OF_STATE.names() == ("mie_grueneisen",)
+    assert _one_line_error(EQUATIONS_OF_STATE, "tillotson") == (
+        "materials.NAME.eos: unknown equation of state 'tillotson'; give one of 'mie_grueneisen'")
+    mats = [BUILTIN["aluminium"], BUILTIN["steel"]]
+    eos = equation_of_state(mats)
+    want = MieGrueneisen.of_materials([2785.0, 7900.0], [5328.0, 4600.0], [1.338, 1.49], [2.0, 2.17])
+    assert type(eos) is MieGrueneisen
+    assert all(np.array_equal(getattr(eos, k), getattr(want, k)) for k in ("rho0", "c0", "slope", "gamma0"))
+    with pytest.raises(CaseError, match=r"^materials.steel.eos: unknown equation of state 'x'; give one of"):
+        from dataclasses import replace
+
+        equation_of_state([mats[0], replace(mats[1], eos="x")])
+
+
+def test_a_new_equation_of_state_is_one_registered_class(monkeypatch):
+    # A part of a throwaway registry, chosen per material by name: each material's
+    # particles get their own equation of state.
+    from dataclasses import replace
+
+    class Stiff(MieGrueneisen):
+        """Mie-Grueneisen with the pressure doubled (test only)."""
+
+        name = "stiff"
+
+        def pressure(self, rho, e, mat):
+            p, c = super().pressure(rho, e, mat)
+            return 2.0 * p, c
+
+    registry = Registry("equation of state", "materials.NAME.eos")
+    registry.register(MieGrueneisen)
+    registry.register(Stiff)
+    monkeypatch.setattr(eos_module, "EQUATIONS_OF_STATE", registry)
+    mats = [BUILTIN["aluminium"], replace(BUILTIN["aluminium"], name="stiff_al", eos="stiff")]
+    rho, e, mat = np.full(4, 3000.0), np.full(4, 1e5), np.array([0, 1, 1, 0])
+    p, c = equation_of_state(mats).pressure(rho, e, mat)
+    p0, c0 = ALUMINIUM.pressure(rho, e, np.zeros(4, dtype=int))
+    assert np.array_equal(p, p0 * np.array([1, 2, 2, 1])) and np.array_equal(c, c0)
+
+
+def test_pressure_density_relations_are_a_registry_chosen_by_name():
+    assert RELATIONS.names() == ("linear", "hugoniot")
+    assert section("numerics")["pressure_density"].choices is RELATIONS
+    assert _one_line_error(RELATIONS, "mie") == ("numerics.pressure_density: unknown pressure-density relation "
+                                                 "'mie'; give one of 'linear', 'hugoniot'")
+    lin = PressureDensity.of_materials("linear", [2785.0], [5328.0], [1.338])
+    hug = RELATIONS.get("hugoniot").from_materials([BUILTIN["aluminium"]])
+    assert type(lin) is Linear and type(hug) is Hugoniot
+    assert lin.bulk.tolist() == hug.bulk.tolist() == [2785.0 * 5328.0**2]
+    assert lin.slope.tolist() == [0.0] and hug.slope.tolist() == [1.338]
+    # A new relation: one class in a (here throwaway) registry.
+    relations = Registry("pressure-density relation", "numerics.pressure_density")
+
+    @relations.register
+    class Doubled(PressureDensity):
+        name = "doubled_slope"
+
+        @classmethod
+        def slopes(cls, s):
+            return 2.0 * s
+
+    assert relations.get("doubled_slope").from_constants([1.0], [2.0], [1.5]).slope.tolist() == [3.0]
+
+
+def test_materials_name_their_models():
+    al = BUILTIN["aluminium"]
+    assert (al.eos, al.strength) == ("mie_grueneisen", "elastic_perfectly_plastic")
+    # The stored table is the six constants as before (the models only where not the defaults),
+    # and a table without the models (an older output) reads back as the same material.
+    assert list(al.to_dict()) == ["rho0", "mu", "Y0", "c0", "s", "gamma0"]
+    assert resolve_materials({"aluminium": al.to_dict()})["aluminium"] == al
+    assert resolve_materials({"new": al.to_dict()})["new"] == Material("new", **al.to_dict())
+    with pytest.raises(CaseError) as info:
+        resolve_materials({"aluminium": {"strength": "johnson_cook"}})
+    assert str(info.value).startswith("materials.aluminium.strength: must be one of 'elastic_perfectly_plastic' "
+                                      "(got 'johnson_cook')")
+    assert section("materials")["eos"].choices is EQUATIONS_OF_STATE
+    assert section("materials")["c0"].used_by == ("mie_grueneisen", "compressible")

@@ -1,5 +1,7 @@
-"""Bodies of any shape (sphpetsc.shapes, sphpetsc.geometry): polygons, meshes
-read by meshio, turned lattices, and their checks."""
+"""Bodies of any shape (sphpetsc.setup.shapes, sphpetsc.setup.bodies, sphpetsc.setup.lattice):
+polygons, meshes read by meshio, turned lattices, and their checks; the shape registry (each
+shape's settings, an unknown shape, another shape's key, a new shape as one class), the body
+record, its JSON Schema and reference tables."""
 from __future__ import annotations
 
 import math
@@ -10,9 +12,9 @@ import pytest
 from matplotlib.path import Path as MplPath
 from scipy.spatial import cKDTree
 
-from sphpetsc.config import case_from_dict
+from sphpetsc.setup.case import case_from_dict
 from sphpetsc.errors import CaseError
-from sphpetsc.geometry import lattice, lattice_count
+from sphpetsc.setup.lattice import lattice, lattice_count
 
 DX = 1e-3
 NUMERICS = {"dx": DX, "dt": 1e-9, "t_end": 1e-8}
@@ -174,3 +176,209 @@ def test_a_polygon_of_too_many_particles_is_refused_without_building_them():
     big = [[0.0, 0.0], [1e3, 0.0], [1e3, 1e3], [0.0, 1e3]]
     with pytest.raises(CaseError, match=r"^bodies\.b: about 1e\+12 particles .* more than the limit"):
         case(body(shape="polygon", vertices=big, rotation=10.0))
+
+
+# ----------------------------------------------------------------------------
+# the shape registry (sphpetsc.setup.shapes.SHAPES) and the bodies (sphpetsc.setup.bodies)
+
+MATERIALS = {"aluminium": None, "steel": None}
+
+
+def parse(*bodies: dict, base=None):
+    from pathlib import Path
+
+    from sphpetsc.setup.bodies import parse_bodies
+    return parse_bodies(list(bodies), MATERIALS, DX, Path(".") if base is None else base)
+
+
+def test_each_shape_declares_its_settings_once():
+    """The five shapes, in order, each with its own settings (read by it alone) and its section."""
+    from sphpetsc.settings import section
+    from sphpetsc.setup.bodies import BODY_SETTINGS, body_keys
+    from sphpetsc.setup.shapes import SHAPES, shape_section
+    keys = {"disk": ("centre", "radius"), "rectangle": ("lower", "upper"),
+            "annulus": ("centre", "inner_radius", "outer_radius"), "polygon": ("vertices",),
+            "mesh": ("file", "scale", "offset")}
+    assert SHAPES.names() == tuple(keys)
+    for name, cls in SHAPES.items():
+        assert cls.name == name and tuple(cls.SETTINGS) == keys[name]
+        assert section(shape_section(name)) == dict(cls.SETTINGS)
+        assert all(s.used_by == (name,) for s in cls.SETTINGS.values())
+    assert SHAPES["disk"].SETTINGS["radius"].unit == "m" and SHAPES["mesh"].SETTINGS["scale"].default == 1.0
+    assert tuple(BODY_SETTINGS) == ("name", "shape", "material", "velocity", "rotation", "radial")
+    assert body_keys() == ("name", "shape", "material", "velocity", "rotation", "radial", "centre", "radius",
+                           "lower", "upper", "inner_radius", "outer_radius", "vertices", "file", "scale", "offset")
+
+
+def test_a_body_reads_as_before():
+    """Body keeps the attributes the code reads: the shape's name, its settings (another shape's are None),
+    bbox, area, reach, round; Body(shape=..., settings) is the parsed body; to_dict is the case file's."""
+    from sphpetsc.setup.bodies import Body
+    disk, plate, ring = parse(body("d", shape="disk", centre=[0.0, 0.02], radius=0.01, velocity=[0, -5]),
+                              body("p", shape="rectangle", lower=[-0.02, -0.01], upper=[0.02, 0.0]),
+                              body("r", shape="annulus", centre=[0.1, 0.0], inner_radius=0.004, outer_radius=0.01,
+                                   radial={"centre": [0.1, 0.0], "speed": 2.0, "radius": 0.004}))
+    assert disk.shape == "disk" and disk.centre == (0.0, 0.02) and disk.radius == 0.01 and disk.lower is None
+    assert disk.reach == 0.01 and disk.round and disk.bbox() == ((-0.01, 0.01), (0.01, 0.03))
+    assert disk.area == math.pi * 1e-4 and disk.velocity == (0.0, -5.0)
+    assert plate.shape == "rectangle" and plate.lower == (-0.02, -0.01) and plate.radius is None
+    assert plate.reach is None and not plate.round and plate.area == pytest.approx(4e-4, rel=1e-12)
+    assert ring.reach == ring.outer_radius == 0.01 and ring.radial == ((0.1, 0.0), 2.0, 0.004)
+    assert disk == Body(name="d", shape="disk", material="aluminium", centre=(0.0, 0.02), radius=0.01,
+                        velocity=(0.0, -5.0))
+    assert disk.to_dict() == {"name": "d", "shape": "disk", "material": "aluminium", "velocity": [0.0, -5.0],
+                              "centre": [0.0, 0.02], "radius": 0.01}
+    assert list(ring.to_dict()) == ["name", "shape", "material", "velocity", "centre", "inner_radius",
+                                    "outer_radius", "radial"]
+    for b in (disk, plate, ring):
+        assert parse(b.to_dict()) == (b,)
+    with pytest.raises(AttributeError):
+        disk.colour
+
+
+def test_an_unknown_shape_lists_the_registered_names():
+    from sphpetsc.setup.shapes import SHAPES
+    for given, shown in [("sphere", "'sphere'"), (3, "3")]:
+        with pytest.raises(CaseError) as e:
+            parse(body(shape=given))
+        msg = str(e.value)
+        assert msg.startswith(f"bodies.b.shape: unknown shape {shown}; give one of ") and "\n" not in msg
+        assert all(repr(name) in msg for name in SHAPES.names())
+    with pytest.raises(CaseError, match=r"^bodies\.b\.shape: required; give one of 'disk', 'rectangle'"):
+        parse(body())
+
+
+@pytest.mark.parametrize("shape, spec, key, keys", [
+    ("disk", dict(centre=[0.0, 0.0], radius=0.01), "vertices", "centre, radius"),
+    ("rectangle", dict(lower=[0.0, 0.0], upper=[0.01, 0.01]), "radius", "lower, upper"),
+    ("annulus", dict(centre=[0.0, 0.0], inner_radius=0.004, outer_radius=0.01), "radius",
+     "centre, inner_radius, outer_radius"),
+    ("polygon", dict(vertices=SQUARE), "file", "vertices"),
+])
+def test_a_key_of_another_shape_is_refused_naming_the_shapes_keys(shape, spec, key, keys):
+    with pytest.raises(CaseError) as e:
+        parse(body(shape=shape, **spec, **{key: 1.0}))
+    assert str(e.value) == (f"bodies.b.{key}: not a key of a {shape} (its keys: name, shape, material, velocity, "
+                            f"rotation, radial, {keys}); remove it")
+    with pytest.raises(CaseError, match=rf"^bodies\.b\.colour: unknown key; known keys for a {shape}: .*{keys}$"):
+        parse(body(shape=shape, **spec, colour="red"))
+
+
+def test_shape_settings_are_read_and_checked_by_their_declarations():
+    """The one-line messages name the field, what was given and what to give."""
+    disk = dict(shape="disk", centre=[0.0, 0.0], radius=0.01)
+    for spec, says in [
+        (dict(disk, radius=-1.0), r"^bodies\.b\.radius: must be > 0 \(got -1\.0\); give the disk's radius in m$"),
+        (dict(shape="disk", radius=0.01), r"^bodies\.b\.centre: required; give the disk's centre \[x, y\] in m$"),
+        (dict(shape="rectangle", lower=[0.0, 0.0], upper=[0.01, -0.01]),
+         r"^bodies\.b\.upper: must exceed lower in y \(got lower=\[0\.0, 0\.0\], upper=\[0\.01, -0\.01\]\); swap"),
+        (dict(shape="annulus", centre=[0.0, 0.0], inner_radius=0.02, outer_radius=0.01),
+         r"^bodies\.b\.inner_radius: must be below outer_radius \(got 0\.02 >= 0\.01\)"),
+        (dict(disk, velocity=[1.0]),
+         r"^bodies\.b\.velocity: expected 2 numbers, got 1; give the initial velocity \[ux, uy\] in m/s$"),
+        (dict(disk, rotation={"centre": [0, 0]}), r"^bodies\.b\.rotation\.omega: required; give the angular velocity"),
+        (dict(disk, radial={"centre": [0, 0], "speed": 1, "x": 1}),
+         r"^bodies\.b\.radial\.x: unknown key; known keys: centre, speed, radius$"),
+        (dict(disk, material="gold"), r'^bodies\.b\.material: unknown material "gold"; known: aluminium, steel'),
+    ]:
+        with pytest.raises(CaseError, match=says):
+            parse(body(**spec))
+
+
+def test_the_json_schema_of_a_body():
+    """One [[bodies]] entry: the common properties, shape an enum of the registry's names, and per shape
+    if {shape: const} then its properties and required keys; a key of no setting of the shape is refused."""
+    from sphpetsc.setup.bodies import bodies_json_schema
+    from sphpetsc.setup.shapes import SHAPES
+    schema = bodies_json_schema()
+    assert schema["properties"]["shape"]["enum"] == list(SHAPES.names())
+    assert schema["required"] == ["name", "shape", "material"] and schema["unevaluatedProperties"] is False
+    by_shape = {c["if"]["properties"]["shape"]["const"]: c["then"] for c in schema["allOf"]}
+    assert by_shape["annulus"]["required"] == ["centre", "inner_radius", "outer_radius"]
+    assert by_shape["mesh"]["required"] == ["file"] and by_shape["mesh"]["properties"]["scale"]["default"] == 1.0
+    assert by_shape["disk"]["properties"]["radius"]["exclusiveMinimum"] == 0.0
+    assert [s["type"] for s in schema["properties"]["rotation"]["oneOf"]] == ["number", "object"]
+    jsonschema = pytest.importorskip("jsonschema")
+    check = jsonschema.Draft202012Validator({"$schema": "https://json-schema.org/draft/2020-12/schema",
+                                             "type": "array", "items": schema})
+    check.check_schema(check.schema)
+    good = [body("d", shape="disk", centre=[0, 0], radius=0.01, rotation=30.0),
+            body("p", shape="polygon", vertices=SQUARE, rotation={"centre": [0, 0], "omega": 1.0}),
+            body("m", shape="mesh", file="plate.vtu"),
+            body("r", shape="annulus", centre=[0, 0], inner_radius=0.1, outer_radius=0.2,
+                 radial={"centre": [0, 0], "speed": 1.0, "radius": 0.1})]
+    assert not list(check.iter_errors(good))
+    for wrong in [body(shape="disk", centre=[0, 0], radius=0.01, vertices=SQUARE),  # another shape's key
+                  body(shape="disk", centre=[0, 0]), body(shape="sphere"), body(shape="disk", centre=[0], radius=1),
+                  body(shape="rectangle", lower=[0, 0], upper=[1, 1], rotation={"omega": 1.0, "x": 1})]:
+        assert list(check.iter_errors([wrong])), wrong
+
+
+def test_the_reference_tables_of_bodies():
+    from sphpetsc.settings import reference_table
+    from sphpetsc.setup.bodies import reference
+    tables = reference()
+    assert [title for title, _ in tables] == ["(every shape)", "rotation = {centre, omega}",
+                                              "radial = {centre, speed, radius}", 'shape = "disk"',
+                                              'shape = "rectangle"', 'shape = "annulus"', 'shape = "polygon"',
+                                              'shape = "mesh"']
+    assert [s.name for s in tables[0][1]] == ["name", "shape", "material", "velocity", "rotation", "radial"]
+    text = "\n".join(line for _, settings in tables for line in reference_table(settings))
+    assert "`inner_radius`" in text and "| `rotation` | number or table | degrees |" in text
+
+
+def test_a_new_shape_is_one_class(monkeypatch, tmp_path):
+    """A shape registered in a throwaway registry (and its settings in a throwaway declaration table) is a
+    body's shape at once: parsed with its one-line errors, its lattice by the inside test, the overlap
+    check, its attributes on the body, to_dict, the JSON Schema and the reference."""
+    from sphpetsc import settings
+    from sphpetsc.registry import Registry
+    from sphpetsc.settings import Setting
+    from sphpetsc.setup import bodies, shapes
+    from sphpetsc.setup.lattice import body_points
+
+    monkeypatch.setattr(settings, "DECLARED", {k: dict(v) for k, v in settings.DECLARED.items()})
+    registry = Registry("shape", "bodies.NAME.shape")
+    for _, cls in shapes.SHAPES.items():
+        registry.register(cls)
+    monkeypatch.setattr(shapes, "SHAPES", registry)
+
+    @registry.register
+    class Square(shapes.shape_record("square", Setting("corner", "vector", "the lower-left corner [x, y]", unit="m",
+                                                       length=2),
+                                     Setting("side", "float", "the side", unit="m", low=0.0, low_open=True))):
+        def bbox(self):
+            (x, y), s = self.corner, self.side
+            return (x, y), (x + s, y + s)
+
+        @property
+        def area(self):
+            return self.side ** 2
+
+        def anchor(self):
+            return np.asarray(self.corner, dtype=np.float64)
+
+        def contains(self, points):
+            lo, hi = (np.asarray(c) for c in self.bbox())
+            return np.all((points > lo) & (points < hi), axis=1)
+
+    sq, = parse(body("sq", shape="square", corner=[0.0, 0.0], side=0.01, velocity=[1.0, 0.0]))
+    assert sq.shape == "square" and sq.side == 0.01 and sq.radius is None and sq.area == 1e-4
+    rect, = parse(body("sq", shape="rectangle", lower=[0.0, 0.0], upper=[0.01, 0.01]))
+    assert np.array_equal(body_points(sq, DX), body_points(rect, DX))
+    assert parse(sq.to_dict()) == (sq,)
+    with pytest.raises(CaseError, match=r"^bodies\.b\.side: must be > 0 \(got 0\.0\); give the side in m$"):
+        parse(body(shape="square", corner=[0.0, 0.0], side=0.0))
+    with pytest.raises(CaseError, match=r"^bodies\.b\.radius: not a key of a square \(its keys: .*, corner, side\)"):
+        parse(body(shape="square", corner=[0.0, 0.0], side=0.01, radius=1.0))
+    with pytest.raises(CaseError, match=r"give one of 'disk', 'rectangle', 'annulus', 'polygon', 'mesh', 'square'$"):
+        parse(body(shape="sphere"))
+    pair = parse(body("sq", shape="square", corner=[0.0, 0.0], side=0.01),
+                 body("d", shape="disk", centre=[0.01, 0.005], radius=0.003))
+    with pytest.raises(CaseError, match=r"^bodies\.d: overlaps bodies\.sq \(\d+ lattice points"):
+        bodies.check_overlaps(pair, bodies.BodyPoints(DX))
+    schema = bodies.bodies_json_schema()
+    assert "square" in schema["properties"]["shape"]["enum"]
+    assert schema["allOf"][-1]["then"]["required"] == ["corner", "side"]
+    assert bodies.reference()[-1][0] == 'shape = "square"'
+    assert "side" in bodies.body_keys()

@@ -1,13 +1,13 @@
-"""Particle shifting (sphpetsc.shifting): no shift on a regular lattice, a
+"""Particle shifting (sphpetsc.schemes.shifting): no shift on a regular lattice, a
 crowded pair pushed apart, fields carried exactly for linear fields, and the
 case setting's checks."""
 import numpy as np
 import pytest
 from mpi4py import MPI
 
-from sphpetsc import operators as op
-from sphpetsc import shifting
-from sphpetsc.config import case_from_dict
+from sphpetsc.core import operators as op
+from sphpetsc.schemes import shifting
+from sphpetsc.setup.case import case_from_dict
 from sphpetsc.errors import CaseError
 from sphpetsc.schemes.projection import field_carry
 from sph_setup import distribute, gather_by_gid, lattice_block

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 from sph_setup import REPO, ppe_options
-from sphpetsc.config import load_case
-from sphpetsc.diagnostics import SHOCK_METRICS, measure_run
+from sphpetsc.setup.case import load_case
+from sphpetsc.analysis.diagnostics import SHOCK_METRICS, measure_run
 from sphpetsc.errors import CaseError
-from sphpetsc.pressure_density import PressureDensity, compression, hugoniot_pressure, rankine_hugoniot
-from sphpetsc.simulation import Simulation
+from sphpetsc.materials.pressure_density import PressureDensity, compression, hugoniot_pressure, rankine_hugoniot
+from sphpetsc.run.simulation import Simulation
 
 RHO0, C0, S = 2785.0, 5328.0, 1.338
 BULK = RHO0 * C0 ** 2
@@ -61,7 +61,7 @@ def test_ppe_terms_of_the_linear_relation_are_e20s_right_hand_side():
 
 
 def test_shock_front_and_plateau_of_a_profile():
-    from sphpetsc.diagnostics import SHOCK_MARGIN, shock_front, shock_state
+    from sphpetsc.analysis.diagnostics import SHOCK_MARGIN, shock_front, shock_state
 
     # A plateau of 8 GPa ending in a linear ramp from 3 to 4 mm, particles every 0.25 mm.
     dx, h0 = 2.5e-4, 3.75e-4
@@ -111,7 +111,7 @@ def test_the_run_writes_the_shock_times(comm, mpi_tmp_path):
 @pytest.mark.parametrize("s", [0.0, S])
 def test_stored_energy_is_the_work_of_the_pressure(s):
     # de/d(eta) = P / rho0 (de = -P d(1/rho)), e(0) = 0, on compression and expansion.
-    from sphpetsc.pressure_density import hugoniot_energy
+    from sphpetsc.materials.pressure_density import hugoniot_energy
 
     eta = np.linspace(-0.2, 0.4, 6001)
     args = (np.full_like(eta, BULK), np.full_like(eta, s))

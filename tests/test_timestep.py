@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from sphpetsc.timestep import adaptive_dt
+from sphpetsc.schemes.timestep import adaptive_dt
 
 
 def test_each_limit_and_the_cap(comm):

@@ -1,14 +1,14 @@
-"""Rigid walls (sphpetsc.walls) on 1 and 2 ranks: a wall is the mirror plane
+"""Rigid walls (sphpetsc.core.walls) on 1 and 2 ranks: a wall is the mirror plane
 of a symmetric collision, keeps the momentum along it and is never crossed,
 and a block resting on a floor in a tank carries its weight hydrostatically."""
 import numpy as np
 import pytest
 from mpi4py import MPI
 
-from sphpetsc.config import case_from_dict
+from sphpetsc.setup.case import case_from_dict
 from sphpetsc.errors import CaseError
-from sphpetsc.simulation import Simulation
-from sphpetsc.walls import Wall, reflect_fields
+from sphpetsc.run.simulation import Simulation
+from sphpetsc.core.walls import Wall, reflect_fields
 
 from test_physics import _gathered, ppe_options
 

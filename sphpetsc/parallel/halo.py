@@ -7,9 +7,9 @@ from typing import Sequence
 import numpy as np
 from mpi4py import MPI
 
-from ..particles import Particles
-from .decomposition import Boxes
-from .exchange import RowExchange, pack, unpack
+from sphpetsc.core.particles import Particles
+from sphpetsc.parallel.decomposition import Boxes
+from sphpetsc.parallel.exchange import RowExchange, pack, unpack
 
 
 class Halo:

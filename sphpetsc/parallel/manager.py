@@ -8,13 +8,18 @@ from typing import Sequence
 import numpy as np
 from mpi4py import MPI
 
-from ..neighbours import PairList, excursion
-from ..particles import Particles
-from ..profiling import event
-from ..walls import FIELD, POSITION, PRESSURE, Wall, WallImages, keep_in_front
-from .decomposition import Boxes, rcb
-from .halo import Halo
-from .migration import migrate
+from sphpetsc.core.neighbours import PairList, excursion
+from sphpetsc.core.particles import Particles
+from sphpetsc.profiling import event
+from sphpetsc.settings import Setting, declare
+from sphpetsc.core.walls import FIELD, POSITION, PRESSURE, Wall, WallImages, keep_in_front
+from sphpetsc.parallel.decomposition import Boxes, rcb
+from sphpetsc.parallel.halo import Halo
+from sphpetsc.parallel.migration import migrate
+
+
+declare("numerics", Setting("skin_over_dx", "float", "the Verlet skin of the pair list in units of dx", default=0.5,
+                            low=0.0, high=2.0, low_open=True, example="0.5"))
 
 
 class ParticleManager:
@@ -28,7 +33,7 @@ class ParticleManager:
     list also holds at those positions however long the step.
 
     With rigid ``walls`` the layout also holds their mirror images (after the
-    ghosts, :class:`sphpetsc.walls.WallImages`; ``gravity`` [m/s^2] gives
+    ghosts, :class:`sphpetsc.core.walls.WallImages`; ``gravity`` [m/s^2] gives
     their pressure's hydrostatic offset), kept up to date with every ghost
     update.
     """
@@ -116,7 +121,7 @@ class ParticleManager:
 
     def update_arrays(self, arrays: Sequence[np.ndarray], n_owned: int) -> None:
         """Owner -> ghost copy of per-particle arrays laid out like the
-        particles, then their wall images (sphpetsc.walls.reflect_fields, by
+        particles, then their wall images (sphpetsc.core.walls.reflect_fields, by
         trailing size)."""
         with event("SPH ghost update"):
             self.halo.update(arrays, n_owned)

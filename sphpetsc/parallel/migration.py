@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 from mpi4py import MPI
 
-from ..errors import SimulationError
-from ..particles import Particles
-from .decomposition import Boxes
-from .exchange import exchange_rows, pack, unpack
+from sphpetsc.errors import SimulationError
+from sphpetsc.core.particles import Particles
+from sphpetsc.parallel.decomposition import Boxes
+from sphpetsc.parallel.exchange import exchange_rows, pack, unpack
 
 
 def migrate(comm: MPI.Comm, particles: Particles, boxes: Boxes) -> Particles:

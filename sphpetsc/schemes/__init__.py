@@ -1,70 +1,43 @@
 """The time-stepping schemes, behind one interface (:class:`base.Scheme`).
 
 - :mod:`.base`: what every scheme shares (constants, pair-list cut, the
-  stress step E4-E6, what a step reports);
+  stress step E4-E6, what a step reports), the registry :data:`SCHEMES`;
 - :mod:`.projection`: the SPH-projection method (E16-E23), incompressible
-  or compressible, with the settings beside the method (docs/METHOD.md 6);
+  or compressible, with the settings beside the method (docs/METHOD.md 6),
+  and what it reads from the case (:mod:`.projection_case`);
 - :mod:`.explicit`: what the explicit equation-of-state schemes share
-  (E33-E37: Mie-Grueneisen pressure, energy equation, midpoint rule, CFL
-  step), and their families :mod:`.viscosity` (SAV1, SAV2, BAL, MON) and
-  :mod:`.contact` (CON).
+  (E33-E37: the materials' equation of state, energy equation, midpoint
+  rule, CFL step), and their families :mod:`.viscosity` (SAV1, SAV2, BAL,
+  MON) and :mod:`.contact` (CON).
 
-:func:`make_scheme` builds the case's scheme for the run loop.
+Each scheme is a class registered in :data:`SCHEMES` under its
+``numerics.scheme`` name by its own module (imported here in the order of
+the names: the projection first, the default); :func:`make_scheme` builds
+the case's scheme for the run loop.
 """
 from __future__ import annotations
 
-from dataclasses import fields as dataclass_fields
-
-import numpy as np
-
-from ..config import SCHEMES, Case
-from ..eos import MieGrueneisen
-from ..parallel.manager import ParticleManager
-from ..pressure_density import PressureDensity
-from .base import Scheme, StepInfo, StepParams
-from .contact import ContactScheme
-from .explicit import ExplicitScheme
-from .projection import ProjectionScheme
-from .viscosity import VISCOSITIES, ViscosityScheme
+from sphpetsc.parallel.manager import ParticleManager
+from sphpetsc.schemes.base import SCHEMES, Scheme, StepInfo, StepParams, step_params
+from sphpetsc.schemes.projection import ProjectionScheme  # (registered first: the default)
+from sphpetsc.schemes.projection_case import pressure_density
+from sphpetsc.schemes.explicit import ExplicitScheme
+from sphpetsc.schemes.viscosity import ViscosityScheme
+from sphpetsc.schemes.contact import ContactScheme
+from sphpetsc.settings import Setting, declare
 
 __all__ = ["Scheme", "StepInfo", "StepParams", "ProjectionScheme", "ExplicitScheme", "ViscosityScheme",
            "ContactScheme", "make_scheme", "pressure_density", "step_params", "SCHEMES"]
 
-
-def pressure_density(case: Case) -> PressureDensity | None:
-    """The materials' pressure-density relation of a compressible projection
-    (``numerics.pressure_density``), None for the incompressible one."""
-    num, mats = case.numerics, case.materials
-    if num.projection == "incompressible":
-        return None
-    return PressureDensity.of_materials(num.pressure_density, [m.rho0 for m in mats], [m.c0 for m in mats],
-                                        [m.s for m in mats])
+declare("numerics", Setting("scheme", "choice", "the time-stepping scheme: the SPH-projection method or an "
+                            "explicit equation-of-state scheme of the comparison (docs/METHOD.md 7)",
+                            default=SCHEMES.default, choices=SCHEMES))
 
 
-def step_params(case: Case) -> StepParams:
-    """The scheme's constants: the case's numerics of the same names, and the
-    projection's relaxation."""
-    num = case.numerics
-    same = {f.name: getattr(num, f.name) for f in dataclass_fields(StepParams) if hasattr(num, f.name)}
-    return StepParams(**{**same, "gravity": tuple(num.gravity), "relaxation": num.projection_relaxation})
-
-
-def make_scheme(comm, manager: ParticleManager, case: Case) -> Scheme:
-    """The case's scheme (``numerics.scheme``) on the particles of
-    ``manager``, its pair list cut (``structure_changed`` called once). Collective."""
-    mats = case.materials
-    mu = np.array([mat.mu for mat in mats])
-    y0 = np.array([mat.Y0 for mat in mats])
-    name = case.numerics.scheme
-    args = (comm, manager, mu, y0, step_params(case))
-    if name == "projection":
-        scheme: Scheme = ProjectionScheme(*args, pressure_density(case))
-    else:
-        eos = MieGrueneisen.of_materials([m.rho0 for m in mats], [m.c0 for m in mats], [m.s for m in mats],
-                                         [m.gamma0 for m in mats])
-        if name == "con":
-            scheme = ContactScheme(*args, eos=eos, cfl=case.numerics.cfl)
-        else:
-            scheme = ViscosityScheme(*args, eos=eos, cfl=case.numerics.cfl, viscosity=VISCOSITIES[name])
+def make_scheme(comm, manager: ParticleManager, case) -> Scheme:
+    """The case's scheme (``numerics.scheme``: :data:`SCHEMES`, built by its
+    ``from_case``) on the particles of ``manager``, its pair list cut
+    (``structure_changed`` called once). Collective."""
+    scheme = SCHEMES.get(case.numerics.scheme).from_case(comm, manager, case)
     scheme.structure_changed()
     return scheme

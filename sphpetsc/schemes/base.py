@@ -1,28 +1,53 @@
 """What every scheme shares: its constants, what a step reports, the pair
-lists cut to the kernel support, and the stress step (E4-E6).
+lists cut to the kernel support, the stress step (E4-E6), and how a scheme
+is chosen and built from a case (:data:`SCHEMES`, :meth:`Scheme.from_case`).
 
 A scheme advances the particles of a
 :class:`~sphpetsc.parallel.manager.ParticleManager` by one step. The run
-loop (sphpetsc.simulation) asks it: to set its fields at the start, its
+loop (sphpetsc.run.simulation) asks it: to set its fields at the start, its
 largest stable step, the reach of a step (how much closer two particles
 may come, so that the pair list still holds), to re-read the layout after
 a rebuild, the step itself, and the energy it stores beyond the kinetic
 and elastic-deviatoric energy and the plastic work (the compression's, the
 heat's).
+
+Each scheme is a class of :data:`SCHEMES` with its ``numerics.scheme``
+name, registered by its module: ``SCHEMES.get(name).from_case(comm,
+manager, case)`` builds it, and its classmethods tell the case parser what
+it asks of the materials (:meth:`Scheme.check_materials`).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from dataclasses import fields as dataclass_fields
+from typing import Any, Mapping
 
 import numpy as np
 
-from .. import kernel
-from .. import operators as op
-from .. import stress
-from ..neighbours import SupportCut
-from ..parallel.manager import ParticleManager
-from ..particles import Particles
-from ..profiling import event
+from sphpetsc.core import kernel
+from sphpetsc.core import operators as op
+from sphpetsc.core import stress
+from sphpetsc.core.neighbours import SupportCut
+from sphpetsc.parallel.manager import ParticleManager
+from sphpetsc.core.particles import Particles
+from sphpetsc.materials.strength import ElasticPerfectlyPlastic, StrengthModel, strength_model
+from sphpetsc.profiling import event
+from sphpetsc.registry import Registry
+from sphpetsc.settings import Setting, declare
+
+#: the schemes by their ``numerics.scheme`` name, in the order their modules
+#: register them (sphpetsc.schemes imports the projection's first: the default)
+SCHEMES: Registry = Registry("scheme", "numerics.scheme")
+
+declare(
+    "numerics",
+    Setting("gravity", "vector", "the uniform body acceleration [gx, gy]", unit="m/s^2", default=(0.0, 0.0),
+            length=2),
+    Setting("gradient_correction", "bool", "whether the stress rate's velocity gradient is corrected "
+            "(exact for linear fields at surfaces)", default=False, group="method"),
+    Setting("artificial_stress", "float", "epsilon of Monaghan's artificial stress E31 (0: none; 0.3 is "
+            "Gray, Monaghan & Swift's value)", default=0.0, low=0.0, high=1.0, example="0.3", group="method"),
+)
 
 
 @dataclass(frozen=True)
@@ -35,11 +60,11 @@ class StepParams:
     dim: int
     pressure_gradient: str = "consistent"  # the form of E21 (operators.pressure_velocity)
     relaxation: float = 0.5  # share of the density error E20 removes per step (config default)
-    kernel: str = "cubic_spline"  # the smoothing kernel (kernel.KERNELS)
+    kernel: str = "cubic_spline"  # the smoothing kernel (kernel.KERNELS: its name)
     gradient_correction: bool = False  # the stress rate's velocity gradient corrected (operators.gradient_correction)
-    shifting: float = 0.0  # the shifting coefficient A (sphpetsc.shifting; 0: no shifting)
-    shifting_form: str = "fickian"  # | "delta_plus" (sphpetsc.shifting.FORMS)
-    shift_carry: str = "taylor"  # | "conservative": how a shift carries the fields (sphpetsc.shifting.CARRIES)
+    shifting: float = 0.0  # the shifting coefficient A (sphpetsc.schemes.shifting; 0: no shifting)
+    shifting_form: str = "fickian"  # | "delta_plus" (sphpetsc.schemes.shifting.FORMS)
+    shift_carry: str = "taylor"  # | "conservative": how a shift carries the fields (sphpetsc.schemes.shifting.CARRIES)
     surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; projection.surface_pressure)
     free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (projection.free_surface)
     free_surface_condition: str = "dirichlet"  # | "extrapolated": E32 (projection.surface_extrapolation)
@@ -67,26 +92,73 @@ class StepInfo:
 CUT_RESERVE = 1.0 / 5.0
 
 
+def step_params(case) -> StepParams:
+    """The scheme's constants: the case's numerics of the same names, and the
+    projection's relaxation."""
+    num = case.numerics
+    same = {f.name: getattr(num, f.name) for f in dataclass_fields(StepParams) if hasattr(num, f.name)}
+    return StepParams(**{**same, "gravity": tuple(num.gravity), "relaxation": num.projection_relaxation})
+
+
 class Scheme:
     """The part of a time-stepping scheme that every scheme shares.
 
-    ``mu`` and ``y0`` are per-material tables [Pa] indexed by material id.
-    Subclasses give :meth:`reach` and :meth:`step`, and may give
-    :meth:`initialise`, :meth:`max_dt`, :meth:`output_fields` and
-    :meth:`stored_energy`.
+    ``mu`` and ``y0`` are per-material tables [Pa] indexed by material id;
+    ``strength`` the materials' strength model (default: elastic-perfectly
+    plastic with these tables). Subclasses give :meth:`reach` and
+    :meth:`step`, and may give :meth:`initialise`, :meth:`max_dt`,
+    :meth:`output_fields` and :meth:`stored_energy`; a registered one
+    (``@SCHEMES.register``, a ``name``) gives what it reads from the case
+    (:meth:`case_arguments`, :meth:`check_materials`, :meth:`shock_relation`).
     """
 
+    #: the ``numerics.scheme`` name of a registered scheme
+    name = ""
+
     def __init__(self, comm, manager: ParticleManager, mu: np.ndarray, y0: np.ndarray,
-                 params: StepParams) -> None:
+                 params: StepParams, strength: StrengthModel | None = None) -> None:
         self.comm = comm
         self.manager = manager
         self.mu = np.asarray(mu, dtype=float)
         self.y0 = np.asarray(y0, dtype=float)
         self.params = params
-        self.smoothing = kernel.KERNELS[params.kernel]
+        self.strength = ElasticPerfectlyPlastic(self.y0, self.mu, params.szz_in_yield) if strength is None else strength
+        self.smoothing = kernel.KERNELS.get(params.kernel)()
         self.lattice_sum = self.smoothing.lattice_sum(params.h_over_dx, params.dim)  # E29's Gamma_lattice
         self.cut: SupportCut | None = None
         self.cuts_before = 0  # support cuts of the pair lists before the current one
+
+    # -- what the case gives the scheme ------------------------------------------
+    @classmethod
+    def from_case(cls, comm, manager: ParticleManager, case) -> "Scheme":
+        """This scheme for ``case`` on the particles of ``manager``: the
+        materials' shear moduli, yield stresses and strength model, the
+        numerics' :func:`step_params` and the scheme's own
+        :meth:`case_arguments`."""
+        mats = case.materials
+        mu = np.array([mat.mu for mat in mats])
+        y0 = np.array([mat.Y0 for mat in mats])
+        return cls(comm, manager, mu, y0, step_params(case),
+                   strength=strength_model(mats, case.numerics.szz_in_yield), **cls.case_arguments(case))
+
+    @classmethod
+    def case_arguments(cls, case) -> dict[str, Any]:
+        """The scheme's own constructor arguments from ``case`` (none here)."""
+        return {}
+
+    @classmethod
+    def check_materials(cls, numerics, materials_by_body: Mapping[str, Any]) -> None:
+        """One-line CaseError unless the materials of the bodies (the values
+        of ``materials_by_body``: a name -> Material mapping, by body or by
+        material in order of first use) have what the scheme with
+        ``numerics`` needs (anything does here)."""
+
+    @classmethod
+    def shock_relation(cls, numerics) -> str:
+        """The pressure-density relation (materials.pressure_density.RELATIONS)
+        whose Rankine-Hugoniot state is this scheme's planar-shock reference
+        with ``numerics``."""
+        raise NotImplementedError
 
     @property
     def support_cuts(self) -> int:
@@ -148,20 +220,20 @@ class Scheme:
         """The stress step: the velocity gradient of ``u`` [m/s] over the pairs
         of ``g`` (corrected with ``gradient_correction``), the rate Hooke +
         Jaumann (E4) of the current S, added over ``dt`` [s] to ``start``
-        (n_owned, 3) [Pa] (default: the current S), and the radial return
-        (E5-E6) into the owned S and eps_p; S's ghosts updated. Returns the
+        (n_owned, 3) [Pa] (default: the current S), and the return of the
+        materials' strength model (``strength``; E5-E6) into the owned S and
+        eps_p; S's ghosts updated. Returns the
         stress rate [Pa/s] (n_owned, 3), the correction (None without it) and
         the velocity gradient [1/s] (n_owned, 2, 2). Collective."""
         n, prm = p.n_owned, self.params
         mat = p.mat[:n]
-        mu, y0 = self.mu[mat], self.y0[mat]
+        mu = self.mu[mat]
         with event("SPH velocity gradient"):
             correction = self.correction(g, vol) if prm.gradient_correction else None
             grad_u = op.velocity_gradient(g, u, vol, correction)
         with event("SPH stress update"):
             rate = stress.jaumann_rate(p.S[:n], grad_u, mu)
-            s_new, deps = stress.radial_return((p.S[:n] if start is None else start) + dt * rate, y0, mu,
-                                               prm.szz_in_yield)
+            s_new, deps = self.strength.return_map((p.S[:n] if start is None else start) + dt * rate, mat)
             p.S[:n] = s_new
             p.eps_p[:n] += deps
         self.manager.update_ghosts(p, ["S"])

@@ -28,14 +28,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import operators as op
-from ..neighbours import columns
-from ..particles import Particles
-from .explicit import ExplicitScheme, PairForces
+from sphpetsc.core import operators as op
+from sphpetsc.core.neighbours import columns
+from sphpetsc.core.particles import Particles
+from sphpetsc.schemes.base import SCHEMES
+from sphpetsc.schemes.explicit import ExplicitScheme, PairForces
 
 
+@SCHEMES.register
 class ContactScheme(ExplicitScheme):
     """The explicit scheme with Parshikov's contact pressure (E41-E42)."""
+
+    name = "con"
 
     def pressure_pairs(self, p: Particles, g: op.PairGeometry, du: list[np.ndarray], pressure: np.ndarray,
                        sound: np.ndarray, grad_u: np.ndarray) -> PairForces:

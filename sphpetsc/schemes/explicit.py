@@ -2,7 +2,7 @@
 
 Where the projection solves for the pressure, these schemes compute it
 from the density and the specific internal energy e with the materials'
-Mie-Grueneisen equation of state (E33, sphpetsc.eos), and carry both:
+Mie-Grueneisen equation of state (E33, sphpetsc.materials.eos), and carry both:
 
     drho_a/dt = E14 (or the scheme's contact form)
     du_a/dt   = sum_b m_b t_ab                                             (E35)
@@ -43,15 +43,17 @@ from dataclasses import dataclass
 import numpy as np
 from mpi4py import MPI
 
-from .. import diagnostics
-from .. import operators as op
-from .. import stress
-from ..eos import MieGrueneisen
-from ..errors import SimulationError
-from ..parallel.manager import ParticleManager
-from ..particles import Particles, largest_norm
-from ..profiling import event
-from .base import Scheme, StepInfo, StepParams
+from sphpetsc.core import budget
+from sphpetsc.core import operators as op
+from sphpetsc.core import stress
+from sphpetsc.materials.eos import EQUATIONS_OF_STATE, EquationOfState, equation_of_state
+from sphpetsc.materials.pressure_density import Hugoniot
+from sphpetsc.materials.strength import StrengthModel
+from sphpetsc.errors import SimulationError
+from sphpetsc.parallel.manager import ParticleManager
+from sphpetsc.core.particles import Particles, largest_norm
+from sphpetsc.profiling import event
+from sphpetsc.schemes.base import SCHEMES, Scheme, StepInfo, StepParams
 
 # The pair list must hold at the predictor's and the corrector's positions:
 # pairs close in by at most dt |u^n| and 2 dt |u*|; |u*| up to 1.1 |u^n| is
@@ -84,17 +86,36 @@ class ExplicitScheme(Scheme):
     """The midpoint-rule step of an explicit EOS scheme (E33-E37); subclasses
     give :meth:`pressure_pairs`.
 
-    ``eos``: the materials' Mie-Grueneisen constants; ``cfl``: the number of
-    E37.
+    ``eos``: the materials' equation of state (sphpetsc.materials.eos, by
+    each material's ``eos``); ``cfl``: the number of E37.
     """
 
     name = ""
 
     def __init__(self, comm, manager: ParticleManager, mu: np.ndarray, y0: np.ndarray, params: StepParams,
-                 eos: MieGrueneisen, cfl: float) -> None:
-        super().__init__(comm, manager, mu, y0, params)
+                 eos: EquationOfState, cfl: float, strength: StrengthModel | None = None) -> None:
+        super().__init__(comm, manager, mu, y0, params, strength)
         self.eos = eos
         self.cfl = float(cfl)
+
+    # -- what the case gives the scheme --------------------------------------------
+    @classmethod
+    def case_arguments(cls, case) -> dict:
+        """The materials' equation of state and E37's ``numerics.cfl``."""
+        return {"eos": equation_of_state(case.materials), "cfl": case.numerics.cfl}
+
+    @classmethod
+    def check_materials(cls, numerics, materials_by_body) -> None:
+        """What each material's equation of state needs of it (the
+        Mie-Grueneisen one: c0 > 0)."""
+        for mat in materials_by_body.values():
+            eos = EQUATIONS_OF_STATE.get(mat.eos, f"materials.{mat.name}.eos")
+            eos.check_material(mat, f"numerics.scheme = {cls.name!r}", f"use scheme = {SCHEMES.default!r}")
+
+    @classmethod
+    def shock_relation(cls, numerics) -> str:
+        """The Hugoniot: the reference curve of the equation of state (E33)."""
+        return Hugoniot.name
 
     # -- what the run loop asks ------------------------------------------------
     def reach(self, p: Particles, dt: float) -> float:
@@ -117,12 +138,12 @@ class ExplicitScheme(Scheme):
     def stored_energy(self, p: Particles) -> float:
         """The internal energy [J/m] of the owned particles beyond the elastic
         energy of S and the plastic work that the run's budget counts
-        (diagnostics.totals): sum m e carries both, and the compression's and
+        (core.budget.totals): sum m e carries both, and the compression's and
         the heat's."""
         n = p.n_owned
         mat = p.mat[:n]
-        counted = diagnostics.totals(None, p.m[:n], p.u[:n], p.rho[:n],
-                                     (p.S[:n], p.eps_p[:n], self.mu[mat], self.y0[mat]))
+        counted = budget.totals(None, p.m[:n], p.u[:n], p.rho[:n],
+                                (p.S[:n], p.eps_p[:n], self.mu[mat], self.y0[mat]))
         return float(np.sum(p.m[:n] * p.e[:n])) - counted["elastic_energy"] - counted["plastic_work"]
 
     # -- the scheme's own terms ------------------------------------------------

@@ -18,7 +18,7 @@ Choices the method leaves open (see docs/METHOD.md):
   the stress rate's velocity gradient with the kernel-gradient correction
   (``gradient_correction``, operators.gradient_correction) or without
   (the difference form of step 2, docs/METHOD.md);
-- particle shifting after the step (``shifting``, sphpetsc.shifting), off by default;
+- particle shifting after the step (``shifting``, sphpetsc.schemes.shifting), off by default;
 - Monaghan's artificial stress in the stress step (``artificial_stress``, E31), off by default;
 - density invariance after the step (``density_invariance``, E29-E30,
   :meth:`ProjectionScheme.restore_positions`), off by default;
@@ -31,7 +31,7 @@ Choices the method leaves open (see docs/METHOD.md):
   of the density error per step (E20's right-hand side times it); 1 is E20 as
   written, which let a local overshoot grow step by step into a kick;
 - the constraint: rho^{n+1} = rho0 (E20, ``projection = "incompressible"``)
-  or, with a :class:`~sphpetsc.pressure_density.PressureDensity` relation
+  or, with a :class:`~sphpetsc.materials.pressure_density.PressureDensity` relation
   (``"compressible"``), the materials' P(rho) linearised in eta = 1 - rho0/rho
   about rho~ (E26): the PPE gains a diagonal term (E27), the density after the
   step is the relation's rho0 / (1 - P/K) (linear) to the solver tolerance,
@@ -39,20 +39,80 @@ Choices the method leaves open (see docs/METHOD.md):
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 from mpi4py import MPI
 
-from .. import operators as op
-from .. import shifting, stress
-from ..errors import SimulationError
-from ..parallel.manager import ParticleManager
-from ..particles import Particles, largest_norm
-from ..ppe import PressureSolver
-from ..pressure_density import PressureDensity
-from ..profiling import event
-from .base import Scheme, StepInfo, StepParams
+from sphpetsc.core import operators as op
+from sphpetsc.schemes import shifting
+from sphpetsc.core import stress
+from sphpetsc.errors import SimulationError
+from sphpetsc.parallel.manager import ParticleManager
+from sphpetsc.core.particles import Particles, largest_norm
+from sphpetsc.solvers.ppe import PressureSolver, density_invariance_solver
+from sphpetsc.materials.pressure_density import RELATIONS, PressureDensity
+from sphpetsc.profiling import event
+from sphpetsc.materials.strength import StrengthModel
+from sphpetsc.schemes.base import SCHEMES, Scheme, StepInfo, StepParams
+from sphpetsc.schemes.projection_case import ProjectionCase
+from sphpetsc.settings import Setting, declare
+
+#: the values of ``numerics.projection`` (the first is the default)
+PROJECTIONS: tuple[str, ...] = ("incompressible", "compressible")
+#: the values of ``numerics.surface_pressure`` (the first is the default; :func:`surface_pressure`)
+SURFACE_PRESSURES: tuple[str, ...] = ("zero", "traction_free")
+#: the values of ``numerics.free_surface_test`` (the first is the default; :func:`free_surface`)
+FREE_SURFACE_TESTS: tuple[str, ...] = ("divergence", "truncated_support")
+#: the values of ``numerics.free_surface_condition`` (the first is the default)
+FREE_SURFACE_CONDITIONS: tuple[str, ...] = ("dirichlet", "extrapolated")
+
+
+def _below_dim(threshold: float, values) -> str | None:
+    dim = values["dim"]
+    if not threshold < dim:
+        return (f"must be in (0, {dim}) for dim = {dim} (got {threshold!r}); 1.9 (the default) holds the two "
+                f"outer particle layers at P = 0 in 2D")
+    return None
+
+
+def _relaxation_of_constraint(relax: float, values) -> str | None:
+    if values["projection"] == "compressible" and relax != 1.0:
+        return (f"applies to the incompressible projection only (got {relax!r} with numerics.projection = "
+                f"'compressible', whose PPE follows the materials' pressure-density relation); remove it or give 1")
+    return None
+
+
+_PROJECTION = ("projection",)
+declare(
+    "numerics",
+    Setting("projection", "choice", "the PPE's constraint: rho = rho0 (E20) or the materials' P(rho) (E27)",
+            default="incompressible", choices=PROJECTIONS, used_by=_PROJECTION),
+    Setting("projection_relaxation", "float", "the share of the density error E20 removes per step (1 with "
+            "the compressible projection, its only value)", default=0.5, low=0.0, high=1.0, low_open=True,
+            example="0.5", used_by=_PROJECTION, check=_relaxation_of_constraint,
+            default_from=lambda v: 1.0 if v["projection"] == "compressible" else 0.5),
+    Setting("pressure_density", "choice", "the compressible projection's P(rho) and the planar shock's "
+            "reference: 'linear' P = rho0 c0^2 eta, 'hugoniot' adds the slope s (E24-E25)", default="linear",
+            choices=RELATIONS, used_by=_PROJECTION),
+    Setting("pressure_gradient", "choice", "E21's pair coefficient ('consistent' matches the PPE's weights)",
+            default="consistent", choices=op.PRESSURE_GRADIENTS, used_by=_PROJECTION),
+    Setting("free_surface_threshold", "float", "the position divergence below which a particle is a free "
+            "surface one", default=1.9, low=0.0, low_open=True, example="1.9", used_by=_PROJECTION,
+            check=_below_dim, group="method"),
+    Setting("free_surface_test", "choice", "'divergence' marks div r < free_surface_threshold; "
+            "'truncated_support' also asks for a kernel sum below one (crowded particles are not surface ones)",
+            default="divergence", choices=FREE_SURFACE_TESTS, used_by=_PROJECTION, group="method"),
+    Setting("free_surface_condition", "choice", "the surface rows: 'dirichlet' at the surface pressure, "
+            "'extrapolated' unknowns whose missing neighbours carry the extrapolated pressure (E32)",
+            default="dirichlet", choices=FREE_SURFACE_CONDITIONS, used_by=_PROJECTION, group="method"),
+    Setting("surface_pressure", "choice", "the free surface's Dirichlet pressure: 'zero' (the method's) or "
+            "'traction_free' P = S_nn", default="zero", choices=SURFACE_PRESSURES, used_by=_PROJECTION, group="method"),
+    Setting("density_invariance", "float", "the share beta of the kernel sum's excess removed per step by "
+            "moving positions (E29-E30; 0: off)", default=0.0, low=0.0, high=1.0, example="0.1",
+            used_by=_PROJECTION, group="method"),
+)
 
 
 # Each end of a pair moves by dt |u~~| on the way to x~ (E19); the bound of
@@ -121,6 +181,13 @@ def field_carry(manager: ParticleManager, g: op.PairGeometry, vol: np.ndarray, m
     return shifting.conservative_carry(g, vol, m, s)
 
 
+def relaxed_source(relaxation: float, m: np.ndarray, rho1: np.ndarray, rho0: np.ndarray, dt: float) -> np.ndarray:
+    """E20's right-hand side [Pa], row a times -m_a, of particles of mass ``m``
+    [kg/m], provisional density ``rho1`` = rho~ and reference density ``rho0``
+    [kg/m^3] in a step of ``dt`` [s], times the projection ``relaxation``."""
+    return relaxation * m * (rho1 - rho0) / (rho0 * dt * dt)
+
+
 def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
                  rho0: np.ndarray, threshold: float, dim: int = 2,
                  kernel_sums: np.ndarray | None = None, divr: np.ndarray | None = None) -> np.ndarray:
@@ -144,7 +211,8 @@ def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
     return surface | op.sparse_support(divr, dim)
 
 
-class ProjectionScheme(Scheme):
+@SCHEMES.register
+class ProjectionScheme(ProjectionCase, Scheme):
     """The SPH-projection step on the particles of a :class:`ParticleManager`.
 
     ``mu`` and ``y0`` are per-material tables [Pa] indexed by material id;
@@ -153,24 +221,37 @@ class ProjectionScheme(Scheme):
     """
 
     def __init__(self, comm, manager: ParticleManager, mu: np.ndarray, y0: np.ndarray,
-                 params: StepParams, relation: PressureDensity | None = None) -> None:
-        super().__init__(comm, manager, mu, y0, params)
+                 params: StepParams, relation: PressureDensity | None = None,
+                 strength: StrengthModel | None = None) -> None:
+        super().__init__(comm, manager, mu, y0, params, strength)
         self.relation = relation
         self.ppe = PressureSolver(comm)
+        # E29-E30's second solve, with its own options prefix (dinv_): made only when it is on
+        self.invariance_solver = density_invariance_solver(comm) if params.density_invariance > 0.0 else None
+        self.stages = self.stage_sequence()  # the step's, chosen from the settings once
 
     @property
     def solver_setups(self) -> int:
-        """How often the PPE's preconditioner was set up."""
-        return self.ppe.setups
+        """How often the preconditioners of the PPE and of the density
+        invariance's solve were set up."""
+        return sum(solver.setups for solver in self.solvers)
+
+    @property
+    def solvers(self) -> list[PressureSolver]:
+        """The scheme's linear solvers: the PPE's, then the density invariance's
+        (prefix ``dinv_``) when it is on."""
+        return [self.ppe] + ([self.invariance_solver] if self.invariance_solver is not None else [])
 
     def structure_changed(self, fresh_solver: bool = False) -> None:
         """Call after every ``manager.rebuild``: new support cut and PPE
-        sparsity pattern. The PPE's preconditioner is kept for reuse when the
-        rebuild left the owned particles as they were, unless ``fresh_solver``."""
+        sparsity pattern (of the PPE and of the density invariance's solve).
+        Their preconditioners are kept for reuse when the rebuild left the
+        owned particles as they were, unless ``fresh_solver``."""
         super().structure_changed(fresh_solver)
         m = self.manager
-        self.ppe.set_structure(m.pairs, m.petsc_index, m.n_global,
-                               rows_kept=m.rows_kept and not fresh_solver, n_local=m.n_local)
+        for solver in self.solvers:
+            solver.set_structure(m.pairs, m.petsc_index, m.n_global,
+                                 rows_kept=m.rows_kept and not fresh_solver, n_local=m.n_local)
 
     def stored_energy(self, p: Particles) -> float:
         """The compression's energy [J/m] of the owned particles
@@ -193,11 +274,11 @@ class ProjectionScheme(Scheme):
         the diagonal term [-] of the compressible PPE (None for E20): E20 row a
         times -m_a with the relaxation, or the relation's E27."""
         if self.relation is None:
-            return self.params.relaxation * m * (rho1 - rho0) / (rho0 * dt * dt), None
+            return relaxed_source(self.params.relaxation, m, rho1, rho0, dt), None
         return self.relation.ppe_terms(m, rho1, rho0, mat, dt)
 
     def shift(self, p: Particles, g: op.PairGeometry, surface: np.ndarray, dt: float) -> None:
-        """Particle shifting (sphpetsc.shifting) after a step of ``dt`` [s] with
+        """Particle shifting (sphpetsc.schemes.shifting) after a step of ``dt`` [s] with
         the pair geometry ``g`` at x~: the owned particles move and carry their
         fields, those of the free surface (``surface``) not at all (Fickian) or
         along the surface (delta-plus); ghosts updated. Collective."""
@@ -210,7 +291,9 @@ class ProjectionScheme(Scheme):
     def restore_positions(self, p: Particles, g: op.PairGeometry, dirichlet: np.ndarray, dt: float) -> None:
         """Density invariance (Hu & Adams 2007, E29-E30; ``density_invariance`` = beta):
         a second PPE with the same operator (E12 at x^{n+1}, pair geometry ``g``)
-        and Dirichlet rows, whose source is the kernel sum's excess over the
+        and Dirichlet rows, solved by its own solver (``invariance_solver``,
+        options prefix ``dinv_``, made when ``density_invariance`` > 0), whose
+        source is the kernel sum's excess over the
         lattice's (operators.kernel_sum: the summation density of the
         positions, which sees the pairing mode E14 cannot), and a move of the
         positions, not the velocities, that removes the share beta of it:
@@ -224,8 +307,9 @@ class ProjectionScheme(Scheme):
         excess = op.kernel_sum(g, m / rho, p.h) / self.lattice_sum - 1.0
         w = op.laplacian_weights(g, m, rho)
         q = np.zeros(len(rho))
-        q[:n] = self.ppe.solve(mgr.fold_walls(w, g.pairs), dirichlet, prm.density_invariance * m[:n] * excess / (dt * dt), np.zeros(n),
-                               g.pairs, g.full_index, near=lambda c: g.r < c * g.hij)
+        source = prm.density_invariance * m[:n] * excess / (dt * dt)  # E29's row a times -m_a
+        q[:n] = self.invariance_solver.solve(mgr.fold_walls(w, g.pairs), dirichlet, source, np.zeros(n),
+                                             g.pairs, g.full_index, near=lambda c: g.r < c * g.hij)
         mgr.update_arrays([q], n)
         dr = dt * op.pressure_velocity(g, q, rho, m, dt, prm.pressure_gradient)
         self.displace(p, g, shifting.capped(dr, p.h))
@@ -245,87 +329,231 @@ class ProjectionScheme(Scheme):
         p.x[:n] += dr
         mgr.update_ghosts(p, ["x", *shifting.SHIFTED_FIELDS])
 
+    def stage_sequence(self) -> tuple[Stage, ...]:
+        """The stages of :meth:`step` in the method's order (docs/METHOD.md 3,
+        docs/ARCHITECTURE.md's data flow), chosen once from the settings: an
+        optional setting's stage is in the sequence or not, and a setting with
+        two forms picks one of two stages. Each stage is a function of the
+        scheme and the step's :class:`StepState`."""
+        prm, scheme = self.params, type(self)
+        truncated = prm.free_surface_test == "truncated_support"
+        extrapolated = prm.free_surface_condition == "extrapolated"
+        stages = (
+            (scheme.body_force, True),  # E16: u~
+            (scheme.geometry_at_x, True),  # the pairs at x^n
+            (scheme.stress_update, True),  # E4-E6 from grad u~ (corrected with gradient_correction)
+            (scheme.stress_acceleration, True),  # E17: T
+            (scheme.add_artificial_stress, prm.artificial_stress > 0.0),  # E31 added to T
+            (scheme.velocity_update, True),  # E18: u~~
+            (scheme.geometry_at_x_tilde, True),  # E19: the pairs at x~
+            (scheme.provisional_density, True),  # E14: rho~
+            (scheme.kernel_sums_at_x_tilde, truncated or extrapolated),  # Gamma at x~ (6.5, E32)
+            (scheme.surface_by_truncated_support if truncated else scheme.surface_by_divergence, True),  # 4.3
+            (scheme.flag_sparse_support, extrapolated),  # 6.9: the Dirichlet rows that stay
+            (scheme.exchange_rows, True),  # ghosts of rho~ and the flags
+            (scheme.dirichlet_at_sparse_support if extrapolated else scheme.dirichlet_at_surface, True),
+            (scheme.ppe_operator, True),  # E12 with rho~
+            (scheme.compressible_source if self.relation is not None else scheme.incompressible_source, True),
+            (scheme.traction_free_surface, prm.surface_pressure == "traction_free"),  # P_s = S_nn (6.3)
+            (scheme.extrapolated_surface_rows, extrapolated),  # E32
+            (scheme.solve_ppe, True),  # P
+            (scheme.project, True),  # E21, the density after the step (4.7), E22
+            (scheme.positions, True),  # E23
+            (scheme.restore_density_invariance, prm.density_invariance > 0.0),  # E29-E30
+            (scheme.shift_particles, prm.shifting > 0.0),  # 6.4
+            (scheme.smoothing_lengths, True),  # E13
+        )
+        return tuple(stage for stage, present in stages if present)
+
+    @property
+    def stage_names(self) -> list[str]:
+        """The names of :meth:`step`'s stages, in order."""
+        return [stage.__name__ for stage in self.stages]
+
     def step(self, p: Particles, dt: float) -> StepInfo:
-        """Advance ``p`` in place from t - dt to t. Collective."""
-        mgr, n, prm = self.manager, p.n_owned, self.params
-        x, u, rho, m, h = p.x, p.u, p.rho, p.m, p.h
-        mat = p.mat[:n]
-        u_old = u.copy()
-        vol = m / rho
+        """Advance ``p`` in place from t - dt to t: the stages of
+        :meth:`stage_sequence` in turn, on one :class:`StepState` (the
+        step's fields, with their equations). Collective."""
+        s = StepState(p, dt, p.n_owned, u_n=p.u.copy(), vol=p.m / p.rho)
+        for stage in self.stages:
+            stage(self, s)
+        return self.step_info(s)
 
-        # Step 1 (E16): body force, ghosts included (g is uniform).
-        u1 = u + np.asarray(prm.gravity) * dt
+    # The stages, in the method's order. Step 1 (E16).
 
-        # Step 2: velocity gradient, Hooke + Jaumann (E4), radial return (E5-E6).
+    def body_force(self, s: StepState) -> None:
+        """E16: u~ = u^n + g dt, ghosts included (g is uniform)."""
+        s.u_tilde = s.p.u + np.asarray(self.params.gravity) * s.dt
+
+    # Step 2: velocity gradient, Hooke + Jaumann (E4), radial return (E5-E6), E17-E18.
+
+    def geometry_at_x(self, s: StepState) -> None:
+        """The pair geometry at x^n: the pairs within the kernel support, with
+        a margin for the move to x~ (step_reach of u~; a larger reach is
+        checked at x~)."""
+        p, prm = s.p, self.params
         with event("SPH pair geometry"):
-            # The pairs within the kernel support, with a margin for the move to
-            # x~ (a larger reach is checked below).
-            margin = step_reach(u1, dt)
-            g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, margin, self.cut, self.smoothing)
-        rate, correction, _ = self.update_stress(p, g0, u1, vol, dt)
-        # E17-E19: stress acceleration, u~~; x~ = x + dt u~~ enters only through
-        # the pair geometry at x~.
+            s.margin = step_reach(s.u_tilde, s.dt)
+            s.at_n = op.PairGeometry(self.manager.pairs, p.x, p.h, prm.dim, s.margin, self.cut, self.smoothing)
+
+    def stress_update(self, s: StepState) -> None:
+        """E4-E6 over dt with the velocity gradient of u~ at x^n (corrected with
+        ``gradient_correction``: Scheme.update_stress); S's ghosts updated."""
+        s.rate, s.correction, _ = self.update_stress(s.p, s.at_n, s.u_tilde, s.vol, s.dt)
+
+    def stress_acceleration(self, s: StepState) -> None:
+        """E17: T = (1/rho) div S at x^n with rho^n (owned)."""
+        p = s.p
         with event("SPH stress divergence"):
-            u2 = u1.copy()
-            accel = op.stress_divergence(g0, p.S, rho, m, correction)
-            if prm.artificial_stress > 0.0:  # E31 with the last step's pressure
-                mgr.update_ghosts(p, ["P"])
-                tension = stress.artificial_stress(p.S, p.P, prm.artificial_stress)
-                accel += op.artificial_stress_acceleration(g0, tension, rho, m, prm.dx)
-            u2[:n] += dt * accel
-        mgr.update_velocity(u2, n, np.asarray(prm.gravity) * dt)
+            s.accel = op.stress_divergence(s.at_n, p.S, p.rho, p.m, s.correction)
 
-        # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection.
+    def add_artificial_stress(self, s: StepState) -> None:
+        """E31 added to T: Monaghan's artificial stress of the total stress
+        with the last step's pressure (``artificial_stress`` = epsilon)."""
+        p, prm = s.p, self.params
+        with event("SPH stress divergence"):
+            self.manager.update_ghosts(p, ["P"])
+            tension = stress.artificial_stress(p.S, p.P, prm.artificial_stress)
+            s.accel += op.artificial_stress_acceleration(s.at_n, tension, p.rho, p.m, prm.dx)
+
+    def velocity_update(self, s: StepState) -> None:
+        """E18: u~~ = u~ + T dt; ghosts updated (wall images: E45)."""
+        with event("SPH stress divergence"):
+            s.u_tilde2 = s.u_tilde.copy()
+            s.u_tilde2[: s.n] += s.dt * s.accel
+        self.manager.update_velocity(s.u_tilde2, s.n, np.asarray(self.params.gravity) * s.dt)
+
+    # Step 3: provisional density (E14 with u~~ at x~), PPE (E20), projection (E21-E22), E23.
+
+    def geometry_at_x_tilde(self, s: StepState) -> None:
+        """E19: the pair geometry at x~ = x^n + u~~ dt (r_ab moved by
+        dt (u~~_a - u~~_b), h unchanged); the one at x^n taken wider first if
+        u~~ outran its margin. Notes whether the pair list may miss pairs at
+        x~ (the step then stops: :meth:`step_info`)."""
+        p, prm, mgr = s.p, self.params, self.manager
         with event("SPH pair geometry"):
-            reach = 2.0 * dt * largest_norm(u2)  # the largest change of a pair distance
-            short = not mgr.holds(reach)  # the pair list may miss pairs at x~ (stops the run below)
-            if reach > margin:  # the margin was too small: take a wider one
-                g0 = op.PairGeometry(mgr.pairs, x, h, prm.dim, 1.01 * reach, self.cut, self.smoothing)
-            du2 = g0.differences(u2)
-            g1 = g0.moved(du2, dt)  # pair geometry at x~ (same h)
+            reach = 2.0 * s.dt * largest_norm(s.u_tilde2)  # the largest change of a pair distance
+            s.short = not mgr.holds(reach)
+            if reach > s.margin:  # the margin was too small: take a wider one
+                s.at_n = op.PairGeometry(mgr.pairs, p.x, p.h, prm.dim, 1.01 * reach, self.cut, self.smoothing)
+            s.du_tilde2 = s.at_n.differences(s.u_tilde2)
+            s.at_tilde = s.at_n.moved(s.du_tilde2, s.dt)
+
+    def provisional_density(self, s: StepState) -> None:
+        """E14 with u~~ at x~: rho~ = rho^n + dt drho/dt (owned; ghosts in
+        :meth:`exchange_rows`)."""
+        p = s.p
         with event("SPH continuity"):
-            rho1 = rho.copy()
-            rho1[:n] += dt * op.continuity(g1, u2, rho, vol, du2)
-            truncated = prm.free_surface_test == "truncated_support"
-            extrapolated = prm.free_surface_condition == "extrapolated"
-            divr = op.position_divergence(g1, vol)
-            sums = op.kernel_sum(g1, vol, h) if truncated or extrapolated else None
-            free = np.zeros(len(rho), dtype=float)  # 1: the free surface; 2: also its sparse support (E32)
-            free[:n] = free_surface(g1, vol, rho1, p.rho0, prm.free_surface_threshold, prm.dim,
-                                    sums if truncated else None, divr)
-            if extrapolated:
-                free[:n] += op.sparse_support(divr, prm.dim)
-        mgr.update_arrays([rho1, free], n)
-        surface = free > 0.5
-        dirichlet = free > 1.5 if extrapolated else surface  # the PPE's Dirichlet rows
+            s.rho_tilde = p.rho.copy()
+            s.rho_tilde[: s.n] += s.dt * op.continuity(s.at_tilde, s.u_tilde2, p.rho, s.vol, s.du_tilde2)
+
+    def kernel_sums_at_x_tilde(self, s: StepState) -> None:
+        """Gamma_a at x~ (operators.kernel_sum): the truncated-support test's
+        (6.5) and E32's depths (6.9)."""
+        with event("SPH continuity"):
+            s.kernel_sums = op.kernel_sum(s.at_tilde, s.vol, s.p.h)
+
+    def surface_by_divergence(self, s: StepState) -> None:
+        """4.3: the free-surface rows at x~ by the position divergence
+        (:func:`free_surface`): flag 1 (owned)."""
+        self.mark_free_surface(s, None)
+
+    def surface_by_truncated_support(self, s: StepState) -> None:
+        """6.5 (``free_surface_test = "truncated_support"``): 4.3's rows whose
+        kernel sum is also below one."""
+        self.mark_free_surface(s, s.kernel_sums)
+
+    def mark_free_surface(self, s: StepState, kernel_sums: np.ndarray | None) -> None:
+        """div r at x~ and the free-surface flags (owned) of :func:`free_surface`
+        with ``kernel_sums`` (None: the divergence test)."""
+        p, prm = s.p, self.params
+        with event("SPH continuity"):
+            s.divr = op.position_divergence(s.at_tilde, s.vol)
+            s.free = np.zeros(len(p.rho), dtype=float)
+            s.free[: s.n] = free_surface(s.at_tilde, s.vol, s.rho_tilde, p.rho0, prm.free_surface_threshold,
+                                         prm.dim, kernel_sums, s.divr)
+
+    def flag_sparse_support(self, s: StepState) -> None:
+        """6.9 (``free_surface_condition = "extrapolated"``): flag 2 on the
+        rows of a sparse support (operators.sparse_support), the only ones
+        that stay Dirichlet rows."""
+        with event("SPH continuity"):
+            s.free[: s.n] += op.sparse_support(s.divr, self.params.dim)
+
+    def exchange_rows(self, s: StepState) -> None:
+        """Ghosts of rho~ and the flags; the free-surface rows (flag 1 or 2)."""
+        self.manager.update_arrays([s.rho_tilde, s.free], s.n)
+        s.surface = s.free > 0.5
+
+    def dirichlet_at_surface(self, s: StepState) -> None:
+        """4.3: the PPE's Dirichlet rows are the free-surface rows."""
+        s.dirichlet = s.surface
+
+    def dirichlet_at_sparse_support(self, s: StepState) -> None:
+        """6.9: the PPE's Dirichlet rows are those flagged 2; the other
+        free-surface rows are unknowns with E32's term."""
+        s.dirichlet = s.free > 1.5
+
+    def ppe_operator(self, s: StepState) -> None:
+        """E12 with rho~ in the weights: w_ab (4.4), and rho~_a + rho~_b (E12's
+        density average, and E21's)."""
         with event("PPE assemble"):
-            rho_sum = g1.sum_ends(rho1)  # rho~_a + rho~_b: E12's density average, and E21's
-            w = op.laplacian_weights(g1, m, rho1, rho_sum=rho_sum)  # E12 with rho~ in the weights
-        rho0 = p.rho0[:n]
-        rhs, diagonal = self.ppe_terms(m[:n], rho1[:n], rho0, mat, dt)
-        boundary = None
-        if prm.surface_pressure == "traction_free":  # P = S_nn on the free surface
-            boundary = np.zeros(len(rho), dtype=float)
-            boundary[:n] = surface_pressure(g1, vol, p.S)
-            mgr.update_arrays([boundary], n)
-        if extrapolated:  # E32 on the surface rows, P = P_s on their sparse support
-            with event("PPE assemble"):
-                term = surface_extrapolation(g1, w, sums / self.lattice_sum, h)
-                term[~surface[:n] | dirichlet[:n]] = 0.0
-                diagonal = term if diagonal is None else diagonal + term
-                if boundary is not None:
-                    rhs = rhs + term * boundary[:n]
-        # A wall image's pressure: its source's unknown and the hydrostatic offset (sphpetsc.walls).
-        rhs = rhs + mgr.wall_pressure_rhs(w, g1.pairs, x, rho)
-        p.P[:n] = self.ppe.solve(mgr.fold_walls(w, g1.pairs), dirichlet, rhs, p.P[:n], g1.pairs, g1.full_index,
-                                 near=lambda c: g1.r < c * g1.hij,  # the preconditioner's near operator
-                                 diagonal=diagonal, boundary=boundary)
-        iterations = self.ppe.iterations
+            s.rho_sum = s.at_tilde.sum_ends(s.rho_tilde)
+            s.w = op.laplacian_weights(s.at_tilde, s.p.m, s.rho_tilde, rho_sum=s.rho_sum)
+
+    def incompressible_source(self, s: StepState) -> None:
+        """The PPE's right-hand side for rho^{n+1} = rho0: E20's, row a times
+        -m_a, with the relaxation (4.6; :func:`relaxed_source`); no diagonal
+        term."""
+        p, n = s.p, s.n
+        s.rhs, s.diagonal = relaxed_source(self.params.relaxation, p.m[:n], s.rho_tilde[:n], p.rho0[:n], s.dt), None
+
+    def compressible_source(self, s: StepState) -> None:
+        """The compressible projection's (``projection = "compressible"``, 5):
+        the relation's E27 right-hand side and diagonal term at rho~
+        (PressureDensity.ppe_terms)."""
+        p, n = s.p, s.n
+        s.rhs, s.diagonal = self.relation.ppe_terms(p.m[:n], s.rho_tilde[:n], p.rho0[:n], p.mat[:n], s.dt)
+
+    def traction_free_surface(self, s: StepState) -> None:
+        """6.3 (``surface_pressure = "traction_free"``): the surface rows'
+        pressure P_s = S_nn (:func:`surface_pressure`), ghosts included."""
+        p = s.p
+        s.boundary = np.zeros(len(p.rho), dtype=float)
+        s.boundary[: s.n] = surface_pressure(s.at_tilde, s.vol, p.S)
+        self.manager.update_arrays([s.boundary], s.n)
+
+    def extrapolated_surface_rows(self, s: StepState) -> None:
+        """E32 on the free-surface rows that are not Dirichlet rows: D_a on the
+        diagonal, D_a P_s on the right-hand side (P = P_s on the Dirichlet rows)."""
+        n = s.n
+        with event("PPE assemble"):
+            term = surface_extrapolation(s.at_tilde, s.w, s.kernel_sums / self.lattice_sum, s.p.h)
+            term[~s.surface[:n] | s.dirichlet[:n]] = 0.0
+            s.diagonal = term if s.diagonal is None else s.diagonal + term
+            if s.boundary is not None:
+                s.rhs = s.rhs + term * s.boundary[:n]
+
+    def solve_ppe(self, s: StepState) -> None:
+        """The PPE as assembled (E20 or E27, Dirichlet rows at P_s) with the
+        wall images' share of the right-hand side -> P (owned); ghosts updated."""
+        p, mgr, g, n = s.p, self.manager, s.at_tilde, s.n
+        # A wall image's pressure: its source's unknown and the hydrostatic offset (sphpetsc.core.walls).
+        rhs = s.rhs + mgr.wall_pressure_rhs(s.w, g.pairs, p.x, p.rho)
+        p.P[:n] = self.ppe.solve(mgr.fold_walls(s.w, g.pairs), s.dirichlet, rhs, p.P[:n], g.pairs, g.full_index,
+                                 near=lambda c: g.r < c * g.hij,  # the preconditioner's near operator
+                                 diagonal=s.diagonal, boundary=s.boundary)
+        s.iterations = self.ppe.iterations
         mgr.update_ghosts(p, ["P"])
+
+    def project(self, s: StepState) -> None:
+        """E21: u^; the density after the step (4.7); E22: u = u~~ + u^; ghosts
+        of u and rho updated."""
+        p, n, dt, g, dirichlet = s.p, s.n, s.dt, s.at_tilde, s.dirichlet
         with event("SPH pressure velocity"):
-            p_ends = g1.ends(p.P)  # for E21 and the density update
-            u_hat = op.pressure_velocity(g1, p.P, rho1, m, dt, prm.pressure_gradient,
-                                         rho_sum=rho_sum, p_ends=p_ends)  # E21
+            p_ends = g.ends(p.P)  # for E21 and the density update
+            s.u_hat = op.pressure_velocity(g, p.P, s.rho_tilde, p.m, dt, self.params.pressure_gradient,
+                                           rho_sum=s.rho_sum, p_ends=p_ends)  # E21
             # Density after the step: rho~ with the divergence the projection made,
             # dt div(u^) = -dt^2 div((1/rho~) grad P) with the PPE's E12 operator, as
             # rho = rho~ / (1 + dt div u^): where the PPE row holds, rho0 (1 + delta) /
@@ -334,23 +562,115 @@ class ProjectionScheme(Scheme):
             # left rho0 (1 - delta^2) and went negative beyond delta = 1); the
             # compressible relation's density where P != 0 (E28);
             # on the free surface (P = 0) rho = rho0, which both constraints give there.
-            rho[:n] = rho1[:n] / (1.0 - dt * dt * op.weighted_laplacian(g1, w, p.P, m, a_ends=p_ends))
-            rho[:n][dirichlet[:n]] = rho0[dirichlet[:n]]  # (also with the traction-free surface's P = S_nn)
-        u[:n] = u2[:n] + u_hat  # E22
-        mgr.update_ghosts(p, ["u", "rho"])
-        # E23 and E13 on owned particles and ghosts alike (bitwise-equal copies).
-        x += 0.5 * dt * (u + u_old)  # E23
-        if prm.density_invariance > 0.0:
-            with event("SPH density invariance"):
-                self.restore_positions(p, g0.moved(g0.differences(0.5 * (u + u_old)), dt), surface, dt)
-        if prm.shifting > 0.0:
-            with event("SPH shifting"):
-                self.shift(p, g1, surface[:n], dt)
-        h[:] = p.h0 * (p.rho0 / rho) ** (1.0 / prm.dim)  # E13
-        counts = np.array([np.count_nonzero(surface[:n]), short], dtype=np.int64)
+            p.rho[:n] = s.rho_tilde[:n] / (1.0 - dt * dt * op.weighted_laplacian(g, s.w, p.P, p.m, a_ends=p_ends))
+            p.rho[:n][dirichlet[:n]] = p.rho0[:n][dirichlet[:n]]  # (also with the traction-free surface's P = S_nn)
+        p.u[:n] = s.u_tilde2[:n] + s.u_hat  # E22
+        self.manager.update_ghosts(p, ["u", "rho"])
+
+    def positions(self, s: StepState) -> None:
+        """E23: x^{n+1} = x^n + (dt/2) (u^n + u^{n+1}), on owned particles and
+        ghosts alike (bitwise-equal copies)."""
+        s.p.x += 0.5 * s.dt * (s.p.u + s.u_n)
+
+    def restore_density_invariance(self, s: StepState) -> None:
+        """E29-E30 (``density_invariance``): :meth:`restore_positions` with the
+        pair geometry at x^{n+1} (the one at x^n moved by the step's
+        displacement) and the free-surface rows as Dirichlet rows."""
+        p, at_n = s.p, s.at_n
+        with event("SPH density invariance"):
+            self.restore_positions(p, at_n.moved(at_n.differences(0.5 * (p.u + s.u_n)), s.dt), s.surface, s.dt)
+
+    def shift_particles(self, s: StepState) -> None:
+        """6.4 (``shifting``): :meth:`shift` with the pair geometry at x~."""
+        with event("SPH shifting"):
+            self.shift(s.p, s.at_tilde, s.surface[: s.n], s.dt)
+
+    def smoothing_lengths(self, s: StepState) -> None:
+        """E13: h = h0 (rho0 / rho)^(1/dim), on owned particles and ghosts alike."""
+        p = s.p
+        p.h[:] = p.h0 * (p.rho0 / p.rho) ** (1.0 / self.params.dim)
+
+    def step_info(self, s: StepState) -> StepInfo:
+        """What the step reports (the free-surface rows counted over the
+        ranks); SimulationError if the pair list may have missed pairs at x~.
+        Collective."""
+        counts = np.array([np.count_nonzero(s.surface[: s.n]), s.short], dtype=np.int64)
         self.comm.Allreduce(MPI.IN_PLACE, counts, op=MPI.SUM)
         if counts[1]:
             raise SimulationError("the step brought particles closer than the pair list allows (its skin "
                                   "plus the reach of a step): decrease numerics.dt or increase "
                                   "numerics.skin_over_dx")
-        return StepInfo(iterations, int(counts[0]), float(np.max(np.abs(rate), initial=0.0)))
+        return StepInfo(s.iterations, int(counts[0]), float(np.max(np.abs(s.rate), initial=0.0)))
+
+
+@dataclass(eq=False)
+class StepState:
+    """The fields of one :meth:`ProjectionScheme.step`, which its stages pass
+    on (docs/METHOD.md 3). Arrays are of the owned particles then the ghosts
+    unless marked (owned); a stage's results are None until it has run.
+
+    - ``p``, ``dt``, ``n``: the particles (changed in place), the step [s],
+      the owned count.
+    - ``u_n``: u^n [m/s], the velocity at the start of the step (E23).
+    - ``vol``: V = m / rho^n [m^2], the volumes at x^n.
+    - ``u_tilde``: u~ = u^n + g dt (E16).
+    - ``margin``: how far [m] the pairs of ``at_n`` reach beyond the support
+      (step_reach of u~).
+    - ``at_n``: the pair geometry at x^n (E4, E17); taken wider at x~ if u~~
+      outran the margin.
+    - ``rate``: the stress rate (E4) [Pa/s] (owned, 3); ``correction``: the
+      kernel-gradient correction (operators.gradient_correction), None
+      without ``gradient_correction``.
+    - ``accel``: T = (1/rho) div S (E17), with E31's term with artificial
+      stress [m/s^2] (owned, 2).
+    - ``u_tilde2``: u~~ = u~ + T dt (E18).
+    - ``short``: whether the pair list may miss pairs at x~ (the step stops).
+    - ``du_tilde2``: u~~_a - u~~_b per pair of ``at_n``; ``at_tilde``: the
+      pair geometry at x~ = x^n + u~~ dt (E19), h unchanged.
+    - ``rho_tilde``: rho~ = rho^n + dt drho/dt with u~~ at x~ (E14).
+    - ``kernel_sums``: Gamma at x~ (owned; operators.kernel_sum), for 6.5 and
+      E32 (None when neither is on); ``divr``: div r at x~ (owned; 4.3).
+    - ``free``: the rows' flags, 1 a free-surface row, 2 one of a sparse
+      support (extrapolated surface rows only); ``surface`` and ``dirichlet``:
+      the free-surface rows and the PPE's Dirichlet rows (bool).
+    - ``rho_sum``: rho~_a + rho~_b per pair of ``at_tilde``; ``w``: the PPE's
+      pair weights w_ab (E12 with rho~, 4.4).
+    - ``rhs``, ``diagonal``: the PPE's right-hand side [Pa] (owned; E20 with
+      the relaxation, or E27, and E32's D_a P_s) and diagonal term [-] (E27,
+      E32; None: none); ``boundary``: P_s [Pa] on the Dirichlet rows (None:
+      0; 6.3).
+    - ``iterations``: the PPE solve's; ``u_hat``: u^ (E21) [m/s] (owned, 2).
+    """
+
+    p: Particles
+    dt: float
+    n: int
+    u_n: np.ndarray
+    vol: np.ndarray
+    u_tilde: np.ndarray | None = None
+    margin: float = 0.0
+    at_n: op.PairGeometry | None = None
+    rate: np.ndarray | None = None
+    correction: np.ndarray | None = None
+    accel: np.ndarray | None = None
+    u_tilde2: np.ndarray | None = None
+    short: bool = False
+    du_tilde2: list[np.ndarray] | None = None
+    at_tilde: op.PairGeometry | None = None
+    rho_tilde: np.ndarray | None = None
+    kernel_sums: np.ndarray | None = None
+    divr: np.ndarray | None = None
+    free: np.ndarray | None = None
+    surface: np.ndarray | None = None
+    dirichlet: np.ndarray | None = None
+    rho_sum: np.ndarray | None = None
+    w: np.ndarray | None = None
+    rhs: np.ndarray | None = None
+    diagonal: np.ndarray | None = None
+    boundary: np.ndarray | None = None
+    iterations: int = 0
+    u_hat: np.ndarray | None = None
+
+
+#: a stage of ProjectionScheme.step: a function of the scheme and the step's StepState
+Stage = Callable[[ProjectionScheme, StepState], None]

@@ -27,7 +27,9 @@ beta and f_ab:
   starting at alpha_min.
 
 div u and curl u are the stress step's velocity gradient's (its trace and
-du_y/dx - du_x/dy).
+du_y/dx - du_x/dy). Each scheme is a class registered under its name
+(:data:`sphpetsc.schemes.base.SCHEMES`): its :class:`Viscosity` constants
+and, for BAL and MON, its switch.
 """
 from __future__ import annotations
 
@@ -35,9 +37,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import operators as op
-from ..particles import Particles
-from .explicit import ExplicitScheme, PairForces
+from sphpetsc.core import operators as op
+from sphpetsc.core.particles import Particles
+from sphpetsc.schemes.base import SCHEMES
+from sphpetsc.schemes.explicit import ExplicitScheme, PairForces
 
 #: eta of E38, the softening of mu_ab at small distances, over h_ab
 ETA = 0.1
@@ -50,22 +53,10 @@ ALPHA_MIN, ALPHA_MAX = 0.1, 2.0
 
 @dataclass(frozen=True)
 class Viscosity:
-    """E38's constants and switch of one scheme: ``switch`` is "none",
-    "balsara" (E39) or "morris_monaghan" (E40, alpha per particle, beta =
-    2 alpha)."""
+    """E38's constants of one scheme (before its switch, if any)."""
 
     alpha: float
     beta: float
-    switch: str = "none"
-
-
-#: the artificial-viscosity schemes by their ``numerics.scheme`` name
-VISCOSITIES: dict[str, Viscosity] = {
-    "sav1": Viscosity(1.0, 1.5),
-    "sav2": Viscosity(2.5, 2.5),
-    "bal": Viscosity(1.0, 1.5, "balsara"),
-    "mon": Viscosity(ALPHA_MIN, 2.0 * ALPHA_MIN, "morris_monaghan"),
-}
 
 
 def divergence_and_curl(grad_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -75,34 +66,23 @@ def divergence_and_curl(grad_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class ViscosityScheme(ExplicitScheme):
-    """An explicit scheme with Monaghan's viscosity (E38) and the switch of
-    its :class:`Viscosity`."""
+    """An explicit scheme with Monaghan's viscosity (E38) of the constants
+    ``viscosity`` (the class's, or the argument's) and f_ab = 1; a subclass
+    gives its constants and may give a switch (:meth:`pair_coefficients`,
+    :meth:`switch_rate`)."""
 
-    def __init__(self, *args, viscosity: Viscosity, **kwargs) -> None:
+    #: E38's constants of the scheme
+    viscosity: Viscosity
+
+    def __init__(self, *args, viscosity: Viscosity | None = None, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        self.viscosity = viscosity
-
-    def initialise(self, p: Particles) -> None:
-        """The Morris-Monaghan coefficient starts at alpha_min (E40)."""
-        if self.viscosity.switch == "morris_monaghan":
-            p.alpha[:] = ALPHA_MIN
+        if viscosity is not None:
+            self.viscosity = viscosity
 
     def pair_coefficients(self, p: Particles, g: op.PairGeometry, sound: np.ndarray,
                           grad_u: np.ndarray) -> tuple[np.ndarray | float, np.ndarray | float]:
         """alpha_ab f_ab and beta_ab f_ab of E38 per pair (or constants)."""
-        v = self.viscosity
-        if v.switch == "morris_monaghan":
-            alpha = 0.5 * g.sum_ends(p.alpha)
-            return alpha, 2.0 * alpha
-        if v.switch == "balsara":
-            n = p.n_owned
-            div, curl = divergence_and_curl(grad_u)
-            f = np.zeros(p.n_total)
-            f[:n] = np.abs(div) / (np.abs(div) + np.abs(curl) + BALSARA_EPSILON * sound[:n] / p.h[:n])
-            self.manager.update_arrays([f], n)
-            f_ab = 0.5 * g.sum_ends(f)
-            return v.alpha * f_ab, v.beta * f_ab
-        return v.alpha, v.beta
+        return self.viscosity.alpha, self.viscosity.beta
 
     def pressure_pairs(self, p: Particles, g: op.PairGeometry, du: list[np.ndarray], pressure: np.ndarray,
                        sound: np.ndarray, grad_u: np.ndarray) -> PairForces:
@@ -116,10 +96,63 @@ class ViscosityScheme(ExplicitScheme):
         q = g.sum_ends(pressure / rho2) + viscous
         return PairForces(-q * g.gx, -q * g.gy)
 
-    def switch_rate(self, p: Particles, sound: np.ndarray, grad_u: np.ndarray) -> np.ndarray | None:
-        """E40's d(alpha)/dt of the owned particles (None without the switch)."""
-        if self.viscosity.switch != "morris_monaghan":
-            return None
+
+@SCHEMES.register
+class StandardViscosity1(ViscosityScheme):
+    """SAV1: alpha = 1, beta = 1.5."""
+
+    name = "sav1"
+    viscosity = Viscosity(1.0, 1.5)
+
+
+@SCHEMES.register
+class StandardViscosity2(ViscosityScheme):
+    """SAV2: alpha = beta = 2.5."""
+
+    name = "sav2"
+    viscosity = Viscosity(2.5, 2.5)
+
+
+@SCHEMES.register
+class BalsaraViscosity(ViscosityScheme):
+    """BAL: SAV1's constants and Balsara's switch (E39)."""
+
+    name = "bal"
+    viscosity = StandardViscosity1.viscosity
+
+    def pair_coefficients(self, p: Particles, g: op.PairGeometry, sound: np.ndarray,
+                          grad_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """E39's f_ab = (f_a + f_b)/2 times alpha and beta."""
+        v = self.viscosity
+        n = p.n_owned
+        div, curl = divergence_and_curl(grad_u)
+        f = np.zeros(p.n_total)
+        f[:n] = np.abs(div) / (np.abs(div) + np.abs(curl) + BALSARA_EPSILON * sound[:n] / p.h[:n])
+        self.manager.update_arrays([f], n)
+        f_ab = 0.5 * g.sum_ends(f)
+        return v.alpha * f_ab, v.beta * f_ab
+
+
+@SCHEMES.register
+class MorrisMonaghanViscosity(ViscosityScheme):
+    """MON: the Morris & Monaghan coefficient alpha of each particle (E40),
+    beta = 2 alpha, starting at alpha_min."""
+
+    name = "mon"
+    viscosity = Viscosity(ALPHA_MIN, 2.0 * ALPHA_MIN)
+
+    def initialise(self, p: Particles) -> None:
+        """The Morris-Monaghan coefficient starts at alpha_min (E40)."""
+        p.alpha[:] = ALPHA_MIN
+
+    def pair_coefficients(self, p: Particles, g: op.PairGeometry, sound: np.ndarray,
+                          grad_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """alpha_ab = (alpha_a + alpha_b)/2 and beta_ab = 2 alpha_ab."""
+        alpha = 0.5 * g.sum_ends(p.alpha)
+        return alpha, 2.0 * alpha
+
+    def switch_rate(self, p: Particles, sound: np.ndarray, grad_u: np.ndarray) -> np.ndarray:
+        """E40's d(alpha)/dt of the owned particles."""
         n = p.n_owned
         alpha = p.alpha[:n]
         div, _ = divergence_and_curl(grad_u)

@@ -1,0 +1,313 @@
+"""Howell & Ball impact lengths, the reference table, and the ``impact``
+measure kind.
+
+The measurement functions are pure numpy on *whole-problem* arrays (gathered,
+e.g. read back from a snapshot) and take plain geometric parameters; the
+adapter :func:`measure_case` reads those from the resolved case dict stored
+in every snapshot (``meta["case"]``), and the kind :class:`Impact` measures
+the last snapshot of a run (a case without ``measure.kind`` and without
+``measure.flyer``).
+
+Geometry conventions (see docs in :func:`impact_frame`):
+
+- impact direction ``d``: the unit vector of the projectile's initial
+  velocity (it moves towards the target);
+- axial coordinate ``s = x . d``; lateral coordinate ``q = (x - c) . t`` with
+  ``c`` the projectile's initial centre and ``t = (-d_y, d_x)``;
+- the target is a rectangle; its original front (impact) face is
+  ``s_front = min(s(corners))`` and its mid-plane is
+  ``s_mid = (min(s(corners)) + max(s(corners))) / 2``.
+
+Robustness (the benchmark's lengths must ignore stray particles; docs/VALIDATION.md):
+particles are linked into clusters when closer than ``2 h0``
+(sphpetsc.analysis.clusters). Target debris = target clusters smaller than
+1 % of the target particles; projectile strays = projectile particles outside
+its largest cluster. Lengths are returned in cm, as published.
+
+Body ids: the ``body`` field holds the index of the body in the case's
+``bodies`` list (0-based) unless a body dict carries an explicit ``"id"``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from sphpetsc.analysis.casedict import named_body, required
+from sphpetsc.analysis.clusters import big_clusters, largest_cluster
+from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, Snapshots
+from sphpetsc.analysis.order import particle_order_of
+from sphpetsc.errors import CaseError, fail
+
+__all__ = ["CM", "Reference", "REFERENCE", "HB_CENTRE_PRESSURE_1US_GPA", "THIS_RUN", "format_comparison",
+           "impact_frame", "rectangle_s_range", "crater_diameter", "projectile_extent", "LENGTHS", "measure",
+           "measure_case", "Impact"]
+
+CM = 100.0  # m -> cm
+
+
+# ---------------------------------------------------------------------------
+# reference values (Howell & Ball benchmark, Al projectile on Al target, cm;
+# docs/VALIDATION.md)
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Reference:
+    key: str
+    method: str
+    d_cra_cm: float
+    L_exten_cm: float
+    L_proj_cm: float
+
+
+REFERENCE: tuple[Reference, ...] = (
+    Reference("HB", "HB (Lagrangian free-Lagrange Godunov)", 1.9, 0.7, 2.0),
+    Reference("SPH-projection", "SPH-projection (the method paper)", 1.9, 0.7, 1.9),
+    Reference("SAV1", "SPH, standard artificial viscosity (SAV1)", 2.0, 0.7, 1.8),
+    Reference("SAV2", "SPH, standard artificial viscosity (SAV2)", 1.9, 0.7, 1.8),
+    Reference("BAL", "SPH, Balsara-limited viscosity (BAL)", 2.0, 0.7, 1.8),
+    Reference("MON", "SPH, Morris-Monaghan viscosity (MON)", 2.0, 0.8, 2.0),
+    Reference("CON", "contact SPH, Riemann-based, no AV (CON)", 2.1, 0.7, 1.9),
+)
+
+#: Howell & Ball's pressure at the projectile centre at 1 us, Al on Al [GPa]
+HB_CENTRE_PRESSURE_1US_GPA = 18.6
+"""Howell & Ball benchmark, aluminium on aluminium at 8 us (docs/VALIDATION.md); HB is the main reference."""
+
+THIS_RUN = "sphpetsc (this run)"
+
+
+def format_comparison(metrics: dict, title: str | None = None) -> str:
+    """Text table (cm) of the reference methods and the measured ``metrics``.
+
+    ``metrics`` has ``d_cra_cm``, ``L_exten_cm``, ``L_proj_cm`` (missing or
+    None shown as "-"), optionally ``t_s``. The last row is
+    "sphpetsc (this run)", followed by its difference from HB.
+    """
+    def cell(v: Any) -> str:
+        if v is None or (isinstance(v, float) and not np.isfinite(v)):
+            return "-"
+        return f"{float(v):.2f}"
+
+    keys = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
+    rows = [(r.method, *(f"{getattr(r, k):.1f}" for k in keys)) for r in REFERENCE]
+    mine = tuple(metrics.get(k) for k in keys)
+    rows.append((THIS_RUN, *(cell(v) for v in mine)))
+    hb = REFERENCE[0]
+    diff = tuple(None if v is None else float(v) - getattr(hb, k) for v, k in zip(mine, keys))
+    rows.append(("  difference from HB", *(("-" if v is None or not np.isfinite(v) else f"{v:+.2f}") for v in diff)))
+    head = ("method", "d_cra (cm)", "L_exten (cm)", "L_proj (cm)")
+    w0 = max(len(head[0]), *(len(r[0]) for r in rows))
+    ws = [max(len(head[i]), *(len(r[i]) for r in rows)) for i in (1, 2, 3)]
+
+    def line(r: Sequence[str]) -> str:
+        return "  ".join([r[0].ljust(w0)] + [r[i + 1].rjust(ws[i]) for i in range(3)])
+
+    out = []
+    t = metrics.get("t_s")
+    out.append(title or ("Howell & Ball, Al on Al" + (f", t = {t * 1e6:.3g} us" if t is not None else "")))
+    out.append(line(head))
+    out.append("  ".join(["-" * w0] + ["-" * w for w in ws]))
+    out.extend(line(r) for r in rows[:-2])
+    out.append("  ".join(["-" * w0] + ["-" * w for w in ws]))
+    out.extend(line(r) for r in rows[-2:])
+    extra = [f"{k} = {metrics[k]}" for k in ("n_target_debris", "n_projectile_stray") if k in metrics]
+    if extra:
+        out.append("ignored: " + ", ".join(extra))
+    return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------------------
+# geometry
+# ---------------------------------------------------------------------------
+
+def impact_frame(velocity: Sequence[float], centre: Sequence[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(d, t, c): impact direction, its perpendicular (-d_y, d_x), and the origin c.
+
+    ``d`` is the unit vector of the projectile's initial ``velocity``; raises
+    CaseError for a zero velocity.
+    """
+    v = np.asarray(velocity, dtype=float).reshape(2)
+    speed = float(np.hypot(*v))
+    if not np.isfinite(speed) or speed == 0.0:
+        raise CaseError(f"projectile velocity {v.tolist()} has no direction: cannot define the impact axis")
+    d = v / speed
+    return d, np.array([-d[1], d[0]]), np.asarray(centre, dtype=float).reshape(2)
+
+
+def rectangle_s_range(lower: Sequence[float], upper: Sequence[float], d: np.ndarray) -> tuple[float, float]:
+    """(min, max) of s = x . d over the corners of the rectangle [lower, upper]."""
+    lo, up = np.asarray(lower, float), np.asarray(upper, float)
+    corners = np.array([[lo[0], lo[1]], [up[0], lo[1]], [lo[0], up[1]], [up[0], up[1]]])
+    s = corners @ d
+    return float(s.min()), float(s.max())
+
+
+# ---------------------------------------------------------------------------
+# the three measurements (SI in, metres out)
+# ---------------------------------------------------------------------------
+
+def crater_diameter(
+    x_target: np.ndarray,
+    d: np.ndarray,
+    t: np.ndarray,
+    c: np.ndarray,
+    s_mid: float,
+    h0: float,
+    dx: float,
+    link: float | None = None,
+    min_cluster_fraction: float = 0.01,
+) -> tuple[float, int]:
+    """Crater diameter (m) at the plate's original mid-plane, and the debris count.
+
+    Method: link the target particles into clusters (distance < ``link``,
+    default 2 h0) and drop clusters with fewer than ``min_cluster_fraction``
+    of the target particles (debris). Of the rest, take those in the band
+    ``|s - s_mid| < h0``; with lateral coordinate q, the diameter is
+    ``min(q | q > 0) - max(q | q < 0)``, the gap between the innermost
+    particles on either side of the axis. If a band particle lies within
+    ``|q| < dx`` the plate is not perforated there and the result is 0. If one
+    side has no band particle at all the result is NaN.
+    """
+    x_target = np.asarray(x_target, float).reshape(-1, 2)
+    n = x_target.shape[0]
+    if n == 0:
+        return float("nan"), 0
+    link = 2.0 * h0 if link is None else link
+    keep = big_clusters(x_target, link, max(1, int(np.ceil(min_cluster_fraction * n))))
+    n_debris = int(n - keep.sum())
+    xs = x_target[keep]
+    s = xs @ d
+    q = (xs - c) @ t
+    band = np.abs(s - s_mid) < h0
+    qb = q[band]
+    if np.any(np.abs(qb) < dx):
+        return 0.0, n_debris
+    pos, neg = qb[qb > 0], qb[qb < 0]
+    if pos.size == 0 or neg.size == 0:
+        return float("nan"), n_debris
+    return float(pos.min() - neg.max()), n_debris
+
+
+def projectile_extent(x_proj: np.ndarray, d: np.ndarray, link: float) -> tuple[float, float, float, int]:
+    """(s_min, s_max, length, n_stray) of the projectile's largest connected cluster (m).
+
+    The cluster links projectile particles closer than ``link`` (2 h0 by
+    convention); particles outside it are strays, counted and ignored.
+    NaNs if there are no projectile particles.
+    """
+    x_proj = np.asarray(x_proj, float).reshape(-1, 2)
+    if x_proj.shape[0] == 0:
+        return float("nan"), float("nan"), float("nan"), 0
+    main = largest_cluster(x_proj, link)
+    s = x_proj[main] @ d
+    lo, hi = float(s.min()), float(s.max())
+    return lo, hi, hi - lo, int(x_proj.shape[0] - main.sum())
+
+
+#: the benchmark lengths of :func:`measure` (cm)
+LENGTHS = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
+
+
+def measure(
+    x: np.ndarray,
+    body: np.ndarray,
+    *,
+    projectile_id: int,
+    target_id: int,
+    velocity: Sequence[float],
+    centre: Sequence[float],
+    target_lower: Sequence[float],
+    target_upper: Sequence[float],
+    dx: float,
+    h0: float,
+) -> dict:
+    """d_cra, L_exten, L_proj (cm) of whole-problem arrays ``x`` (N,2), ``body`` (N,).
+
+    ``velocity`` and ``centre`` are the projectile's *initial* velocity and
+    centre, ``target_lower``/``target_upper`` the target rectangle's original
+    corners. See :func:`crater_diameter` (d_cra) and :func:`projectile_extent`
+    (L_exten = s_max - s_min of the projectile's largest cluster,
+    L_proj = its s_max - s_front). Also returns the ignored particle counts
+    ``n_target_debris`` and ``n_projectile_stray``.
+    """
+    x = np.asarray(x, float).reshape(-1, 2)
+    body = np.asarray(body).reshape(-1)
+    d, t, c = impact_frame(velocity, centre)
+    s_lo, s_hi = rectangle_s_range(target_lower, target_upper, d)
+    s_front, s_mid = s_lo, 0.5 * (s_lo + s_hi)
+    link = 2.0 * h0
+    d_cra, n_debris = crater_diameter(x[body == target_id], d, t, c, s_mid, h0, dx, link=link)
+    _, s_max, L_ext, n_stray = projectile_extent(x[body == projectile_id], d, link)
+    return {
+        **dict(zip(LENGTHS, (d_cra * CM, L_ext * CM, (s_max - s_front) * CM))),
+        "n_target_debris": n_debris,
+        "n_projectile_stray": n_stray,
+        "n_target": int(np.count_nonzero(body == target_id)),
+        "n_projectile": int(np.count_nonzero(body == projectile_id)),
+    }
+
+
+# ---------------------------------------------------------------------------
+# adapters: resolved case dict, run
+# ---------------------------------------------------------------------------
+
+def measure_case(fields: dict[str, np.ndarray], case: dict) -> dict:
+    """:func:`measure` with geometry from the resolved case dict (``meta["case"]``).
+
+    Uses ``measure.projectile`` / ``measure.target`` (body names), the
+    projectile's ``velocity`` and ``centre``, the target's ``lower``/``upper``
+    (it must be a rectangle), ``numerics.dx`` and ``numerics.h_over_dx``.
+    ``fields`` needs ``x`` and ``body``.
+    """
+    m = required(case, "measure", "case")
+    pid, proj = named_body(case, required(m, "projectile", "measure"))
+    tid, targ = named_body(case, required(m, "target", "measure"))
+    if "lower" not in targ or "upper" not in targ:
+        raise CaseError(f"measure: target body {targ.get('name')!r} is not a rectangle (needs lower, upper)")
+    num = required(case, "numerics", "case")
+    dx = float(required(num, "dx", "numerics"))
+    h0 = float(required(num, "h_over_dx", "numerics")) * dx
+    return measure(
+        fields["x"],
+        fields["body"],
+        projectile_id=pid,
+        target_id=tid,
+        velocity=required(proj, "velocity", f"bodies[{proj.get('name')}]"),
+        centre=required(proj, "centre", f"bodies[{proj.get('name')}]"),
+        target_lower=targ["lower"],
+        target_upper=targ["upper"],
+        dx=dx,
+        h0=h0,
+    )
+
+
+
+@MEASURE_KINDS.register
+class Impact(MeasureKind):
+    """The Howell & Ball lengths (LENGTHS) and the particle order of the last
+    snapshot: a case without ``measure.kind`` and without ``measure.flyer``."""
+
+    name = "impact"
+    metrics = LENGTHS
+    implicit = True
+
+    @classmethod
+    def check_case(cls, bodies: Sequence[Any], walls: Sequence[Any], field: str,
+                   measure: dict | None = None) -> None:
+        """A planar impact (a ``measure.flyer``) is the ``shock`` kind's."""
+        if (measure or {}).get("flyer") is not None:
+            raise fail(field, "'impact' measures the impact lengths, not a planar shock; leave out "
+                              "measure.flyer or measure 'shock'")
+
+    @classmethod
+    def measure(cls, run: Snapshots, case: dict) -> dict:
+        """:func:`measure_case` and the particle order (order.particle_order_of)
+        of the last snapshot, with its time ``t_s`` and file name ``snapshot``."""
+        time, fields, _ = run.read(-1)
+        out = measure_case(fields, case)
+        out.update(particle_order_of(fields, case))
+        out["t_s"] = time
+        out["snapshot"] = run.paths[-1].name
+        return out

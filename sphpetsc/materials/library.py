@@ -1,0 +1,131 @@
+"""Material records: the built-in table (aluminium, steel) and the case's
+``[materials.NAME]`` tables that extend or override it.
+
+The keys of a material table are declared once here (:data:`SETTINGS`,
+section "materials": units, ranges, defaults, which models read them);
+:func:`resolve_materials` reads the case's tables through them.
+
+Constants (SI units): density rho0 (kg/m^3), shear modulus mu (Pa) and
+yield stress Y0 (Pa) of the elastic-perfectly-plastic model used by the
+projection method are the materials of the Howell & Ball (2002) impact
+benchmark; the Mie-Grueneisen / shock-Hugoniot constants c0 (m/s), s (-) and
+gamma0 (-), which only EOS-based comparison schemes need, are the values
+commonly used with that problem. docs/VALIDATION.md lists both tables.
+Each material names its equation of state (``eos``,
+sphpetsc.materials.eos) and its strength model (``strength``,
+sphpetsc.materials.strength), by default today's only ones.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from sphpetsc.errors import CaseError, describe, fail, quote
+from sphpetsc.materials.eos import EQUATIONS_OF_STATE
+from sphpetsc.materials.strength import STRENGTH_MODELS
+from sphpetsc.settings import NAME_RE, Setting, as_float, check_keys, check_name, declare
+
+# (as_float, check_name, NAME_RE, describe, fail, quote: re-exported for the case parser until it imports
+# them from sphpetsc.settings and sphpetsc.errors)
+__all__ = ["Material", "BUILTIN", "MATERIAL_FIELDS", "SETTINGS", "resolve_materials", "CaseError",
+           "as_float", "check_name", "NAME_RE", "describe", "fail", "quote"]
+
+_POSITIVE = dict(low=0.0, low_open=True)
+_NON_NEGATIVE = dict(default=0.0, low=0.0)
+#: the parts that read the shock constants: the explicit schemes' equation of
+#: state and the compressible projection's pressure-density relation
+_SHOCK = ("mie_grueneisen", "compressible")
+
+#: the keys of a ``[materials.NAME]`` table, by name, in schema order
+SETTINGS: dict[str, Setting] = {s.name: s for s in declare(
+    "materials",
+    Setting("rho0", "float", "the reference density", unit="kg/m^3", example="2785", **_POSITIVE),
+    Setting("mu", "float", "the shear modulus (Hooke's law, E4)", unit="Pa", example="27.6e9", **_POSITIVE),
+    Setting("Y0", "float", "the yield stress (E5)", unit="Pa", example="0.3e9",
+            used_by=("elastic_perfectly_plastic",), **_POSITIVE),
+    Setting("c0", "float", "the bulk sound speed (of the Hugoniot U_s = c0 + s u_p; bulk modulus rho0 c0^2)",
+            unit="m/s", example="5328", used_by=_SHOCK, **_NON_NEGATIVE),
+    Setting("s", "float", "the Hugoniot slope of U_s = c0 + s u_p (E25)", unit="-", example="1.338",
+            used_by=("mie_grueneisen", "hugoniot"), **_NON_NEGATIVE),
+    Setting("gamma0", "float", "the Grueneisen parameter Gamma0 (E33)", unit="-", example="2.0",
+            used_by=("mie_grueneisen",), **_NON_NEGATIVE),
+    Setting("eos", "choice", "the equation of state of the explicit schemes (E33-E34)",
+            default=EQUATIONS_OF_STATE.default, choices=EQUATIONS_OF_STATE),
+    Setting("strength", "choice", "the strength model: the yield test and the return to the yield surface",
+            default=STRENGTH_MODELS.default, choices=STRENGTH_MODELS),
+)}
+
+#: the keys of a material table, in schema order
+MATERIAL_FIELDS: tuple[str, ...] = tuple(SETTINGS)
+#: the keys a new (non built-in) material must give
+REQUIRED_FIELDS: tuple[str, ...] = tuple(k for k, s in SETTINGS.items() if s.required)
+
+
+@dataclass(frozen=True)
+class Material:
+    """One material. Units: rho0 kg/m^3, mu Pa, Y0 Pa, c0 m/s; s, gamma0 -;
+    ``eos`` and ``strength`` name its models."""
+
+    name: str
+    rho0: float
+    mu: float
+    Y0: float
+    c0: float = SETTINGS["c0"].default
+    s: float = SETTINGS["s"].default
+    gamma0: float = SETTINGS["gamma0"].default
+    eos: str = SETTINGS["eos"].default
+    strength: str = SETTINGS["strength"].default
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields (without the name) as a JSON-serialisable table: the
+        constants, and the models where they are not the defaults (so that
+        the outputs of the cases before them read the same)."""
+        return {k: getattr(self, k) for k, s in SETTINGS.items()
+                if s.kind == "float" or getattr(self, k) != s.default}
+
+
+if tuple(f.name for f in dataclasses.fields(Material))[1:] != MATERIAL_FIELDS:  # (the record is the declarations')
+    raise TypeError("Material's fields are not the declared material settings")
+
+BUILTIN: dict[str, Material] = {
+    "aluminium": Material("aluminium", rho0=2785.0, mu=27.60e9, Y0=0.300e9,
+                          c0=5328.0, s=1.338, gamma0=2.0),
+    "steel": Material("steel", rho0=7900.0, mu=85.30e9, Y0=0.979e9,
+                      c0=4600.0, s=1.490, gamma0=2.17),
+}
+
+
+def resolve_materials(table: Any) -> dict[str, Material]:
+    """The built-in materials with the case's ``[materials]`` tables applied.
+
+    ``table`` maps a name to a table of fields (:data:`SETTINGS`). A built-in
+    name takes a partial table that overrides some of its fields; a new name
+    defines a material, for which rho0, mu and Y0 are required and the others
+    take their defaults. Returns every known material by name (built-ins
+    first). Raises a one-line CaseError naming the field on any bad entry.
+    """
+    if table is None:
+        table = {}
+    if not isinstance(table, Mapping):
+        raise fail("materials", f"expected a table of [materials.NAME] tables, got {describe(table)}")
+    out: dict[str, Material] = dict(BUILTIN)
+    for name, entry in table.items():
+        if not isinstance(name, str) or not NAME_RE.match(name):
+            raise fail(f"materials[{quote(name)}]",
+                       "bad material name; use letters, digits, '_' or '-' (not starting with '-')")
+        path = f"materials.{name}"
+        if not isinstance(entry, Mapping):
+            raise fail(path, f"expected a table of material constants, got {describe(entry)}; "
+                             f"write [materials.{name}] with keys {', '.join(MATERIAL_FIELDS)}")
+        check_keys(entry, MATERIAL_FIELDS, path)
+        given = {key: s.read(entry, path) for key, s in SETTINGS.items() if key in entry}
+        if name in BUILTIN:
+            out[name] = dataclasses.replace(BUILTIN[name], **given)
+            continue
+        for key in REQUIRED_FIELDS:
+            if key not in given:
+                raise fail(f"{path}.{key}", f"required for a new material (built-ins: {', '.join(BUILTIN)}); "
+                                            f"give {', '.join(REQUIRED_FIELDS)} in SI units")
+        out[name] = Material(name, **given)
+    return out

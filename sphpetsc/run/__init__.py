@@ -1,0 +1,1 @@
+"""Running a case: the run loop, checkpoints and restart."""

@@ -1,0 +1,1 @@
+"""Case set-up: the case file and its settings, shapes, lattices."""

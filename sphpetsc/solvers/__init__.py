@@ -1,0 +1,1 @@
+"""The linear solvers: the pressure Poisson equation on PETSc (KSP)."""
