@@ -5,7 +5,7 @@ its closed form, as a Markdown table.
     python drivers/collapse_report.py runs/annulus_collapse [RUN ...] [--save DIR] [--json]
     python drivers/collapse_report.py docs/data/collapse      # the kept summaries (the table of docs/VALIDATION.md)
 
-Per run, at its last snapshot (sphpetsc/collapse.py): the settings that
+Per run, at its last snapshot (sphpetsc/analysis/collapse.py): the settings that
 differ from the defaults, dx, the inner radius, the accumulated plastic
 strain over the strain the particles' positions imply (all particles, and
 the outermost two rows of particles at each surface), the plastic work over

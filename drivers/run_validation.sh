@@ -50,7 +50,7 @@ $DRY "${PLANAR[@]}" --out "$OUT/planar/hugoniot_fine" "${HUGONIOT[@]}" "${FINE[@
 $DRY "${PLANAR[@]}" --out "$OUT/planar/linear_coarse_strength" --set materials.aluminium.Y0=3e8
 $DRY "${PLANAR[@]}" --out "$OUT/planar/incompressible_coarse" --set numerics.projection=incompressible \
   --set numerics.dt=2.5e-10
-# The comparison schemes (docs/METHOD.md 7) beside the projection, both pairs, both resolutions.
+# The comparison schemes (docs/SCHEMES.md 1) beside the projection, both pairs, both resolutions.
 for pair in al_al steel_al; do
   for resolution in coarse paper; do
     $DRY mpirun -n 2 $PY drivers/scheme_table.py --resolution $resolution --pair $pair --out "$OUT/schemes"

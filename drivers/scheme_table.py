@@ -7,7 +7,7 @@
 
 Each scheme is one `sphpetsc run` of cases/howell_ball_<pair>[_coarse].toml
 with ``--set numerics.scheme=<scheme>`` into OUT/<pair>_<resolution>/<scheme>.
-The explicit schemes step at their own stable step (E37, docs/METHOD.md 7);
+The explicit schemes step at their own stable step (E37, docs/SCHEMES.md 1);
 the case's step, the projection's, would only cap it, so they run with
 ``numerics.dt`` = EXPLICIT_DT_CAP instead. The projection runs at its
 validated step: the coarse case's 0.25 ns, and at the paper's resolution

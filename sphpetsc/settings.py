@@ -249,14 +249,17 @@ class Setting:
         for bound, is_open, key in ((self.low, self.low_open, "inimum"), (self.high, self.high_open, "aximum")):
             if bound is not None:
                 schema[("exclusiveM" if is_open else "m") + key] = bound
-        if not self.required:
+        if not self.required and self.default is not None and self.default_from is None:
             schema["default"] = plain(self.default)
         return schema
 
     def reference_row(self) -> tuple[str, ...]:
         """(name, kind, unit, range or choices, default, read by, help) for the reference table."""
-        allowed = " \\| ".join(f"`{c}`" for c in self.choice_names) if self.kind == "choice" else self.range_text()
-        default = "required" if self.required else f"`{format_value(self.default)}`"
+        listed = self.kind == "choice" or (self.kind == "int" and self.choices is not None)
+        allowed = " \\| ".join(f"`{c}`" for c in self.choice_names) if listed else self.range_text()
+        default = ("required" if self.required else "none" if self.default is None else
+                   self.help.split("(default: ")[-1].rstrip(")") if self.default_from else
+                   f"`{format_value(self.default)}`")
         return (f"`{self.name}`", self.kind if not self.length else f"{self.kind}[{self.length}]",
                 self.unit or "", allowed, default, ", ".join(self.used_by) or "all", self.help)
 

@@ -1,5 +1,5 @@
 """The annulus shape, the initial velocity fields and the collapse check
-(sphpetsc/collapse.py) against the closed form."""
+(sphpetsc/analysis/collapse.py) against the closed form."""
 import math
 
 import numpy as np

@@ -30,7 +30,7 @@ __all__ = ["Scheme", "StepInfo", "StepParams", "ProjectionScheme", "ExplicitSche
            "ContactScheme", "make_scheme", "pressure_density", "step_params", "SCHEMES"]
 
 declare("numerics", Setting("scheme", "choice", "the time-stepping scheme: the SPH-projection method or an "
-                            "explicit equation-of-state scheme of the comparison (docs/METHOD.md 7)",
+                            "explicit equation-of-state scheme of the comparison (docs/SCHEMES.md 1)",
                             default=SCHEMES.default, choices=SCHEMES))
 
 

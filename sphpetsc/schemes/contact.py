@@ -19,7 +19,7 @@ b gains P* (u* - u_R), so that the energy of the pair's contact is kept.
 The Riemann solution dissipates at a shock as the viscosity of the other
 schemes does, through the jump it puts between the two sides.
 
-Departures, for want of the paper's own text (docs/METHOD.md 7): the
+Departures, for want of the paper's own text (docs/SCHEMES.md 1): the
 states are the particles' own (first order, no reconstruction), and the
 deviatoric stress enters through E17 as in every scheme, not through the
 contact's normal stress.

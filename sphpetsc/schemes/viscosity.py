@@ -12,7 +12,7 @@ beta and f_ab:
 
 - ``sav1``: alpha = 1, beta = 1.5, f = 1; ``sav2``: alpha = beta = 2.5, f = 1
   (the values common in the literature: the constants of Mehra &
-  Chaturvedi 2006 are not in the sources at hand, docs/METHOD.md 7);
+  Chaturvedi 2006 are not in the sources at hand, docs/SCHEMES.md 1);
 - ``bal``: SAV1's constants and Balsara's switch f_ab = (f_a + f_b)/2,
 
       f_a = |div u|_a / (|div u|_a + |curl u|_a + 1e-4 c_a / h_a)          (E39)
