@@ -25,8 +25,6 @@ import sphpetsc.core.kernel  # noqa: F401  (declares dim, h_over_dx, kernel)
 import sphpetsc.core.stress  # noqa: F401  (declares szz_in_yield)
 import sphpetsc.io.schedule  # noqa: F401  (declares [output])
 import sphpetsc.parallel.manager  # noqa: F401  (declares skin_over_dx)
-import sphpetsc.analysis  # noqa: F401  (registers the measure kinds)
-from sphpetsc.analysis.measures import MEASURE_KINDS, measure_kind
 from sphpetsc.core.walls import Wall
 from sphpetsc.errors import CaseError, describe, fail, quote
 from sphpetsc.materials.library import Material, resolve_materials
@@ -36,7 +34,7 @@ from sphpetsc.schemes.timestep import VALIDATED_DT_FROM, StepSchedule
 from sphpetsc.settings import (Setting, as_float, check_keys, declare, key_path, read_section, record_type,
                                refuse_unused, section, table)
 from sphpetsc.setup.bodies import Body, BodyPoints, body_keys, check_overlaps, parse_bodies
-from sphpetsc.setup.shapes import Disk, Rectangle
+from sphpetsc.setup.measure import Measure, parse_measure
 
 __all__ = ["Numerics", "Body", "Domain", "Measure", "Output", "Case", "load_case", "case_from_dict",
            "parse_override", "SECTIONS", "VALIDATED_DT_FROM", "changed_settings"]
@@ -69,29 +67,6 @@ declare("domain",
                 f"fix the corners"))
 
 
-def _two_times_within_run(times: tuple[float, ...], values: Mapping[str, Any]) -> str | None:
-    hint = "give two times in seconds before the release waves reach the axis, e.g. [4e-7, 8e-7]"
-    if times and values["flyer"] is None:
-        return "needs measure.flyer (the plate that hits the target); name it"
-    if values["flyer"] is not None and not (len(times) == 2 and 0 < times[0] < times[1] <= values["t_end"]):
-        return f"expected two ascending times in (0, numerics.t_end = {values['t_end']!r}] (got {list(times)}); {hint}"
-    return None
-
-
-_BODY = "the name of a body"
-declare("measure",
-        Setting("projectile", "str", f"{_BODY} whose impact lengths are measured (default: the first moving disk)",
-                default=None),
-        Setting("target", "str", f"{_BODY}, the rectangular plate the crater is cut in (default: the first "
-                "rectangle)", default=None),
-        Setting("flyer", "str", f"{_BODY}, the moving plate of a planar impact: measures the shock instead",
-                default=None),
-        Setting("shock_times", "floats", "the two times of the planar shock's plateau and speed (with flyer)",
-                unit="s", default=(), check=_two_times_within_run),
-        Setting("kind", "choice", "the figures of bodies in motion instead of the impact lengths",
-                default=None, choices=tuple(n for n, k in MEASURE_KINDS.items() if not k.implicit)))
-
-
 class NumericsBase(StepSchedule):
     """What a ``numerics`` record adds to its settings: h0 and the fixed step's schedule."""
 
@@ -118,7 +93,6 @@ class DomainBase:
 Numerics = record_type("Numerics", section("numerics"), NumericsBase)
 Domain = record_type("Domain", section("domain"), DomainBase)
 Output = record_type("Output", section("output"))
-Measure = record_type("Measure", section("measure"))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -191,41 +165,6 @@ def _parse_numerics(raw: Any) -> Any:
     values = read_section(table(raw, p, "write a [numerics] table with dx, dt and t_end"), p, settings)
     refuse_unused(values, settings, values["scheme"], "numerics.scheme", p)
     return Numerics(**values)
-
-
-def _parse_measure(raw: Any, bodies: Sequence[Body], walls: Sequence[Wall], t_end: float) -> Any:
-    """[measure]: named bodies exist and can be measured so; the defaults are
-    the first moving disk (projectile) and the first rectangle (target)."""
-    p = "measure"
-    t = {} if raw is None else table(raw, p, "write [measure] with projectile and target body names")
-    values = read_section(t, p, section(p), {"t_end": t_end})
-    by_name = {b.name: b for b in bodies}
-    names = ", ".join(by_name)
-    for key in ("projectile", "target", "flyer"):
-        if values[key] is not None and values[key] not in by_name:
-            raise fail(f"{p}.{key}", f"no body named {quote(values[key])}; bodies: {names}")
-    default = {"projectile": next((b.name for b in bodies if isinstance(b.geometry, Disk) and any(b.velocity)), None),
-               "target": next((b.name for b in bodies if isinstance(b.geometry, Rectangle)), None)}
-    for key, name in default.items():
-        values[key] = name if values[key] is None else values[key]
-    proj, targ, flyer = (by_name.get(values[k]) for k in ("projectile", "target", "flyer"))
-    if proj is not None and proj is targ:
-        raise fail(f"{p}.target", f"is the same body as measure.projectile ({targ.name}); name two different bodies")
-    if "projectile" in t and not any(proj.velocity):
-        raise fail(f"{p}.projectile", f"body {quote(proj.name)} has no velocity: the impact lengths are measured "
-                                      f"along it; give bodies.{proj.name}.velocity or name a moving body")
-    if "target" in t and not isinstance(targ.geometry, Rectangle):
-        raise fail(f"{p}.target", f"body {quote(targ.name)} is a {targ.shape}: the crater is measured in a "
-                                  f"rectangular plate; name a rectangle")
-    if flyer is not None:
-        if not isinstance(flyer.geometry, Rectangle) or not any(flyer.velocity):
-            raise fail(f"{p}.flyer", f"body {quote(flyer.name)} must be a moving rectangle (a flyer plate); "
-                                     f"give it a velocity or name another body")
-        if targ is None or not isinstance(targ.geometry, Rectangle) or targ is flyer:
-            raise fail(f"{p}.target", "the shock measurement needs a rectangular target other than the flyer; "
-                                      "name it in measure.target")
-    measure_kind(values).check_case(bodies, walls, f"{p}.kind", values)
-    return Measure(**values)
 
 
 def _parse_walls(raw: Any, bodies: Sequence[Body], points: BodyPoints) -> tuple[Wall, ...]:
@@ -331,7 +270,7 @@ def _validate(raw: Any, source: str) -> Case:
     check_stable_shifting(numerics, [all_materials[m] for m in used])
     walls = _parse_walls(raw.get("walls"), bodies, points)
     domain = _parse_domain(raw.get("domain"), bodies, walls)
-    measure = _parse_measure(raw.get("measure"), bodies, walls, numerics.t_end)
+    measure = parse_measure(raw.get("measure"), bodies, walls, numerics.t_end)
     output_table = {} if raw.get("output") is None else table(raw["output"], "output")
     output = Output(**read_section(output_table, "output", section("output"),
                                    {"case_name": name, "t_end": numerics.t_end}))

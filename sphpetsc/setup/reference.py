@@ -35,6 +35,8 @@ def groups() -> list[tuple[str, Sequence[Setting]]]:
             out.append(("[[walls]]", tuple(section(name).values())))
         elif name == "materials":
             out.append(("[materials.NAME]", tuple(section(name).values())))
+        elif name == "numerics":  # declared by many modules: in the order of their names, not of imports
+            out.append((f"[{name}]", tuple(sorted(section(name).values(), key=lambda s: s.name))))
         elif name != "petsc":
             out.append((f"[{name}]", tuple(section(name).values())))
     return out
