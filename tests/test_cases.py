@@ -71,6 +71,7 @@ def test_taylor_figures_of_a_made_up_bar():
 
 
 @pytest.mark.skip_in_parallel  # (the suite's time; every case on 2 ranks: tests/test_cli.py)
+@pytest.mark.slow
 def test_ring_on_a_wall_is_half_of_two_rings(comm, mpi_tmp_path):
     """cases/ring_wall.toml is the mirror half of cases/gms_rings.toml: at a
     coarse 2.5 mm, through the first 8 us of contact, the ring on the wall
@@ -97,6 +98,7 @@ def test_ring_on_a_wall_is_half_of_two_rings(comm, mpi_tmp_path):
 
 
 @pytest.mark.skip_in_parallel  # (the suite's time; every case on 2 ranks: tests/test_cli.py)
+@pytest.mark.slow
 def test_taylor_bar_mushrooms_on_the_anvil(comm, mpi_tmp_path):
     """cases/taylor_bar.toml at 0.76 mm for its first 10 us: the bar
     shortens and its foot widens on the anvil, which no particle crosses;

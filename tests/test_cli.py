@@ -81,6 +81,7 @@ def tetra_mesh(tmp: Path) -> str:
 
 
 @pytest.mark.parametrize("kind", sorted(BAD))
+@pytest.mark.slow
 def test_bad_input_exits_2_with_one_line(kind, tmp_path):
     make, sets, field = BAD[kind]
     case = write(tmp_path, make(tmp_path))
@@ -97,6 +98,7 @@ def test_bad_input_exits_2_with_one_line(kind, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_unwritable_output_and_stray_argument(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a directory")
@@ -109,6 +111,7 @@ def test_unwritable_output_and_stray_argument(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_short_run_writes_outputs(tmp_path):
     out = tmp_path / "run"
     proc = sphpetsc("run", str(COARSE), "--out", str(out), "--set", "numerics.dx=5e-4",
@@ -138,6 +141,7 @@ def test_short_run_writes_outputs(tmp_path):
     assert proc.stdout.count("nearest neighbour < dx/2") == 3
 
 
+@pytest.mark.slow
 def test_measured_projectile_at_rest_is_refused_before_the_run(tmp_path):
     out = tmp_path / "rest"
     proc = sphpetsc("run", str(COARSE), "--out", str(out), "--set", "bodies.projectile.velocity=[0.0, 0.0]")
@@ -146,6 +150,7 @@ def test_measured_projectile_at_rest_is_refused_before_the_run(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_run_without_an_impact_leaves_the_lengths_unmeasured(tmp_path):
     # A plate at rest, no projectile: E(0) = 0 and nothing to measure. The run
     # still succeeds and says so; metrics.json is strict JSON (no NaN, no Infinity).
@@ -172,6 +177,7 @@ def _short(out: Path, *extra: str) -> list[str]:
             "--set", "output.every=0.0", *extra]
 
 
+@pytest.mark.slow
 def test_restart_errors_and_restart(tmp_path):
     out = tmp_path / "run"
     proc = sphpetsc("run", *_short(out, "--set", "numerics.t_end=2e-8", "--set", "output.times=[1e-8, 2e-8]",
@@ -215,6 +221,7 @@ def _descendants(pid: int) -> list[int]:
     return found
 
 
+@pytest.mark.slow
 def test_killed_run_leaves_readable_outputs(tmp_path):
     import signal
     import time
@@ -251,6 +258,7 @@ def test_killed_run_leaves_readable_outputs(tmp_path):
     assert proc.returncode == 0, proc.stderr
 
 
+@pytest.mark.slow
 def test_misspelt_petsc_option_is_reported(tmp_path):
     proc = sphpetsc("run", *_short(tmp_path / "o", "--set", "numerics.t_end=2e-9"), "-ppe_ksp_typo", "cg")
     assert proc.returncode == 0, proc.stderr
@@ -258,6 +266,7 @@ def test_misspelt_petsc_option_is_reported(tmp_path):
 
 
 @pytest.mark.parametrize("where", ["command line", "case file"])
+@pytest.mark.slow
 def test_bad_near_radius_exits_2_before_writing(where, tmp_path):
     # -ppe_pc_near_radius is sphpetsc's own PETSc option: a negative or
     # non-numeric value is refused with one line that names it, nothing written.
@@ -280,6 +289,7 @@ def test_bad_near_radius_exits_2_before_writing(where, tmp_path):
     (["-ppe_pc_reuse", "0"], "give an integer >= 1"),  # sphpetsc's own option
     (["-ppe_pc_reuse", "2.5"], "give an integer >= 1"),
 ])
+@pytest.mark.slow
 def test_solver_flag_petsc_refuses_exits_2_before_writing(flag, says, tmp_path):
     # PETSc's own checks of the -ppe_* flags run before the output directory
     # is made: one line, with the flag and PETSc's reason, exit status 2.
@@ -292,6 +302,7 @@ def test_solver_flag_petsc_refuses_exits_2_before_writing(flag, says, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_solver_failing_inside_petsc_stops_the_run_with_status_3(tmp_path):
     # ICC has no parallel factorisation: PETSc fails in the first PPE set-up on
     # 2 ranks. The run stops with the reason and where, status 3, no hang,
@@ -324,6 +335,7 @@ def test_petsc_flags_are_split_from_the_command_line():
     ("taylor_bar", ["numerics.dx=7.6e-4", "numerics.dt=4e-8", "numerics.t_end=4e-6"],
      ("final_length_m", "foot_width_m"), "energy.png"),
 ])
+@pytest.mark.slow
 def test_every_case_runs_measures_and_plots_on_two_ranks(name, coarse, figures, frames, tmp_path):
     out = tmp_path / name
     args = ["run", str(REPO / "cases" / f"{name}.toml"), "--out", str(out)]

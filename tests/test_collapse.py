@@ -86,6 +86,7 @@ def test_bad_annulus_or_velocity_field_is_one_line(body, says):
         case_from_dict(_case(body))
 
 
+@pytest.mark.slow
 def test_a_collapsing_annulus_strains_and_dissipates_as_its_deformation_implies(comm, mpi_tmp_path):
     # The case file's collapse at 0.5 mm (8 rows across the wall) with the
     # corrected stress operators and the extrapolated free-surface rows (E32),
@@ -124,6 +125,7 @@ def test_a_collapsing_annulus_strains_and_dissipates_as_its_deformation_implies(
     assert max(energies) <= sim.energy0
 
 
+@pytest.mark.slow
 def test_collapse_report_of_a_short_run(tmp_path):
     import json
     import subprocess

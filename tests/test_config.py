@@ -666,12 +666,14 @@ _SETTINGS = settings(max_examples=200, deadline=None, database=None,
 
 @_SETTINGS
 @given(data=mutated_case(), overrides=st.lists(_override, max_size=3))
+@pytest.mark.slow
 def test_property_dicts_only_raise_case_error(data, overrides):
     _only_case_error(lambda: case_from_dict(data, overrides=overrides))
 
 
 @_SETTINGS
 @given(data=_junk, overrides=st.lists(st.text(max_size=20), max_size=2))
+@pytest.mark.slow
 def test_property_junk_only_raises_case_error(data, overrides):
     _only_case_error(lambda: case_from_dict(data, overrides=overrides))
 
@@ -688,6 +690,7 @@ _toml_line = st.one_of(
 
 @_SETTINGS
 @given(lines=st.lists(_toml_line, max_size=40), overrides=st.lists(_override, max_size=2))
+@pytest.mark.slow
 def test_property_toml_text_only_raises_case_error(lines, overrides):
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "fuzz.toml"

@@ -201,6 +201,7 @@ def test_elastic_energy_and_plastic_work():
     assert out["kinetic_energy"] == 0.0
 
 
+@pytest.mark.slow
 def test_plot_run(comm, mpi_tmp_path):
     pytest.importorskip("matplotlib")
     from sphpetsc.analysis import plot
@@ -228,6 +229,7 @@ def test_plot_run(comm, mpi_tmp_path):
         assert [p.name for p in plot.plot_run(mpi_tmp_path, times_us=(1,))][:-1] == ["frame_1us.png"]
 
 
+@pytest.mark.slow
 def test_plot_runs_side_by_side(comm, mpi_tmp_path):
     # Two runs of one scene at two spacings: one grid of frames (a row per run,
     # the same times) and their centre-pressure histories on one axis.

@@ -42,6 +42,7 @@ def tracked_text_files() -> list[Path]:
     return out
 
 
+@pytest.mark.slow
 def test_every_generated_block_is_what_its_driver_prints_from_docs_data():
     found = 0
     for path in update_docs.documents():
@@ -106,6 +107,7 @@ def test_no_document_is_a_diary():
         assert not re.search(r"\bsessions?\b", text, re.I), f"{path.name} mentions sessions"
 
 
+@pytest.mark.slow
 def test_every_driver_answers_help_and_is_in_the_readme():
     readme = (REPO / "README.md").read_text()
     drivers = sorted((REPO / "drivers").glob("*.py")) + sorted((REPO / "drivers").glob("*.sh"))

@@ -27,6 +27,7 @@ def driver(name: str, *args: str, nproc: int = 2, check: bool = True, cwd=REPO) 
     return proc
 
 
+@pytest.mark.slow
 def test_bench_step_json(tmp_path):
     out = json.loads(driver("bench_step.py", str(COARSE), "--advance", "3", "--steps", "4", "--json", *SMALL).stdout)
     for key in ("phases", "ppe_s_per_step", "other_s_per_step", "particle_steps_per_s",
@@ -67,6 +68,7 @@ def test_bench_step_json(tmp_path):
     assert (tmp_path / "phases.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow
 def test_bench_step_from_a_checkpoint(tmp_path):
     # A window late in a run: bench_step continues a checkpoint (its own case,
     # no case file) and times the steps after it.
@@ -85,6 +87,7 @@ def test_bench_step_from_a_checkpoint(tmp_path):
     assert out["steps"] == 2 and out["phases"]["PPE solve"] > 0
 
 
+@pytest.mark.slow
 def test_solver_study_json(tmp_path):
     sets = tmp_path / "sets.txt"
     sets.write_text("-ksp_type cg -pc_type hypre  # BoomerAMG on the matrix\n-ksp_type cg -pc_type jacobi\n"
@@ -154,6 +157,7 @@ open(f"{out}/ppe_near.json", "w").write(json.dumps({"near_radius": 1.15}))
 """
 
 
+@pytest.mark.slow
 def test_solver_study_writes_its_system_by_default(tmp_path):
     # Without --save the advanced system still goes to disk (runs/<case stem>_ppe_<time>s).
     sets = tmp_path / "sets.txt"
@@ -169,6 +173,7 @@ def test_solver_study_writes_its_system_by_default(tmp_path):
     assert again["results"][0]["iterations"] == out["results"][0]["iterations"]  # the same system
 
 
+@pytest.mark.slow
 def test_solver_study_goes_on_after_a_failing_set(tmp_path):
     # hypre keeps one process-wide error flag: unless the study clears it, the
     # set after a failed BoomerAMG set-up fails too, and so does PETSc's
@@ -189,6 +194,7 @@ def test_solver_study_goes_on_after_a_failing_set(tmp_path):
     assert "-pc_near_radius 1.15 failed: PETSc error 76" in table
 
 
+@pytest.mark.slow
 def test_replay_study_finds_a_kick_and_replays_it_per_value():
     # A low limit (just above the impact speed) makes the first jetting step the "kick".
     proc = driver("replay_study.py", str(COARSE), "--set", "numerics.dt=1e-9", "--find", "speed", "--limit", "3200",
@@ -201,6 +207,7 @@ def test_replay_study_finds_a_kick_and_replays_it_per_value():
     assert all(float(l.split("fastest particle ")[1].split()[0]) > 3200 for l in lines)
 
 
+@pytest.mark.slow
 def test_replay_study_finds_the_first_step_over_an_energy_threshold():
     # An impact only loses energy; the first step that loses less than 1e-3 E0
     # comes after the first contact steps. Replayed with the case as given, it
@@ -215,6 +222,7 @@ def test_replay_study_finds_the_first_step_over_an_energy_threshold():
     assert float(line.split("largest rise in a step ")[1].split(",")[0]) > -1e-3
 
 
+@pytest.mark.slow
 def test_replay_study_continues_one_state_per_value():
     proc = driver("replay_study.py", str(COARSE), "--set", "numerics.dt=1e-9", "--at-step", "5", "--steps", "3",
                   "--vary", "numerics.projection_relaxation", "1", "0.5", *SMALL)
@@ -227,6 +235,7 @@ def test_replay_study_continues_one_state_per_value():
     assert len(starts) == 1 and len(ends) == 2
 
 
+@pytest.mark.slow
 def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     # A short impact on 2 ranks; the report measures it from its snapshots, keeps
     # a small summary, and prints the same tables from the summary alone.
@@ -288,6 +297,7 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     assert bad.returncode == 2 and "neither a run directory" in bad.stderr
 
 
+@pytest.mark.slow
 def test_shock_report_tabulates_planar_runs_beside_rankine_hugoniot(tmp_path):
     # A planar run's metrics.json (synthetic): the plateau 2 % above its
     # Rankine-Hugoniot value, the shock 1 % slow; c0 dt / dx = 5328 * 1e-8 / 2.5e-4.
@@ -353,6 +363,7 @@ def test_projection_table_puts_both_projections_side_by_side(tmp_path):
     assert rows["Al-Al 0.25 mm: CG iterations per step at 0.25 ns"][:2] == ["2.50", "2.50"]
 
 
+@pytest.mark.slow
 def test_dt_study_table_compares_with_the_smallest_fixed_dt(tmp_path):
     """The table of finished runs (synthetic metrics.json files): the smallest
     fixed dt is the reference (the first given of its dt), a run that changes
@@ -382,6 +393,7 @@ def test_dt_study_table_compares_with_the_smallest_fixed_dt(tmp_path):
     assert "| fine_perturbed | 1e-10 | 1 |" in text
 
 
+@pytest.mark.slow
 def test_scheme_table_sets_each_run_beside_its_quoted_row(tmp_path):
     """The comparison table of finished runs (synthetic metrics.json files):
     each Al-Al run beside the row the method paper quotes for its scheme and
@@ -410,6 +422,7 @@ def test_scheme_table_sets_each_run_beside_its_quoted_row(tmp_path):
     assert "| con | steel-Al | 0.25 | 1.50 |" in text and text.splitlines()[4].endswith("| - | - |")
 
 
+@pytest.mark.slow
 def test_bench_operators_prints_every_operator(tmp_path):
     proc = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_operators.py"), "--side", "20",
                            "--repeat", "1"], env=mpi_env(), capture_output=True, text=True, timeout=120, cwd=REPO)
@@ -438,6 +451,7 @@ def test_bench_operators_prints_every_operator(tmp_path):
     assert again.returncode == 0 and again.stdout.splitlines() == saved.stdout.splitlines()[-14:]
 
 
+@pytest.mark.slow
 def test_bench_compare_runs_both_commits_in_turn(tmp_path):
     # HEAD against itself on a small case: both run, in turn, from worktrees
     # that are removed afterwards; the same code makes the same PPE iterations.
@@ -460,6 +474,7 @@ def test_bench_compare_runs_both_commits_in_turn(tmp_path):
     assert bad.returncode == 2 and "'no-such-commit' is not a commit" in bad.stderr
 
 
+@pytest.mark.slow
 def test_bench_compare_flags_go_to_one_side_only(tmp_path):
     # The same code with a solver flag on B only: B sets the AMG up on every
     # solve, A (the default -ppe_pc_reuse 5) on fewer; the table names the flags.
@@ -510,6 +525,7 @@ def test_run_scripts_say_what_they_run(script, tmp_path):
     ("solver_study.py", ["--load", "no/such/dir"], "no ppe_A.bin"),
     ("solver_study.py", ["--load", "no/such/dir", "--options-file", "no/such/sets.txt"], "--options-file"),
 ])
+@pytest.mark.slow
 def test_drivers_refuse_bad_input_with_one_line(name, args, says):
     # As `sphpetsc run` does: one line on rank 0, exit status 2, no traceback.
     proc = driver(name, *args, check=False)

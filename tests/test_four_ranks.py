@@ -93,6 +93,7 @@ def main(argv: list[str]) -> int:
     return 0
 
 
+@pytest.mark.slow
 def test_four_ranks_agree_with_one_rank_particle_by_particle(tmp_path):
     start = time.monotonic()
     out = tmp_path / "four.npz"

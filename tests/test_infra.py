@@ -73,6 +73,7 @@ def test_abort_hook_ends_two_rank_job_when_one_rank_raises(tmp_path):
 
 
 @pytest.mark.skip_in_parallel
+@pytest.mark.slow
 def test_abort_hook_single_process_exits_1_with_traceback(tmp_path):
     script = tmp_path / "raise_on_rank0.py"
     script.write_text(ABORT_SCRIPT.format(bad_rank=0))
@@ -150,6 +151,7 @@ def _pytest_project(tmp_path: Path, tests: str) -> Path:
 
 
 @pytest.mark.skip_in_parallel
+@pytest.mark.slow
 def test_two_rank_pytest_with_failure_on_rank1_ends_quickly(tmp_path):
     proj = _pytest_project(tmp_path, FAILING_TESTS)
     proc, elapsed = _mpirun(2, sys.executable, "-m", "pytest", "-q", "--color=no", str(proj), cwd=proj)
@@ -160,6 +162,7 @@ def test_two_rank_pytest_with_failure_on_rank1_ends_quickly(tmp_path):
 
 
 @pytest.mark.skip_in_parallel
+@pytest.mark.slow
 def test_two_rank_pytest_passing_prints_one_summary(tmp_path):
     proj = _pytest_project(tmp_path, PASSING_TESTS)
     proc, elapsed = _mpirun(2, sys.executable, "-m", "pytest", "--color=no", str(proj), cwd=proj)

@@ -90,6 +90,7 @@ def _fourier_2d(name: str, kh: np.ndarray) -> np.ndarray:
     return np.array([np.trapz(w * j0(k * r) * 2 * np.pi * r, r) for k in kh])
 
 
+@pytest.mark.slow
 def test_pairing_mode_is_the_cubic_splines_negative_fourier_transform():
     # Dehnen & Aly (2012): a kernel whose Fourier transform goes negative has a
     # pairing mode; Wendland functions are positive definite in their dimension.

@@ -143,6 +143,7 @@ def test_the_steps_stages_are_chosen_by_the_settings(comm):
 
 @pytest.mark.skip_in_parallel  # launches its own mpirun
 @pytest.mark.parametrize("beta", [0.1, 0.0])
+@pytest.mark.slow
 def test_unused_solver_options_are_reported(tmp_path, beta):
     # -options_left (on for sphpetsc run) reports the options nothing read, of
     # either prefix (misspelt ones), and none of the code defaults, whether the

@@ -58,6 +58,7 @@ def test_uniform_translation_has_no_stress_or_pressure(comm, mpi_tmp_path):
     assert np.allclose(p.rho[:n], p.rho0[:n], rtol=1e-14)
 
 
+@pytest.mark.slow
 def test_rotating_prestressed_disk_keeps_invariants(comm, mpi_tmp_path):
     # Objectivity of E4: a rigid rotation must rotate S with the body. A very
     # soft material (mu = 1 kPa) isolates the rotation terms: the small spurious
@@ -198,6 +199,7 @@ def _impact_case(outdir, t_end, dx=5e-4, dt=5e-10):
     ]
 
 
+@pytest.mark.slow
 def test_coarse_impact_runs_to_1us(comm, mpi_tmp_path):
     sim = make_sim(comm, mpi_tmp_path, _impact_case(mpi_tmp_path, 1e-6), dt=5e-10, t_end=1e-6,
                    dx=5e-4)
@@ -210,6 +212,7 @@ def test_coarse_impact_runs_to_1us(comm, mpi_tmp_path):
     assert all(np.isfinite(p.x[:n]).all() for _ in [0])
 
 
+@pytest.mark.slow
 def test_density_is_rho0_after_every_step(comm, mpi_tmp_path):
     # Where the PPE row holds, rho~ / (1 - dt^2 L(P)) = rho0 to the solver
     # tolerance; on the free surface rho = rho0 exactly (measured: 1.6e-12 at
@@ -225,6 +228,7 @@ def test_density_is_rho0_after_every_step(comm, mpi_tmp_path):
     assert comm.allreduce(worst, op=MPI.MAX) < 1e-9
 
 
+@pytest.mark.slow
 def test_relaxed_projection_removes_the_density_error_geometrically(comm, mpi_tmp_path):
     # With relaxation a the PPE removes the share a of the density error of a
     # step, the rest is carried to the next one: the density of a projected
@@ -262,6 +266,7 @@ EXTRAPOLATED = {"gradient_correction": True, "free_surface_condition": "extrapol
 @pytest.mark.parametrize("projection, settings", [("incompressible", {}), ("compressible", {}),
                                                   ("incompressible", REMEDIES), ("incompressible", EXTRAPOLATED)],
                          ids=["incompressible", "compressible", "remedies", "extrapolated"])
+@pytest.mark.slow
 def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, settings):
     from sphpetsc.analysis import diagnostics
 
@@ -294,7 +299,9 @@ def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, 
 CASES = sorted((__import__("pathlib").Path(__file__).resolve().parents[1] / "cases").glob("*.toml"))
 
 
-@pytest.mark.parametrize("path", CASES, ids=[p.stem for p in CASES])
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow)
+                                  if p.stem == "howell_ball_al_al_double" else p for p in CASES],
+                         ids=[p.stem for p in CASES])
 def test_case_file_smoke(comm, mpi_tmp_path, path):
     from sphpetsc.setup.case import load_case
 
@@ -396,6 +403,7 @@ def test_impact_steps_reusing_the_support_cut_are_bitwise_the_steps_on_all_pairs
         assert np.array_equal(reused[name], whole[name]), name
 
 
+@pytest.mark.slow
 def test_pair_list_holds_at_x_tilde_of_a_step_longer_than_its_skin(comm, mpi_tmp_path):
     # At dt = 20 ns the projectile comes 62 um closer to the plate on the way
     # to x~ (E19), more than a skin of 0.05 dx (25 um) covers: the pair list,

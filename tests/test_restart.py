@@ -58,6 +58,7 @@ def interrupted_copy(comm, full, part, checkpoint, snapshots):
 
 
 @pytest.mark.parametrize("projection", ["incompressible", "compressible"])
+@pytest.mark.slow
 def test_restart_same_ranks_is_bitwise(comm, mpi_tmp_path, projection):
     full, part = mpi_tmp_path / "full", mpi_tmp_path / "part"
     if comm.rank == 0:
@@ -88,6 +89,7 @@ def test_restart_same_ranks_is_bitwise(comm, mpi_tmp_path, projection):
 
 
 @pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="needs 2 ranks to change the rank count")
+@pytest.mark.slow
 def test_restart_on_another_rank_count(comm, mpi_tmp_path):
     serial = mpi_tmp_path / f"serial{comm.rank}"
     serial.mkdir()
@@ -121,6 +123,7 @@ def test_restart_on_another_rank_count(comm, mpi_tmp_path):
         assert np.abs(back[name] - final(par)[name]).max() <= tol * scale, name
 
 
+@pytest.mark.slow
 def test_same_case_same_ranks_is_bitwise_run_to_run(comm, mpi_tmp_path):
     one, two = mpi_tmp_path / "one", mpi_tmp_path / "two"
     if comm.rank == 0:
@@ -134,6 +137,7 @@ def test_same_case_same_ranks_is_bitwise_run_to_run(comm, mpi_tmp_path):
         assert np.array_equal(a[name], b[name]), name
 
 
+@pytest.mark.slow
 def test_fixed_step_changes_land_exactly_and_hold_across_a_restart(comm, mpi_tmp_path):
     """numerics.dt_from: 1 ns steps to 25 ns, then 2 ns ones, the last one
     shortened to land on t_end; bitwise the fixed-dt run before the change

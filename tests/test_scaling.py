@@ -164,6 +164,7 @@ def test_halo_and_ppe_terms():
     assert model.ppe(flat(1024, 100.0, 20), 17860) > model.ppe(flat(128, 100.0, 8), 17860)
 
 
+@pytest.mark.slow
 def test_driver_prints_a_row_per_rank_count_on_the_stored_inputs(capsys):
     assert sm.main(STORED) == 0
     out = capsys.readouterr().out
@@ -179,6 +180,7 @@ def test_driver_prints_a_row_per_rank_count_on_the_stored_inputs(capsys):
     assert "InfiniBand" in out and "BoomerAMG" in out
 
 
+@pytest.mark.slow
 def test_driver_weak_series_scales_a_large_lattice(capsys):
     # 8 ranks at 5000 particles each (40000) are scaled from a 12000-particle lattice.
     assert sm.main([*STORED, "--ranks", "1,2,8", "--weak", "5000", "--max-build", "12000"]) == 0

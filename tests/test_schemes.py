@@ -74,6 +74,7 @@ def test_uniform_translation_stays_stress_free(comm, mpi_tmp_path, scheme):
 
 
 @pytest.mark.parametrize("scheme", EXPLICIT)
+@pytest.mark.slow
 def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, scheme):
     bodies = _impact_case(mpi_tmp_path, 1e-7)
     par = make_sim(comm, mpi_tmp_path / "par", bodies, dt=1e-8, t_end=1e-6, dx=5e-4, scheme=scheme)
@@ -92,6 +93,7 @@ def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, scheme):
 
 
 @pytest.mark.parametrize("scheme", ["sav1", "con"])
+@pytest.mark.slow
 def test_elastic_impact_keeps_its_energy(comm, mpi_tmp_path, scheme):
     # Without plasticity the scheme's total energy (kinetic + internal, the
     # shock's heat included) can only change by the time integration's error.
@@ -117,6 +119,7 @@ def test_two_shocks_meet_at_one_pressure():
 
 @pytest.mark.skip_in_parallel  # (1 and 2 ranks agree: test_short_impact_same_on_one_and_all_ranks)
 @pytest.mark.parametrize("scheme, flyer", [("sav1", "aluminium"), ("con", "aluminium"), ("sav1", "steel")])
+@pytest.mark.slow
 def test_planar_shock_is_rankine_hugoniots(comm, mpi_tmp_path, scheme, flyer):
     # The planar impact at 1 km/s (cases/planar_impact.toml, strength 1 kPa):
     # the explicit schemes' shock is the Hugoniot's, aluminium on aluminium
@@ -160,6 +163,7 @@ def _riemann_hot_on_cold(eos, e_hot):
 
 
 @pytest.mark.parametrize("scheme", ["sav1", "con"])
+@pytest.mark.slow
 def test_hot_slab_on_a_cold_one_has_the_exact_contact_pressure(comm, mpi_tmp_path, scheme):
     # A Sod-like tube for the fluid part (strength 1 kPa): aluminium at rho0
     # with e = 1.8 MJ/kg (P = Gamma0 rho0 e = 10 GPa) on aluminium at rest and

@@ -78,6 +78,7 @@ def test_shock_front_and_plateau_of_a_profile():
 
 
 @pytest.mark.parametrize("relation", ["linear", "hugoniot"])
+@pytest.mark.slow
 def test_planar_impact_has_the_rankine_hugoniot_plateau_and_shock_speed(comm, mpi_tmp_path, relation):
     # The case file at its coarse resolution (dx = 0.25 mm), 100 steps:
     # the compressible projection's plateau and shock speed are within 5 %

@@ -49,6 +49,7 @@ def test_reflections_are_involutions_and_keep_invariants():
 
 
 @pytest.mark.parametrize("scheme", ["projection", "sav1", "con"])
+@pytest.mark.slow
 def test_a_wall_is_the_mirror_plane_of_a_symmetric_collision(comm, mpi_tmp_path, scheme):
     """A disk hitting a floor obliquely moves exactly as one of two disks
     colliding head-on in mirror image, while no particle of the pair has
@@ -80,6 +81,7 @@ def test_a_wall_is_the_mirror_plane_of_a_symmetric_collision(comm, mpi_tmp_path,
 
 
 @pytest.mark.parametrize("scheme", ["projection", "sav1"])
+@pytest.mark.slow
 def test_a_wall_run_is_the_same_on_one_and_all_ranks(comm, mpi_tmp_path, scheme):
     """The images of ghosts and double images in a corner of two walls: the
     rank count changes only the order of the sums (and the PPE's solve, to its
@@ -100,6 +102,7 @@ def test_a_wall_run_is_the_same_on_one_and_all_ranks(comm, mpi_tmp_path, scheme)
 
 @pytest.mark.skip_in_parallel  # (the suite's time; walls on 2 ranks: test_a_wall_run_is_the_same_on_one_and_all_ranks)
 @pytest.mark.parametrize("scheme, dt", [("sav1", 1e-6), ("projection", 5e-7)])
+@pytest.mark.slow
 def test_a_disk_bounces_off_a_wall_in_one_piece(comm, mpi_tmp_path, scheme, dt):
     """Through the whole contact: the disk leaves the wall upward at most at
     its impact speed, the momentum along the wall kept to round-off, every
@@ -127,6 +130,7 @@ def test_a_disk_bounces_off_a_wall_in_one_piece(comm, mpi_tmp_path, scheme, dt):
     assert lowest > 0.0
 
 
+@pytest.mark.slow
 def test_a_block_in_a_tank_carries_its_weight_hydrostatically(comm, mpi_tmp_path):
     """An aluminium block filling a tank (floor and two side walls) under
     gravity: confined and incompressible, it cannot deform, so its vertical
