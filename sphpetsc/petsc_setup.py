@@ -13,7 +13,10 @@ import glob
 import os
 import re
 import sys
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Sequence
+
+from sphpetsc.errors import describe, fail, quote
+from sphpetsc.settings import as_float, table
 
 
 def ensure_petsc_dir() -> None:
@@ -143,3 +146,41 @@ def clear_hypre_errors() -> None:
         except (OSError, AttributeError):
             continue
         return
+
+
+#: a PETSc option's name, without its leading '-'
+PETSC_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def options_from_table(raw: Any) -> tuple[tuple[str, str], ...]:
+    """The case's ``[petsc]`` table as (name without '-', value string) pairs
+    in file order: any PETSc option, its value as PETSc reads it; CaseError
+    naming the option otherwise."""
+    p = "petsc"
+    t = {} if raw is None else table(raw, p, 'write [petsc] with options like ppe_ksp_type = "cg"')
+    out: list[tuple[str, str]] = []
+    seen: set[str] = set()
+    for key, v in t.items():
+        name = key[1:] if isinstance(key, str) and key.startswith("-") else key
+        if not isinstance(name, str) or not PETSC_NAME_RE.match(name):
+            raise fail(f"{p}[{quote(key)}]", "bad PETSc option name; use letters, digits and '_' "
+                                             "without the leading '-', e.g. ppe_ksp_type")
+        kp = f"{p}.{name}"
+        if name in seen:
+            raise fail(kp, "given twice (with and without '-'); keep one")
+        seen.add(name)
+        if isinstance(v, bool):
+            s = "true" if v else "false"
+        elif isinstance(v, int):
+            s = str(v)
+        elif isinstance(v, float):
+            s = repr(as_float(v, kp))
+        elif isinstance(v, str) and all(ch.isprintable() for ch in v):
+            s = v
+        elif isinstance(v, str):
+            raise fail(kp, f"value must be printable text on one line (got {quote(v)})")
+        else:
+            raise fail(kp, f"expected a string, number or boolean, got {describe(v)}; "
+                           f"give the option value as PETSc would read it")
+        out.append((name, s))
+    return tuple(out)

@@ -19,7 +19,7 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Optional, Sequence
+from typing import Any, Mapping, Sequence
 
 import sphpetsc.core.kernel  # noqa: F401  (declares dim, h_over_dx, kernel)
 import sphpetsc.core.stress  # noqa: F401  (declares szz_in_yield)
@@ -28,10 +28,11 @@ import sphpetsc.parallel.manager  # noqa: F401  (declares skin_over_dx)
 from sphpetsc.core.walls import Wall
 from sphpetsc.errors import CaseError, describe, fail, quote
 from sphpetsc.materials.library import Material, resolve_materials
+from sphpetsc.petsc_setup import options_from_table
 from sphpetsc.schemes import SCHEMES
 from sphpetsc.schemes.shifting import check_stable_shifting
 from sphpetsc.schemes.timestep import VALIDATED_DT_FROM, StepSchedule
-from sphpetsc.settings import (Setting, as_float, check_keys, declare, key_path, read_section, record_type,
+from sphpetsc.settings import (Setting, declare, key_path, read_section, record_type,
                                refuse_unused, section, table)
 from sphpetsc.setup.bodies import Body, BodyPoints, body_keys, check_overlaps, parse_bodies
 from sphpetsc.setup.measure import Measure, parse_measure
@@ -46,7 +47,6 @@ SECTIONS: tuple[str, ...] = ("case", "numerics", "materials", "bodies", "walls",
 FLAT_SECTIONS: tuple[str, ...] = ("case", "numerics", "domain", "measure", "output")
 
 CASE_NAME_RE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*\Z")
-PETSC_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
 def _case_name(name: str, values: Mapping[str, Any]) -> str | None:
@@ -218,38 +218,6 @@ def _parse_domain(raw: Any, bodies: Sequence[Body], walls: Sequence[Wall]) -> An
     return dom
 
 
-def _parse_petsc(raw: Any) -> tuple[tuple[str, str], ...]:
-    """The [petsc] table: any PETSc option without its leading '-', its value as PETSc reads it."""
-    p = "petsc"
-    t = {} if raw is None else table(raw, p, 'write [petsc] with options like ppe_ksp_type = "cg"')
-    out: list[tuple[str, str]] = []
-    seen: set[str] = set()
-    for key, v in t.items():
-        name = key[1:] if isinstance(key, str) and key.startswith("-") else key
-        if not isinstance(name, str) or not PETSC_NAME_RE.match(name):
-            raise fail(f"{p}[{quote(key)}]", "bad PETSc option name; use letters, digits and '_' "
-                                             "without the leading '-', e.g. ppe_ksp_type")
-        kp = f"{p}.{name}"
-        if name in seen:
-            raise fail(kp, "given twice (with and without '-'); keep one")
-        seen.add(name)
-        if isinstance(v, bool):
-            s = "true" if v else "false"
-        elif isinstance(v, int):
-            s = str(v)
-        elif isinstance(v, float):
-            s = repr(as_float(v, kp))
-        elif isinstance(v, str) and all(ch.isprintable() for ch in v):
-            s = v
-        elif isinstance(v, str):
-            raise fail(kp, f"value must be printable text on one line (got {quote(v)})")
-        else:
-            raise fail(kp, f"expected a string, number or boolean, got {describe(v)}; "
-                           f"give the option value as PETSc would read it")
-        out.append((name, s))
-    return tuple(out)
-
-
 def _validate(raw: Any, source: str) -> Case:
     if not isinstance(raw, Mapping):
         raise fail("case", f"expected a table of sections, got {describe(raw)}")
@@ -275,7 +243,7 @@ def _validate(raw: Any, source: str) -> Case:
     output = Output(**read_section(output_table, "output", section("output"),
                                    {"case_name": name, "t_end": numerics.t_end}))
     return Case(name=name, numerics=numerics, materials=tuple(all_materials[m] for m in used), bodies=bodies,
-                domain=domain, measure=measure, output=output, petsc=_parse_petsc(raw.get("petsc")),
+                domain=domain, measure=measure, output=output, petsc=options_from_table(raw.get("petsc")),
                 walls=walls, source=source)
 
 
