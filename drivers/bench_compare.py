@@ -122,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     for key, label in (("wall_s_per_step", "wall"), ("other_s_per_step", "everything but the PPE"),
                        ("ppe_s_per_step", "PPE setup + solve")):
         a, b = (statistics.median(r[key] for r in runs[x]) for x in "AB")
-        print(f"{label}: B - A = {(b - a) * 1e3:+.2f} ms/step ({100 * (b / a - 1):+.1f} %)")
+        share = f" ({100 * (b / a - 1):+.1f} %)" if a > 0 else ""  # an explicit scheme has no PPE
+        print(f"{label}: B - A = {(b - a) * 1e3:+.2f} ms/step{share}")
     return 0
 
 
