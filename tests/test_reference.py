@@ -5,6 +5,9 @@ reference (pure functions: the same on every rank)."""
 from __future__ import annotations
 
 import copy
+import json
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -81,3 +84,18 @@ def test_cases_md_holds_the_current_reference():
     assert marker in text
     block = text.split(marker, 1)[1].split("<!-- end of generated block -->", 1)[0]
     assert block == reference.markdown(), "docs/CASES.md's reference is stale: run python drivers/update_docs.py"
+
+
+def test_the_kept_schema_file_is_the_current_one():
+    kept = json.loads((REPO / "cases" / "case.schema.json").read_text())
+    assert kept == reference.json_schema(), ("cases/case.schema.json is stale: run "
+                                             "python -m sphpetsc settings --json-schema > cases/case.schema.json")
+
+
+@pytest.mark.skip_in_parallel
+def test_the_settings_command_prints_the_reference_and_the_schema():
+    run = [sys.executable, "-m", "sphpetsc", "settings"]
+    text = subprocess.run(run, capture_output=True, text=True, timeout=60, check=True).stdout
+    assert text == reference.markdown()
+    schema = subprocess.run(run + ["--json-schema"], capture_output=True, text=True, timeout=60, check=True).stdout
+    assert json.loads(schema) == reference.json_schema()
