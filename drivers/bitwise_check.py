@@ -189,6 +189,13 @@ def case_table(run: Run) -> dict:
         return tomllib.load(f)
 
 
+def case_digest(path: Path) -> str:
+    """sha256 of the case file's parsed table (canonical JSON): a comment or
+    the layout of the file does not change it, any value does."""
+    table = tomllib.loads(path.read_text())
+    return hashlib.sha256(json.dumps(table, sort_keys=True).encode()).hexdigest()
+
+
 def overrides(run: Run) -> list[str]:
     """The run's ``--set`` values: its own, then the end time, the output
     schedule (one snapshot at the end, a checkpoint at the last step) and no
@@ -207,7 +214,7 @@ def run_one(run: Run, tree: Path, outdir: Path, ranks: int, timeout: float) -> d
     the digests of its final state, or {"error": ...}."""
     sets = overrides(run)
     cli = [run.case, *(x for s in sets for x in ("--set", s))]
-    record = {"case": run.case, "case_sha256": hashlib.sha256((REPO / run.case).read_bytes()).hexdigest(),
+    record = {"case": run.case, "case_sha256": case_digest(REPO / run.case),
               "settings": sets, "expected_steps": run.steps,
               "command": f"mpirun -n {ranks} python -m sphpetsc run {shlex.join(cli)} --out DIR"}
     cmd = [shutil.which("mpirun") or "mpirun", "-n", str(ranks), sys.executable, "-m", "sphpetsc", "run",

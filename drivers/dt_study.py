@@ -52,7 +52,7 @@ def lengths_over_time(run: Path, every: float) -> dict[float, list[float]]:
     """The three lengths (cm) of a run at its snapshots every ``every`` [s]:
     measured from the snapshots, or read from the run's kept
     ``lengths_over_time.json`` (``--history --keep``) when it has none."""
-    from sphpetsc.analysis import diagnostics
+    from sphpetsc.analysis.lengths import measure_case
     from sphpetsc.io import snapshots as io
 
     snaps = io.list_snapshots(run)
@@ -64,7 +64,7 @@ def lengths_over_time(run: Path, every: float) -> dict[float, list[float]]:
         t, fields, meta = io.read_snapshot(snap)
         k = round(t / every, 6)
         if t > 0 and k == int(k):
-            m = diagnostics.measure_case(fields, meta["case"])
+            m = measure_case(fields, meta["case"])
             out[t] = [m[key] for key in LENGTHS]
     return out
 

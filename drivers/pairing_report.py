@@ -5,7 +5,7 @@
     python drivers/pairing_report.py docs/data/pairing        # the kept summaries (the table of docs/VALIDATION.md)
 
 Per run, at the snapshot nearest 1 us and at the last one
-(diagnostics.pairing_by_row, over the particles of clusters of at least 1 %
+(sphpetsc.analysis.order.pairing_by_row, over the particles of clusters of at least 1 %
 of their body): the share of particles whose nearest neighbour is closer
 than dx/2, and the particles split into the PPE's projected rows (P != 0)
 and its Dirichlet rows (P = 0) with a full kernel support (kernel sum >= 1:
@@ -13,7 +13,7 @@ no free surface cuts it) or a cut one, each class as its share of the
 particles and the share of it that is paired (nearest < dx/2); and the
 share of the paired and of all particles whose total normal stress along
 the axis to the nearest neighbour is tensile. A second table bins the
-particles of the last snapshot by their equivalent plastic strain (diagnostics.pairing_by_strain):
+particles of the last snapshot by their equivalent plastic strain (order.pairing_by_strain):
 the share paired and the median nearest distance beside the spacing a
 lattice deformed affinely by that strain (incompressible pure shear) has
 across its stretch. Then the
@@ -36,7 +36,7 @@ EARLY = 1e-6
 
 def report(run: Path) -> dict:
     """The pairing figures of one finished run directory. Serial."""
-    from sphpetsc.analysis import diagnostics
+    from sphpetsc.analysis.order import pairing_by_row, pairing_by_strain, particle_order_of
     from sphpetsc.io import snapshots as io
     from sphpetsc.errors import CaseError
 
@@ -48,9 +48,9 @@ def report(run: Path) -> dict:
     out: dict = {"snapshots": []}
     for k in sorted({early, len(snaps) - 1}):
         t, fields, meta = io.read_snapshot(snaps[k])
-        row = {"t_s": t, **diagnostics.particle_order_of(fields, meta["case"]),
-               **diagnostics.pairing_by_row(fields, meta["case"]),
-               "by_strain": diagnostics.pairing_by_strain(fields, meta["case"])}
+        row = {"t_s": t, **particle_order_of(fields, meta["case"]),
+               **pairing_by_row(fields, meta["case"]),
+               "by_strain": pairing_by_strain(fields, meta["case"])}
         out["snapshots"].append(row)
     metrics = json.loads((run / "metrics.json").read_text()) if (run / "metrics.json").exists() else {}
     out.update(settings=changed_settings(meta["case"]["numerics"]), command=metrics.get("command", "-"))
@@ -63,7 +63,7 @@ def _pct(v: float | None) -> str:
 
 def table(rows: list[tuple[str, dict]]) -> str:
     """The Markdown table of the runs, then each run's settings and command."""
-    from sphpetsc.analysis.diagnostics import ROW_CLASSES
+    from sphpetsc.analysis.order import ROW_CLASSES
 
     head = " | ".join(f"{c.replace('_', ' ')}: share / paired" for c in ROW_CLASSES)
     out = [f"| run | t (us) | nearest < dx/2 | {head} | tension along the axis: paired / all |",

@@ -66,7 +66,7 @@ def _iterations(runs: list[Path]) -> str:
 
 def table(data: Path) -> str:
     """The side-by-side table of the data directory (see the module docstring)."""
-    from sphpetsc.analysis.diagnostics import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
+    from sphpetsc.analysis.lengths import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
 
     hb = REFERENCE[0]
     out = ["| quantity | incompressible | compressible (linear) | reference | runs |", "|---|---|---|---|---|"]

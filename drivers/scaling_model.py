@@ -370,7 +370,7 @@ class Model:
         """[s/step] Ghost copies by ghosts per rank (the bench's measured cost
         per ghost), the ghost updates' messages and bytes, and the rebuilds'
         collectives (amortised)."""
-        ref, net, ranks = self.reference, self.net, lay.ranks
+        net, ranks = self.net, lay.ranks
         ghosts, neighbours = lay.ghosts.max(), lay.neighbours.max()
         copies = ghosts * self.copy_cost()
         updates = sum(net.exchange(neighbours, 8.0 * c * ghosts) for c in GHOST_UPDATE_COLUMNS)

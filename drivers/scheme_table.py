@@ -16,7 +16,7 @@ lengths (cm), the centre pressure at 1 us, the share of particles whose
 nearest neighbour is closer than dx/2 at the end (clumping), the energy at
 the end and its largest (over the start's), the steps, the wall time and
 the rank count; and for Al-Al the row the method paper
-quotes for the scheme (diagnostics.REFERENCE) with the largest difference
+quotes for the scheme (sphpetsc.analysis.lengths.REFERENCE) with the largest difference
 from it. Steel-Al has no quoted rows here.
 """
 from __future__ import annotations
@@ -25,9 +25,9 @@ import json
 import sys
 from pathlib import Path
 
+from sphpetsc.analysis.lengths import LENGTHS, REFERENCE
 from sphpetsc.cli import driver_parser, energy_cell, print_markdown, run_then_tabulate, share_cell
-from sphpetsc.setup.case import SCHEMES
-from sphpetsc.analysis.diagnostics import LENGTHS, REFERENCE
+from sphpetsc.schemes import SCHEMES, ExplicitScheme
 
 #: [s] numerics.dt of the explicit schemes' runs: above their stable step
 #: (E37: about 6 ns at 0.25 mm, 2.5 ns at 0.1 mm), so that E37 sets it
@@ -54,7 +54,7 @@ def rows(runs: list[Path]) -> list[dict]:
     for run in runs:
         m = json.loads((run / "metrics.json").read_text())
         case = m["case"]
-        scheme = case["numerics"].get("scheme", "projection")
+        scheme = case["numerics"].get("scheme", SCHEMES.default)
         materials = {b["name"]: b["material"] for b in case["bodies"]}
         measure = case.get("measure", {})
         pair = "-".join(SHORT.get(materials.get(measure.get(k)), str(materials.get(measure.get(k))))
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     def planned() -> list[tuple[Path, list[str]]]:
         out = []
         for scheme in args.schemes:
-            if scheme != "projection":
+            if issubclass(SCHEMES.get(scheme), ExplicitScheme):  # (E37 sets its step)
                 step = ["--set", f"numerics.dt={EXPLICIT_DT_CAP!r}"]
             else:
                 step = PAPER_SCHEDULE if args.resolution == "paper" else []

@@ -6,9 +6,11 @@
 
 Each argument is a run directory of a planar case (``cases/planar_impact.toml``:
 ``measure.flyer``) or a directory holding only its ``metrics.json``. Per run:
-the projection and the pressure-density relation, dx, dt and the acoustic
+the projection and the pressure-density relation of the Rankine-Hugoniot
+reference (the scheme's ``shock_relation``: the projection's
+``numerics.pressure_density``, an explicit scheme's Hugoniot), dx, dt and the acoustic
 Courant number c0 dt / dx, the plateau pressure behind the shock and the
-shock speed on the impact axis (``diagnostics.measure_shock``) beside the
+shock speed on the impact axis (``sphpetsc.analysis.shock.measure_shock``) beside the
 Rankine-Hugoniot values of the relation, the yield stress, the energy over
 its start at the end, and the wall time; then the commit and command of each.
 """
@@ -18,8 +20,10 @@ import json
 import sys
 from pathlib import Path
 
+from sphpetsc.analysis.casedict import CaseView
 from sphpetsc.cli import driver_parser
 from sphpetsc.errors import CaseError
+from sphpetsc.schemes import SCHEMES
 
 
 def row(name: str, m: dict) -> str:
@@ -29,7 +33,8 @@ def row(name: str, m: dict) -> str:
     flyer = next(b for b in case["bodies"] if b["name"] == case["measure"]["flyer"])
     mat = materials[flyer["material"]]
     projection = num.get("projection", "incompressible")
-    relation = num.get("pressure_density", "linear") if projection == "compressible" else "-"
+    numerics = CaseView(case).numerics
+    relation = SCHEMES.get(numerics.scheme).shock_relation(numerics)
 
     def versus(value, reference) -> str:
         return "-" if value is None else f"{value:.4g} | {100 * (value / reference - 1):+.1f} %"

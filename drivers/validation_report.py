@@ -12,7 +12,7 @@ the energy budget (kinetic + elastic + plastic work, largest and last over
 the start: an impact can only lose it) and the kinetic energy over the
 snapshots, the density drift (|rho/rho0 - 1| median and 99th percentile
 over all particles at the last snapshot), the total momentum drift,
-particle order (diagnostics.particle_order: over the particles of clusters
+particle order (sphpetsc.analysis.order.particle_order: over the particles of clusters
 of at least 1 % of their body, the share whose nearest neighbour is closer
 than dx/2 and the smallest such distance over dx), the particles
 faster than 5x the impact speed at the end (numerical kicks) and the
@@ -42,7 +42,8 @@ SUMMARY_KEYS = ("case", "projection", "command", "ranks", "commit", "date_utc", 
 
 def report(run: Path) -> dict:
     """The summary of a finished run directory (see the module docstring). Serial."""
-    from sphpetsc.analysis import diagnostics
+    from sphpetsc.analysis.measures import measure_run
+    from sphpetsc.analysis.order import particle_order_of
     from sphpetsc.io import snapshots as io
 
     snaps = io.list_snapshots(run)
@@ -50,7 +51,7 @@ def report(run: Path) -> dict:
     t, last, meta = io.read_snapshot(snaps[-1])
     case = meta["case"]
     dx = case["numerics"]["dx"]
-    m = diagnostics.measure_run(run)
+    m = measure_run(run)
     metrics_path = run / "metrics.json"
     metrics = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
     finished = metrics.get("finished_utc") or datetime.datetime.fromtimestamp(
@@ -81,7 +82,7 @@ def report(run: Path) -> dict:
         "ke_max_over_start": max(ke) / ke[0], "ke_end_over_start": ke[-1] / ke[0],
         "density_dev_median": float(np.median(dev)), "density_dev_p99": float(np.percentile(dev, 99)),
         "momentum_drift_rel": (float(np.abs(mom - mom0).max() / np.abs(mom0).max()) if mom0 is not None else None),
-        **diagnostics.particle_order_of(last, case),
+        **particle_order_of(last, case),
         "ignored_debris": m.get("n_target_debris"), "ignored_stray": m.get("n_projectile_stray"),
         "n_faster_than_5x_impact": int(np.count_nonzero(speed > 5 * impact)), "max_speed_km_s": speed.max() / 1e3,
     }
@@ -112,7 +113,7 @@ def _cell(value, fmt: str) -> str:
 def tables(rows: list[tuple[str, dict]]) -> str:
     """The Markdown tables of docs/VALIDATION.md (lengths and pressure;
     conservation and particle order), and how each run was made."""
-    from sphpetsc.analysis.diagnostics import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
+    from sphpetsc.analysis.lengths import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
 
     hb = REFERENCE[0]
     out = ["| run | projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | p centre, 1 us (GPa) |",

@@ -275,7 +275,7 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
         _check_outdir(outdir)
     except CaseError as exc:
         _fail(str(exc), 2, comm.rank)
-    from sphpetsc.analysis import diagnostics
+    from sphpetsc.analysis.measures import measured_keys
     from sphpetsc.solvers import ppe
     from sphpetsc.run.simulation import Simulation
 
@@ -299,7 +299,7 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
         metrics = sim.run()
     except (CaseError, SimulationError) as exc:
         _stop(exc, kept=f"; earlier snapshots in {outdir} are kept")
-    figures, reason = diagnostics.measured_keys(case.measure.to_dict())
+    figures, reason = measured_keys(case.measure.to_dict())
     probe = () if case.measure.kind else ("p_center_1us_GPa",)
     keys = (*figures, *probe, "steps", "wall_s")
     root_print("metrics: " + ", ".join(f"{k} = {metrics.get(k)}" for k in keys), comm=comm)
@@ -310,13 +310,14 @@ def _run(args: argparse.Namespace, petsc_args: list[str], argv: list[str]) -> in
 
 
 def _measure(args: argparse.Namespace) -> int:
-    from sphpetsc.analysis import diagnostics
+    from sphpetsc.analysis.lengths import format_comparison
+    from sphpetsc.analysis.measures import measure_run
 
-    metrics = diagnostics.measure_run(args.outdir)
+    metrics = measure_run(args.outdir)
     if args.json or not args.compare:
         print(json.dumps({k: v for k, v in metrics.items() if k != "case"}, indent=2, default=float))
     if args.compare:
-        print(diagnostics.format_comparison(metrics))
+        print(format_comparison(metrics))
     return 0
 
 

@@ -89,7 +89,7 @@ def check_keys(tbl: Mapping, known: Iterable[str], path: str) -> None:
     known = tuple(known)
     for key in tbl:
         if key not in known:
-            raise fail(key_path(path, key), f"unknown key; known keys: {', '.join(known)}")
+            raise fail(key_path(path, key), f"unknown key; known keys: {', '.join(sorted(known))}")
 
 
 def _read_float(s: "Setting", v: Any, path: str) -> float:

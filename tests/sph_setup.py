@@ -1,8 +1,8 @@
-"""Shared set-up for the tests: lattice patches of particles, distributed over
-a communicator with the real decomposition, migration and halo code
-(:mod:`sphpetsc.setup.blocks`, which drivers/bench_operators.py times the
-operators on), values gathered by global id, the environment of a nested
-mpirun and the PPE's options."""
+"""Shared set-up for the tests: values of particles distributed over a
+communicator gathered by global id (the lattice patches and their
+distribution by the real decomposition, migration and halo code are
+:mod:`sphpetsc.setup.blocks`', which drivers/bench_operators.py times the
+operators on), the environment of a nested mpirun and the PPE's options."""
 from __future__ import annotations
 
 import os
@@ -14,7 +14,6 @@ import numpy as np
 from mpi4py import MPI
 
 from sphpetsc.core.particles import Particles
-from sphpetsc.setup.blocks import RHO0, distribute, lattice_block  # noqa: F401 (the tests' lattice patches)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -73,25 +72,30 @@ def mpi_env() -> dict[str, str]:
 
 
 @contextmanager
-def ppe_options(pinned: Sequence[tuple[str, str]] = ()) -> Iterator:
+def ppe_options(pinned: Sequence[tuple[str, str]] = (), prefixes: Sequence[str] | None = None) -> Iterator:
     """The PETSc options database with ``pinned`` (name, value) pairs set over
-    whatever it holds and the code's PPE defaults under them; afterwards it is
-    as it was (options added removed, values changed reset)."""
+    whatever it holds and the code defaults of every solver under them (each
+    options prefix of ``ppe.SOLVERS``, as a run's ``ppe.apply_options`` puts
+    them; ``prefixes``: only these); afterwards it is as it was (options
+    added removed, values changed or removed reset)."""
     from petsc4py import PETSc
 
     from sphpetsc.petsc_setup import apply_defaults
-    from sphpetsc.solvers.ppe import default_options
+    from sphpetsc.solvers.ppe import SOLVERS, default_options
 
     opts = PETSc.Options()
     before = opts.getAll()
     for name, value in pinned:
         opts.setValue(name, value)
-    apply_defaults(default_options())
+    for prefix in SOLVERS if prefixes is None else prefixes:
+        apply_defaults(default_options(prefix))
     try:
         yield opts
     finally:
-        for name, value in opts.getAll().items():
+        after = opts.getAll()
+        for name in after:
             if name not in before:
                 opts.delValue("-" + name)
-            elif value != before[name]:
-                opts.setValue(name, before[name])
+        for name, value in before.items():
+            if after.get(name) != value:
+                opts.setValue(name, value)

@@ -57,11 +57,9 @@ def test_analysis_modules_import_each_other_one_way_at_module_level():
         hidden = [n for n, top in found if not top and n.startswith("sphpetsc.analysis")]
         assert not hidden, f"{mine} imports {hidden} inside a function"
         graph[mine] = {n for n, _ in found if n.startswith("sphpetsc.analysis.") and n != mine}
-    # the registry sits below the kinds; the kinds do not know the run-level module
+    # the registry (and measure_run, by it) sits below the kinds
     assert not graph["sphpetsc.analysis.measures"] & {"sphpetsc.analysis.lengths", "sphpetsc.analysis.shock",
-                                                      "sphpetsc.analysis.motion", "sphpetsc.analysis.diagnostics"}
-    for kind in ("lengths", "shock", "motion"):
-        assert "sphpetsc.analysis.diagnostics" not in graph[f"sphpetsc.analysis.{kind}"], kind
+                                                      "sphpetsc.analysis.motion"}
     # no cycle (a depth-first search over the module-level imports)
     state: dict[str, int] = {}
 

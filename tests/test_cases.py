@@ -34,8 +34,9 @@ def test_rebound_figures_of_a_made_up_collision():
     """Two blocks approach at +-10 m/s, touch from 2 to 5 us, leave at -+6 m/s:
     restitution 0.6, rebound 6 m/s, contact 3 us, each in one piece."""
     dx = 1e-3
-    case = {"numerics": {"dx": dx, "h_over_dx": 1.5},
-            "bodies": [{"name": "a", "velocity": [10.0, 0.0]}, {"name": "b", "velocity": [-10.0, 0.0]}]}
+    case = {"numerics": {"dx": dx, "h_over_dx": 1.5},  # (a resolved case's bodies have a shape)
+            "bodies": [{"name": "a", "shape": "rectangle", "velocity": [10.0, 0.0]},
+                       {"name": "b", "shape": "rectangle", "velocity": [-10.0, 0.0]}]}
     gaps = {0: 3 * dx, 1: 2 * dx, 2: dx, 3: 0.9 * dx, 4: 0.95 * dx, 5: 1.05 * dx, 6: 2 * dx}
     series = [(t * 1e-6, _two_bodies(dx, g, [10.0 if t < 3 else -6.0, 0.0], [-10.0 if t < 3 else 6.0, 0.0]))
               for t, g in gaps.items()]
@@ -91,7 +92,7 @@ def test_ring_on_a_wall_is_half_of_two_rings(comm, mpi_tmp_path):
     for name in ("x", "u", "P", "S"):
         assert np.abs(a[name] - b[name][left]).max() <= 1e-9 * np.abs(b[name]).max(), name
     assert wall.total_energy() == pytest.approx(e0, rel=1e-3)
-    from sphpetsc.analysis.diagnostics import particle_order_of
+    from sphpetsc.analysis.order import particle_order_of
 
     order = particle_order_of(a, wall.meta["case"])
     assert order["share_nearest_below_half_dx"] == 0.0 and order["min_pair_distance_over_dx"] > 0.5

@@ -284,7 +284,7 @@ def test_unknown_section(tmp_path):
 
 def test_unknown_key():
     msg = bad(with_("numerics.dxx", 1e-4))
-    assert msg.startswith("numerics.dxx: unknown key; known keys: ") and ", dx" in msg and "dim, " in msg
+    assert msg.startswith("numerics.dxx: unknown key; known keys: adaptive_dt, artificial_stress, cfl, density_invariance, dim, dt, ")
     assert bad(with_("output.format", "h5")).startswith("output.format: unknown key")
     assert bad(with_("bodies.0.colour", "red")).startswith("bodies.plate.colour: unknown key")
 

@@ -4,7 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sphpetsc.analysis import diagnostics as dg
+from sphpetsc.analysis.casedict import CaseView
+from sphpetsc.analysis.lengths import REFERENCE, THIS_RUN, format_comparison, measure, measure_case
+from sphpetsc.analysis.measures import MEASURE_KINDS, measure_run
+from sphpetsc.analysis.order import pairing_by_row, pairing_by_strain, particle_order
+from sphpetsc.analysis.probes import pressure_probe_gid
+from sphpetsc.core.budget import totals
 from sphpetsc.io import snapshots as io
 from sphpetsc.errors import CaseError
 
@@ -50,7 +55,7 @@ def test_crater_of_a_hole():
     xp = projectile_block(s_front_m=-3.0e-3)  # above the plate (y from 3 mm up)
     x = np.vstack([xp, xt, debris])
     body = np.r_[np.zeros(len(xp), int), np.ones(len(xt) + len(debris), int)]
-    m = dg.measure(x, body, **kw())
+    m = measure(x, body, **kw())
     assert m["d_cra_cm"] == pytest.approx(1.9, abs=1.5 * DX * 100)
     assert m["n_target_debris"] == 3
 
@@ -58,7 +63,7 @@ def test_crater_of_a_hole():
 def test_unperforated_plate():
     xt = plate()
     body = np.ones(len(xt), int)
-    assert dg.measure(xt, body, **kw())["d_cra_cm"] == 0.0
+    assert measure(xt, body, **kw())["d_cra_cm"] == 0.0
 
 
 def test_projectile_extension_ignores_strays_and_penetration():
@@ -67,7 +72,7 @@ def test_projectile_extension_ignores_strays_and_penetration():
     stray = np.array([[0.0, -s_lead - 20e-3]])  # far ahead of the cluster, on the axis
     x = np.vstack([xp, stray, plate(hole_mm=19.0)])
     body = np.r_[np.zeros(len(xp) + 1, int), np.ones(len(x) - len(xp) - 1, int)]
-    m = dg.measure(x, body, **kw())
+    m = measure(x, body, **kw())
     assert m["L_exten_cm"] == pytest.approx(0.7, abs=1e-9)
     assert m["n_projectile_stray"] == 1
     assert m["L_proj_cm"] == pytest.approx((s_lead - (-2e-3)) * 100, abs=1e-9)
@@ -81,7 +86,7 @@ def test_other_impact_direction():
     xp = lattice((8e-3 - DX / 2, -2e-3), (15e-3 + DX / 2, 2e-3))  # centres at x = 8 ... 15 mm
     x = np.vstack([xp, xt])
     body = np.r_[np.zeros(len(xp), int), np.ones(len(xt), int)]
-    m = dg.measure(x, body, **kw(velocity=(3100.0, 0.0), centre=(-5e-3, 0.0), target_lower=lower, target_upper=upper))
+    m = measure(x, body, **kw(velocity=(3100.0, 0.0), centre=(-5e-3, 0.0), target_lower=lower, target_upper=upper))
     assert m["d_cra_cm"] == pytest.approx(1.9, abs=1.5 * DX * 100)
     assert m["L_exten_cm"] == pytest.approx(0.7, abs=1e-9)
     assert m["L_proj_cm"] == pytest.approx(1.5, abs=1e-9)
@@ -107,15 +112,33 @@ def _scene():
     return x, body
 
 
+def test_case_view_reads_the_stored_case_by_attribute():
+    view = CaseView(CASE)
+    assert view.numerics.dx == DX and view.bodies[1].lower == list(PLATE_LO) and view.measure.target == "plate"
+    assert [b.name for b in view.bodies] == ["projectile", "plate"] and view.get("walls", ()) == ()
+    # A numerics setting the dict leaves out (a run written before it existed): its declared default.
+    assert view.numerics.kernel == "cubic_spline" and view.numerics.dt_from == []
+    # A missing entry without a default: one line naming it (and the file read, when given).
+    with pytest.raises(CaseError) as err:
+        view.bodies[0].lower
+    assert str(err.value) == "bodies[projectile].lower missing: needed for the measurements"
+    with pytest.raises(CaseError, match=r"^run/metrics.json: numerics\.dt missing: needed for the measurements$"):
+        CaseView(CASE, source="run/metrics.json").numerics.dt
+    # The case parser's sections have no fallback: an unset measure.flyer is left out, read with get.
+    assert view.measure.get("flyer") is None
+    with pytest.raises(CaseError, match=r"^measure\.flyer missing"):
+        view.measure.flyer
+
+
 def test_measure_case_and_bad_case():
     x, body = _scene()
-    m = dg.measure_case({"x": x, "body": body}, CASE)
+    m = measure_case({"x": x, "body": body}, CASE)
     assert m["d_cra_cm"] == pytest.approx(1.9, abs=1.5 * DX * 100)
     assert m["L_exten_cm"] == pytest.approx(0.7, abs=1e-9)
     assert m["L_proj_cm"] == pytest.approx(1.7, abs=1e-9)
     bad = dict(CASE, measure={"projectile": "projectile", "target": "wall"})
     with pytest.raises(CaseError, match="wall"):
-        dg.measure_case({"x": x, "body": body}, bad)
+        measure_case({"x": x, "body": body}, bad)
 
 
 def test_measure_run_from_snapshots(comm, mpi_tmp_path):
@@ -127,27 +150,27 @@ def test_measure_run_from_snapshots(comm, mpi_tmp_path):
     for k, t in enumerate((0.0, 8e-6)):
         f = {"gid": gid[mine], "x": x[mine], "body": body[mine], "P": np.full(mine.sum(), -1e9 * k)}
         w.write(k, t, f)
-    m = dg.measure_run(mpi_tmp_path)
-    assert set(dg.MEASURE_KINDS["impact"].metrics) <= set(m) and m["snapshot"] == "snap_00001.h5"
+    m = measure_run(mpi_tmp_path)
+    assert set(MEASURE_KINDS["impact"].metrics) <= set(m) and m["snapshot"] == "snap_00001.h5"
     assert m["t_s"] == 8e-6
     assert m["L_exten_cm"] == pytest.approx(0.7, abs=1e-9)
     assert m["d_cra_cm"] == pytest.approx(1.9, abs=1.5 * DX * 100)
-    text = dg.format_comparison(m)
+    text = format_comparison(m)
     assert "1.70" in text
 
 
 def test_measure_run_empty_dir(tmp_path):
     with pytest.raises(CaseError):
-        dg.measure_run(tmp_path)
+        measure_run(tmp_path)
 
 
 def test_format_comparison_has_every_row():
-    text = dg.format_comparison({"d_cra_cm": 1.93, "L_exten_cm": 0.71, "L_proj_cm": float("nan"), "t_s": 8e-6})
-    for r in dg.REFERENCE:
+    text = format_comparison({"d_cra_cm": 1.93, "L_exten_cm": 0.71, "L_proj_cm": float("nan"), "t_s": 8e-6})
+    for r in REFERENCE:
         assert r.method in text
-    assert dg.THIS_RUN in text and "1.93" in text and "0.71" in text
-    assert [r.key for r in dg.REFERENCE] == ["HB", "SPH-projection", "SAV1", "SAV2", "BAL", "MON", "CON"]
-    hb = dg.REFERENCE[0]
+    assert THIS_RUN in text and "1.93" in text and "0.71" in text
+    assert [r.key for r in REFERENCE] == ["HB", "SPH-projection", "SAV1", "SAV2", "BAL", "MON", "CON"]
+    hb = REFERENCE[0]
     assert (hb.d_cra_cm, hb.L_exten_cm, hb.L_proj_cm) == (1.9, 0.7, 2.0)
 
 
@@ -160,32 +183,32 @@ def test_pressure_probe_gid(comm):
     x = np.vstack([xt, pts])
     body = np.r_[np.ones(len(xt), int), np.zeros(len(pts), int)]
     gid = np.arange(len(x), dtype=np.int64)[::-1].copy()  # gids not equal to the index
-    serial = dg.pressure_probe_gid(x, body, CENTRE, 0, gid=gid)
+    serial = pressure_probe_gid(x, body, CENTRE, 0, gid=gid)
     r = np.hypot(*(x - c).T)
     cand = gid[(body == 0) & np.isclose(r, r[body == 0].min())]
     assert serial == cand.min()
     mine = (np.arange(len(x)) * 7) % comm.size == comm.rank
-    assert dg.pressure_probe_gid(x[mine], body[mine], CENTRE, 0, gid=gid[mine], comm=comm) == serial
+    assert pressure_probe_gid(x[mine], body[mine], CENTRE, 0, gid=gid[mine], comm=comm) == serial
     with pytest.raises(CaseError):
-        dg.pressure_probe_gid(x, body, CENTRE, 5)
+        pressure_probe_gid(x, body, CENTRE, 5)
 
 
 def test_totals_parallel_equals_serial(comm):
     rng = np.random.default_rng(3)
     n = 1001
     m, u, rho = rng.random(n), rng.normal(size=(n, 2)), 2000 + rng.random(n)
-    ref = dg.totals(None, m, u, rho)
+    ref = totals(None, m, u, rho)
     assert ref["mass"] == pytest.approx(m.sum(), rel=1e-14)
     assert ref["kinetic_energy"] == pytest.approx(0.5 * np.sum(m * (u**2).sum(1)), rel=1e-14)
     cuts = np.linspace(0, n, comm.size + 1).astype(int)
     cuts[1:-1] = np.minimum(cuts[1:-1] + 100, n)  # uneven
     sl = slice(cuts[comm.rank], cuts[comm.rank + 1])
-    got = dg.totals(comm, m[sl], u[sl], rho[sl])
+    got = totals(comm, m[sl], u[sl], rho[sl])
     assert got["mass"] == pytest.approx(ref["mass"], rel=1e-13)
     np.testing.assert_allclose(got["momentum"], ref["momentum"], rtol=1e-12, atol=1e-12)
     assert got["kinetic_energy"] == pytest.approx(ref["kinetic_energy"], rel=1e-13)
     assert got["volume"] == pytest.approx(ref["volume"], rel=1e-13)
-    assert "volume" not in dg.totals(comm, m[sl], u[sl])
+    assert "volume" not in totals(comm, m[sl], u[sl])
 
 
 def test_elastic_energy_and_plastic_work():
@@ -195,7 +218,7 @@ def test_elastic_energy_and_plastic_work():
     vol = m / rho
     S = np.array([[s, -s, 0.0], [s, s, 0.0]])
     eps = np.array([0.0, 0.25])
-    out = dg.totals(None, [m, m], np.zeros((2, 2)), [rho, rho], (S, eps, np.full(2, mu), np.full(2, y0)))
+    out = totals(None, [m, m], np.zeros((2, 2)), [rho, rho], (S, eps, np.full(2, mu), np.full(2, y0)))
     assert out["elastic_energy"] == pytest.approx(vol * (2 * s**2 + 6 * s**2) / (4 * mu), rel=1e-14)
     assert out["plastic_work"] == pytest.approx(vol * y0 * 0.25, rel=1e-14)
     assert out["kinetic_energy"] == 0.0
@@ -280,18 +303,18 @@ def test_particle_order_counts_pairs_of_the_bodies_not_their_debris():
     g = np.arange(20.0)
     x = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
     body = np.zeros(len(x), int)
-    assert dg.particle_order(x, body, 1.0, 2.0) == {"share_nearest_below_half_dx": 0.0,
+    assert particle_order(x, body, 1.0, 2.0) == {"share_nearest_below_half_dx": 0.0,
                                                     "min_pair_distance_over_dx": 1.0}
     moved = x.copy()
     moved[0] = [0.7, 0.0]  # 0.3 from (1, 0)
-    order = dg.particle_order(moved, body, 1.0, 2.0)
+    order = particle_order(moved, body, 1.0, 2.0)
     assert order["share_nearest_below_half_dx"] == pytest.approx(2 / 400)
     assert order["min_pair_distance_over_dx"] == pytest.approx(0.3)
     debris = np.vstack([x, [[100.0, 100.0], [100.1, 100.0]]])
-    order = dg.particle_order(debris, np.zeros(len(debris), int), 1.0, 2.0)
+    order = particle_order(debris, np.zeros(len(debris), int), 1.0, 2.0)
     assert order == {"share_nearest_below_half_dx": 0.0, "min_pair_distance_over_dx": 1.0}
     # The same pair as a body of its own is all of that body: it counts, for both.
-    two = dg.particle_order(debris, np.r_[body, [1, 1]], 1.0, 2.0)
+    two = particle_order(debris, np.r_[body, [1, 1]], 1.0, 2.0)
     assert two["share_nearest_below_half_dx"] == pytest.approx(2 / 402)
     assert two["min_pair_distance_over_dx"] == pytest.approx(0.1)
 
@@ -316,7 +339,7 @@ def test_pairing_by_row_puts_each_pair_in_its_row_class():
     fields = {"x": x, "h": np.full(len(x), 1.5), "rho": np.full(len(x), 1000.0), "mat": np.zeros(len(x), int),
               "body": np.zeros(len(x), int), "P": pressure, "S": dev}
     case = {"numerics": {"dx": 1.0, "h_over_dx": 1.5}, "materials": {"m": {"rho0": 1000.0}}}
-    rows = dg.pairing_by_row(fields, case)
+    rows = pairing_by_row(fields, case)
     assert rows["share_dirichlet_cut_support"] == pytest.approx(144 / 400)
     assert rows["share_dirichlet_full_support"] == pytest.approx(2 / 400)
     assert rows["share_projected"] == pytest.approx(254 / 400)
@@ -335,7 +358,7 @@ def test_pairing_by_strain_of_an_affinely_stretched_lattice_is_its_spacing():
         x = np.stack(np.meshgrid(g * stretch, g / stretch, indexing="ij"), axis=-1).reshape(-1, 2)
         eps = np.full(len(x), 2.0 / np.sqrt(3.0) * np.log(stretch))
         fields = {"x": x, "eps_p": eps, "body": np.zeros(len(x), int)}
-        rows = dg.pairing_by_strain(fields, {"numerics": {"dx": 1.0, "h_over_dx": 1.5}})
+        rows = pairing_by_strain(fields, {"numerics": {"dx": 1.0, "h_over_dx": 1.5}})
         assert len(rows) == 1 and rows[0]["share"] == 1.0 and rows[0]["paired"] == paired
         assert rows[0]["nearest_median_over_dx"] == pytest.approx(1.0 / stretch)
         assert rows[0]["affine_spacing_over_dx"] == pytest.approx(1.0 / stretch)

@@ -11,8 +11,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from sphpetsc.analysis import diagnostics as dg
-from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, measure_kind
+from sphpetsc.analysis.lengths import LENGTHS
+from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, measure_kind, measure_run, measured_keys
+from sphpetsc.analysis.motion import REBOUND_METRICS, measure_motion_run
+from sphpetsc.analysis.shock import SHOCK_METRICS
 from sphpetsc.errors import CaseError
 from sphpetsc.io import snapshots as io
 
@@ -43,7 +45,7 @@ def test_the_registered_kinds_in_order():
 def test_each_kinds_metric_keys_are_what_measured_keys_reports(name):
     cls = MEASURE_KINDS[name]
     assert (cls.metrics, cls.reason) == EXPECTED[name]
-    assert dg.measured_keys({"kind": name}) == EXPECTED[name]
+    assert measured_keys({"kind": name}) == EXPECTED[name]
 
 
 def test_a_case_without_measure_kind_measures_the_lengths_or_a_planar_shock():
@@ -51,17 +53,17 @@ def test_a_case_without_measure_kind_measures_the_lengths_or_a_planar_shock():
     assert measure_kind({}) is MEASURE_KINDS["impact"]
     assert measure_kind({"projectile": "p", "target": "t"}) is MEASURE_KINDS["impact"]
     assert measure_kind({"flyer": "f", "target": "t", "shock_times": [1e-7, 2e-7]}) is MEASURE_KINDS["shock"]
-    assert dg.measured_keys({"projectile": "p", "target": "t"}) == (dg.LENGTHS, "not_measured")
-    assert dg.measured_keys({"flyer": "f", "target": "t"}) == (dg.SHOCK_METRICS, "shock_not_measured")
+    assert measured_keys({"projectile": "p", "target": "t"}) == (LENGTHS, "not_measured")
+    assert measured_keys({"flyer": "f", "target": "t"}) == (SHOCK_METRICS, "shock_not_measured")
     # an explicit kind wins over a flyer, as before
-    assert dg.measured_keys({"flyer": "f", "kind": "rebound"}) == (dg.REBOUND_METRICS, "not_measured")
+    assert measured_keys({"flyer": "f", "kind": "rebound"}) == (REBOUND_METRICS, "not_measured")
 
 
 @pytest.mark.parametrize("measure", [{"kind": "bogus"}, {"kind": "bogus", "flyer": "f"}])
 def test_an_unknown_kind_is_one_line_naming_the_registered_kinds(measure):
     """Not the Taylor figures, as the old `rebound else taylor` did."""
     with pytest.raises(CaseError) as err:
-        dg.measured_keys(measure)
+        measured_keys(measure)
     assert str(err.value) == UNKNOWN and "\n" not in str(err.value)
     assert all(repr(name) in str(err.value) for name in MEASURE_KINDS)
     with pytest.raises(CaseError, match="^measure.kind: unknown measure kind 5;"):
@@ -79,10 +81,10 @@ def test_measure_run_of_an_unknown_kind_is_the_one_line_error(comm, mpi_tmp_path
         w.write(k, t, {"gid": np.arange(n, dtype=np.int64)[mine], "x": x[mine], "u": np.zeros((n, 2))[mine],
                        "body": np.zeros(n, np.int32)[mine], "eps_p": np.zeros(n)[mine]})
     with pytest.raises(CaseError) as err:
-        dg.measure_run(mpi_tmp_path)
+        measure_run(mpi_tmp_path)
     assert str(err.value) == UNKNOWN
     with pytest.raises(CaseError) as err:
-        dg.measure_motion_run(mpi_tmp_path, case)
+        measure_motion_run(mpi_tmp_path, case)
     assert str(err.value) == UNKNOWN
 
 

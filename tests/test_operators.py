@@ -6,8 +6,9 @@ from mpi4py import MPI
 
 from sphpetsc.core import kernel
 from sphpetsc.core import operators as op
-from sphpetsc.schemes.projection import free_surface
-from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, on_full_list
+from sphpetsc.schemes.surface import free_surface
+from sphpetsc.setup.blocks import RHO0, distribute, lattice_block
+from sph_setup import gather_by_gid, on_full_list
 
 DX = 1e-4
 

@@ -14,9 +14,12 @@ from sphpetsc.core import stress
 from sphpetsc.core import operators as op
 from sphpetsc.setup.case import case_from_dict
 from sphpetsc.errors import CaseError
-from sphpetsc.schemes.projection import ProjectionScheme, StepParams, free_surface
+from sphpetsc.schemes.base import StepParams
+from sphpetsc.schemes.projection import ProjectionScheme
+from sphpetsc.schemes.surface import free_surface
 from sphpetsc.solvers.ppe import DENSITY_INVARIANCE_PREFIX, PREFIX, default_options
-from sph_setup import REPO, distribute, gather_by_gid, lattice_block, ppe_options
+from sphpetsc.setup.blocks import distribute, lattice_block
+from sph_setup import REPO, gather_by_gid, ppe_options
 
 DX = 1e-4
 N_SIDE = 16
@@ -92,9 +95,10 @@ def test_density_invariance_solve_has_its_own_options_prefix(comm):
         assert (ppe.getOptionsPrefix(), dinv.getOptionsPrefix()) == ("ppe_", "dinv_")
         assert dinv.getTolerances()[0] == 1e-3 and ppe.getTolerances()[0] == 1e-10
         assert scheme.solvers == [scheme.ppe, scheme.invariance_solver]
-    # The PPE's options given (a case's [petsc] table of ppe_* only): the second
-    # solve has the code defaults, put in place when it is made.
-    with ppe_options([("ppe_ksp_rtol", "1e-10"), ("ppe_ksp_type", "gmres")]):
+    # The PPE's options given (a case's [petsc] table of ppe_* only, and the
+    # PPE's code defaults alone): the second solve has the code defaults, put
+    # in place when it is made.
+    with ppe_options([("ppe_ksp_rtol", "1e-10"), ("ppe_ksp_type", "gmres")], prefixes=[PREFIX]):
         scheme = _invariance_scheme(comm)
         ppe, dinv = scheme.ppe.ksp, scheme.invariance_solver.ksp
         assert (ppe.getType(), ppe.getTolerances()[0]) == ("gmres", 1e-10)
@@ -118,7 +122,7 @@ def test_the_steps_stages_are_chosen_by_the_settings(comm):
 
     def stages(**settings):
         params = StepParams(gravity=(0.0, 0.0), free_surface_threshold=1.9, szz_in_yield=False, dim=2, **settings)
-        with ppe_options():  # (the density invariance's solver puts its defaults in the database)
+        with ppe_options():  # (the solvers' code defaults, removed afterwards)
             return ProjectionScheme(comm, mgr, np.array([27.6e9]), np.array([0.3e9]), params).stage_names
 
     default = stages()

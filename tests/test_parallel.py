@@ -3,7 +3,8 @@ import numpy as np
 from mpi4py import MPI
 from scipy.spatial import cKDTree
 
-from sph_setup import distribute, gather_by_gid, lattice_block
+from sphpetsc.setup.blocks import distribute, lattice_block
+from sph_setup import gather_by_gid
 
 
 def _owned_gids(comm, p):

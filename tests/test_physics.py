@@ -268,13 +268,14 @@ EXTRAPOLATED = {"gradient_correction": True, "free_surface_condition": "extrapol
                          ids=["incompressible", "compressible", "remedies", "extrapolated"])
 @pytest.mark.slow
 def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, settings):
-    from sphpetsc.analysis import diagnostics
+    from sphpetsc.analysis.lengths import measure_case
 
     bodies = _impact_case(mpi_tmp_path, 1e-7)
     # The remedies' free-surface test compares a kernel sum with one: at the solver
     # tolerance 1e-8 a particle near it flipped between the rank counts (x then 1e-3
-    # apart after 200 steps); at 1e-12 x agrees to 5e-15.
-    with ppe_options([("ppe_ksp_rtol", "1e-12")] if settings else []):
+    # apart after 200 steps); at 1e-12 x agrees to 5e-15. The density invariance's
+    # solve (its own prefix dinv_) moves positions too: the same tolerance for Q.
+    with ppe_options([("ppe_ksp_rtol", "1e-12"), ("dinv_ksp_rtol", "1e-12")] if settings else []):
         par = make_sim(comm, mpi_tmp_path / "par", bodies, dt=1e-9, t_end=2e-7, projection=projection, **settings)
         ser = make_sim(MPI.COMM_SELF, mpi_tmp_path / f"ser{comm.rank}", bodies, dt=1e-9, t_end=2e-7,
                        projection=projection, **settings)
@@ -291,7 +292,7 @@ def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, 
         scale = np.abs(b[name]).max()
         assert np.abs(a[name] - b[name]).max() <= loose.get(name, 1e-9) * scale, name
     case = par.case.to_dict()
-    ma, mb = diagnostics.measure_case(a, case), diagnostics.measure_case(b, case)
+    ma, mb = measure_case(a, case), measure_case(b, case)
     for key in ("d_cra_cm", "L_exten_cm", "L_proj_cm"):
         assert ma[key] == pytest.approx(mb[key], rel=1e-6, abs=1e-9), key
 

@@ -11,8 +11,9 @@ from sphpetsc.core import operators as op
 from sphpetsc.errors import CaseError
 from sphpetsc.solvers.ppe import (DENSITY_INVARIANCE_PREFIX, PREFIX, SOLVERS, PressureSolver, check_options,
                                   default_options)
-from sphpetsc.schemes.projection import free_surface, surface_extrapolation
-from sph_setup import RHO0, distribute, gather_by_gid, lattice_block, on_full_list, ppe_options
+from sphpetsc.schemes.surface import free_surface, surface_extrapolation
+from sphpetsc.setup.blocks import RHO0, distribute, lattice_block
+from sph_setup import gather_by_gid, on_full_list, ppe_options
 
 P0 = 1e9  # Pa
 RADIUS = 1e-3  # m
@@ -124,7 +125,7 @@ def test_manufactured_pressure_error_falls_with_resolution(comm):
 def test_extrapolated_surface_rows_are_ten_times_closer_to_the_field(comm):
     # The same manufactured field with the two outer rows (threshold 1.9) as
     # unknowns whose missing neighbours carry P extrapolated through P* = 0 on the
-    # surface (E32, projection.surface_extrapolation), no Dirichlet row: first order in
+    # surface (E32, surface.surface_extrapolation), no Dirichlet row: first order in
     # dx like the Dirichlet rows, about ten times closer to P*, and the rows off the
     # surface too.
     lattice = kernel.CUBIC_SPLINE.lattice_sum(1.5)
@@ -313,7 +314,7 @@ def test_candidate_pattern_is_every_pair_entry_sorted_by_row_and_column(comm):
         assert np.array_equal(sources, source[order][part])
 
 
-def _csr(mat) -> "sp.csr_matrix":
+def _csr(mat):
     """This rank's rows of a PETSc AIJ matrix (global columns) as scipy CSR."""
     import scipy.sparse as sp
 
@@ -446,7 +447,7 @@ def test_compressible_diagonal_term_keeps_the_matrix_symmetric_positive_definite
 def test_dirichlet_pressures_set_the_boundary_and_are_carried_inside(comm):
     # Without a source the PPE is a discrete Laplace problem: a uniform boundary
     # pressure gives that pressure everywhere, and the boundary rows hold their
-    # values exactly (the traction-free surface's P = S_nn, projection.surface_pressure).
+    # values exactly (the traction-free surface's P = S_nn, surface.surface_pressure).
     mgr, p, w, fixed, rhs, exact, n_global = _disk_problem(comm, 24)
     solver = PressureSolver(comm)
     solver.set_structure(mgr.pairs, mgr.petsc_index, mgr.n_global)

@@ -12,7 +12,8 @@ import sys
 import numpy as np
 import pytest
 
-from sph_setup import REPO, distribute, lattice_block
+from sphpetsc.setup.blocks import distribute, lattice_block
+from sph_setup import REPO
 
 DATA = REPO / "docs" / "data" / "scaling"
 BENCH, LOG = DATA / "bench_2rank.json", DATA / "logview_2rank.txt"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from sphpetsc.analysis import diagnostics
+from sphpetsc.analysis.shock import measure_shock_run
 from sphpetsc.errors import CaseError
 from sphpetsc.setup.case import case_from_dict, load_case
 from sphpetsc.materials import eos as eos_module
@@ -130,7 +130,7 @@ def test_planar_shock_is_rankine_hugoniots(comm, mpi_tmp_path, scheme, flyer):
     case = load_case(path, [f"numerics.scheme={scheme}", "numerics.projection=incompressible",
                             f"bodies.flyer.material={flyer}", f"output.directory={mpi_tmp_path}"])
     Simulation(comm, case, mpi_tmp_path).run()
-    m = diagnostics.measure_shock_run(mpi_tmp_path)
+    m = measure_shock_run(mpi_tmp_path)
     assert m["p_rankine_hugoniot_GPa"] == pytest.approx(8.3508 if flyer == "aluminium" else 12.1335, rel=1e-4)
     assert m["p_plateau_GPa"] == pytest.approx(m["p_rankine_hugoniot_GPa"], rel=0.05)
     assert m["shock_speed_m_s"] == pytest.approx(m["shock_speed_rankine_hugoniot_m_s"], rel=0.05)

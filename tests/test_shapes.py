@@ -278,7 +278,7 @@ def test_shape_settings_are_read_and_checked_by_their_declarations():
          r"^bodies\.b\.velocity: expected 2 numbers, got 1; give the initial velocity \[ux, uy\] in m/s$"),
         (dict(disk, rotation={"centre": [0, 0]}), r"^bodies\.b\.rotation\.omega: required; give the angular velocity"),
         (dict(disk, radial={"centre": [0, 0], "speed": 1, "x": 1}),
-         r"^bodies\.b\.radial\.x: unknown key; known keys: centre, speed, radius$"),
+         r"^bodies\.b\.radial\.x: unknown key; known keys: centre, radius, speed$"),
         (dict(disk, material="gold"), r'^bodies\.b\.material: unknown material "gold"; known: aluminium, steel'),
     ]:
         with pytest.raises(CaseError, match=says):

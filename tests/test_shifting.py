@@ -10,7 +10,8 @@ from sphpetsc.schemes import shifting
 from sphpetsc.setup.case import case_from_dict
 from sphpetsc.errors import CaseError
 from sphpetsc.schemes.projection import field_carry
-from sph_setup import distribute, gather_by_gid, lattice_block
+from sphpetsc.setup.blocks import distribute, lattice_block
+from sph_setup import gather_by_gid
 
 DX = 1e-4
 

@@ -6,7 +6,8 @@ import pytest
 
 from sph_setup import REPO, ppe_options
 from sphpetsc.setup.case import load_case
-from sphpetsc.analysis.diagnostics import SHOCK_METRICS, measure_run
+from sphpetsc.analysis.measures import measure_run
+from sphpetsc.analysis.shock import SHOCK_METRICS
 from sphpetsc.errors import CaseError
 from sphpetsc.materials.pressure_density import PressureDensity, compression, hugoniot_pressure, rankine_hugoniot
 from sphpetsc.run.simulation import Simulation
@@ -61,7 +62,7 @@ def test_ppe_terms_of_the_linear_relation_are_e20s_right_hand_side():
 
 
 def test_shock_front_and_plateau_of_a_profile():
-    from sphpetsc.analysis.diagnostics import SHOCK_MARGIN, shock_front, shock_state
+    from sphpetsc.analysis.shock import SHOCK_MARGIN, shock_front, shock_state
 
     # A plateau of 8 GPa ending in a linear ramp from 3 to 4 mm, particles every 0.25 mm.
     dx, h0 = 2.5e-4, 3.75e-4

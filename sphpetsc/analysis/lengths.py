@@ -30,13 +30,13 @@ Body ids: the ``body`` field holds the index of the body in the case's
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sphpetsc.analysis.casedict import named_body, required
+from sphpetsc.analysis.casedict import CaseView, named_body
 from sphpetsc.analysis.clusters import big_clusters, largest_cluster
-from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, Snapshots
+from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, Snapshots, flyer
 from sphpetsc.analysis.order import particle_order_of
 from sphpetsc.errors import CaseError, fail
 
@@ -253,35 +253,34 @@ def measure(
 # adapters: resolved case dict, run
 # ---------------------------------------------------------------------------
 
-def measure_case(fields: dict[str, np.ndarray], case: dict) -> dict:
-    """:func:`measure` with geometry from the resolved case dict (``meta["case"]``).
+def measure_case(fields: dict[str, np.ndarray], case: Mapping[str, Any]) -> dict:
+    """:func:`measure` with geometry from the resolved case dict (``meta["case"]``, or its CaseView).
 
     Uses ``measure.projectile`` / ``measure.target`` (body names), the
     projectile's ``velocity`` and ``centre``, the target's ``lower``/``upper``
     (it must be a rectangle), ``numerics.dx`` and ``numerics.h_over_dx``.
     ``fields`` needs ``x`` and ``body``.
     """
-    m = required(case, "measure", "case")
-    pid, proj = named_body(case, required(m, "projectile", "measure"))
-    tid, targ = named_body(case, required(m, "target", "measure"))
-    if "lower" not in targ or "upper" not in targ:
-        raise CaseError(f"measure: target body {targ.get('name')!r} is not a rectangle (needs lower, upper)")
-    num = required(case, "numerics", "case")
-    dx = float(required(num, "dx", "numerics"))
-    h0 = float(required(num, "h_over_dx", "numerics")) * dx
+    view = CaseView.of(case)
+    pid, proj = named_body(view, view.measure.projectile)
+    tid, targ = named_body(view, view.measure.target)
+    try:
+        target_lower, target_upper = targ.lower, targ.upper
+    except CaseError:
+        raise CaseError(f"measure: target body {targ.name!r} is not a rectangle (needs lower, upper)") from None
+    dx = float(view.numerics.dx)
     return measure(
         fields["x"],
         fields["body"],
         projectile_id=pid,
         target_id=tid,
-        velocity=required(proj, "velocity", f"bodies[{proj.get('name')}]"),
-        centre=required(proj, "centre", f"bodies[{proj.get('name')}]"),
-        target_lower=targ["lower"],
-        target_upper=targ["upper"],
+        velocity=proj.velocity,
+        centre=proj.centre,
+        target_lower=target_lower,
+        target_upper=target_upper,
         dx=dx,
-        h0=h0,
+        h0=float(view.numerics.h_over_dx) * dx,
     )
-
 
 
 @MEASURE_KINDS.register
@@ -297,12 +296,12 @@ class Impact(MeasureKind):
     def check_case(cls, bodies: Sequence[Any], walls: Sequence[Any], field: str,
                    measure: dict | None = None) -> None:
         """A planar impact (a ``measure.flyer``) is the ``shock`` kind's."""
-        if (measure or {}).get("flyer") is not None:
+        if flyer(measure) is not None:
             raise fail(field, "'impact' measures the impact lengths, not a planar shock; leave out "
                               "measure.flyer or measure 'shock'")
 
     @classmethod
-    def measure(cls, run: Snapshots, case: dict) -> dict:
+    def measure(cls, run: Snapshots, case: Mapping[str, Any]) -> dict:
         """:func:`measure_case` and the particle order (order.particle_order_of)
         of the last snapshot, with its time ``t_s`` and file name ``snapshot``."""
         time, fields, _ = run.read(-1)

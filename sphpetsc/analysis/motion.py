@@ -50,7 +50,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sphpetsc.analysis.casedict import required
+from sphpetsc.analysis.casedict import CaseView
 from sphpetsc.analysis.clusters import body_pieces
 from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, Snapshots
 from sphpetsc.errors import CaseError, fail
@@ -73,15 +73,20 @@ CONTACT_BODY = 1.1
 Snapshot = tuple[float, dict]
 
 
-def _moving(case: dict) -> list[tuple[int, np.ndarray]]:
+def _velocity(body: Any) -> Sequence[float]:
+    """The initial velocity [m/s] of a body: of a body dict (or its view; at
+    rest without one) or of a parsed body."""
+    return body.get("velocity", (0.0, 0.0)) if isinstance(body, Mapping) else body.velocity
+
+
+def _moving(case: CaseView) -> list[tuple[int, np.ndarray]]:
     """(body index, initial velocity [m/s]) of the bodies with a velocity."""
-    out = [(k, np.asarray(b.get("velocity", (0.0, 0.0)), dtype=float)) for k, b in enumerate(case["bodies"])]
+    out = [(k, np.asarray(_velocity(b), dtype=float)) for k, b in enumerate(case.bodies)]
     return [(k, u) for k, u in out if np.any(u)]
 
 
-def _walls(case: dict) -> list[tuple[np.ndarray, np.ndarray]]:
-    return [(np.asarray(w["point"], dtype=float), np.asarray(w["normal"], dtype=float))
-            for w in case.get("walls", [])]
+def _walls(case: CaseView) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(np.asarray(w.point, dtype=float), np.asarray(w.normal, dtype=float)) for w in case.get("walls", ())]
 
 
 def _touching(f: dict, counted: np.ndarray, k: int, walls: list, dx: float) -> bool:
@@ -96,20 +101,20 @@ def _touching(f: dict, counted: np.ndarray, k: int, walls: list, dx: float) -> b
     return bool(len(others) and len(x)) and float(cKDTree(others).query(x)[0].min()) < CONTACT_BODY * dx
 
 
-def measure_rebound(snapshots: Sequence[Snapshot], case: dict) -> dict:
+def measure_rebound(snapshots: Sequence[Snapshot], case: Mapping[str, Any]) -> dict:
     """REBOUND_METRICS of the snapshot series ``snapshots`` ((t [s], fields),
-    in time order) of the resolved ``case`` dict."""
-    moving = _moving(case)
+    in time order) of the resolved ``case`` dict (or its CaseView)."""
+    view = CaseView.of(case)
+    moving = _moving(view)
     if not moving:
         raise CaseError("measure.kind = 'rebound': no body has a velocity; give the bodies' velocity")
-    num = case["numerics"]
-    dx = float(num["dx"])
-    link = 2.0 * float(num["h_over_dx"]) * dx
-    walls = _walls(case)
+    dx = float(view.numerics.dx)
+    link = 2.0 * float(view.numerics.h_over_dx) * dx
+    walls = _walls(view)
     t_end, last = snapshots[-1]
     rebound = [float(-(last["u"][last["body"] == k].mean(axis=0) @ u0) / np.hypot(*u0)) for k, u0 in moving]
     contact, fragments, stray, inner = [], 1, 0, []
-    rings = [k for k, b in enumerate(case["bodies"]) if b.get("shape") == "annulus"]
+    rings = [k for k, b in enumerate(view.bodies) if b.shape == "annulus"]
     for t, f in snapshots:
         counted, pieces = body_pieces(f["x"], f["body"], link)
         stray = max(stray, int(np.count_nonzero(~counted)))
@@ -128,15 +133,17 @@ def measure_rebound(snapshots: Sequence[Snapshot], case: dict) -> dict:
             "t_s": t_end}
 
 
-def measure_taylor(snapshots: Sequence[Snapshot], case: dict) -> dict:
+def measure_taylor(snapshots: Sequence[Snapshot], case: Mapping[str, Any]) -> dict:
     """TAYLOR_METRICS of the first and last snapshots of ``snapshots`` for
-    the one moving body of ``case`` on its first wall."""
-    moving, walls = _moving(case), _walls(case)
+    the one moving body of ``case`` (the resolved case dict or its CaseView)
+    on its first wall."""
+    view = CaseView.of(case)
+    moving, walls = _moving(view), _walls(view)
     if len(moving) != 1 or not walls:
         raise CaseError("measure.kind = 'taylor': needs one moving body and a wall (the anvil); "
                         f"the case has {len(moving)} moving bodies and {len(walls)} walls")
     (k, _), (point, normal) = moving[0], walls[0]
-    dx = float(case["numerics"]["dx"])
+    dx = float(view.numerics.dx)
     tangent = np.array([-normal[1], normal[0]])
 
     def extents(f: dict) -> tuple[float, float]:
@@ -152,9 +159,9 @@ def measure_taylor(snapshots: Sequence[Snapshot], case: dict) -> dict:
     row = np.floor(height / dx).astype(np.int64)
     plastic = [r for r in np.unique(row) if np.median(last["eps_p"][mine][row == r]) > TAYLOR_PLASTIC]
     undeformed = length - (float(height[row == max(plastic)].max()) if plastic else 0.0)
-    body = case["bodies"][k]
-    rho0 = float(case["materials"][body["material"]]["rho0"])
-    speed = float(np.hypot(*body["velocity"]))
+    body = view.bodies[k]
+    rho0 = float(view.materials[body.material].rho0)
+    speed = float(np.hypot(*body.velocity))
     shortened = length0 - length
     taylor = (rho0 * speed ** 2 * (length0 - undeformed) / (2.0 * shortened * np.log(length0 / undeformed))
               if shortened > 0 and 0 < undeformed < length0 else None)
@@ -164,17 +171,17 @@ def measure_taylor(snapshots: Sequence[Snapshot], case: dict) -> dict:
             "undeformed_length_m": undeformed, "taylor_yield_Pa": taylor, "t_s": snapshots[-1][0]}
 
 
-def measure_motion_run(outdir: Path | str, case: dict) -> dict:
+def measure_motion_run(outdir: Path | str, case: Mapping[str, Any]) -> dict:
     """:func:`measure_rebound` or :func:`measure_taylor` (the kind
     ``measure.kind`` of MEASURE_KINDS) of every snapshot of a run directory."""
-    kind = required(required(case, "measure", "case"), "kind", "measure")
-    return MEASURE_KINDS.get(kind).measure(Snapshots(list_snapshots(outdir)), case)
+    view = CaseView.of(case)
+    return MEASURE_KINDS.get(view.measure.kind).measure(Snapshots(list_snapshots(outdir)), view)
 
 
 def _moving_bodies(bodies: Sequence[Any]) -> int:
     """How many of the case's ``bodies`` (dicts or the parsed bodies, with a
     ``velocity``) have a velocity."""
-    return sum(1 for b in bodies if any(b.get("velocity", (0.0, 0.0)) if isinstance(b, Mapping) else b.velocity))
+    return sum(1 for b in bodies if any(_velocity(b)))
 
 
 @MEASURE_KINDS.register
@@ -193,7 +200,7 @@ class Rebound(MeasureKind):
             raise fail(field, "'rebound' needs a moving body; give a body a velocity")
 
     @classmethod
-    def measure(cls, run: Snapshots, case: dict) -> dict:
+    def measure(cls, run: Snapshots, case: Mapping[str, Any]) -> dict:
         return measure_rebound(run.series(), case)
 
 
@@ -204,6 +211,7 @@ class Taylor(MeasureKind):
 
     name = "taylor"
     metrics = TAYLOR_METRICS
+    strain_frames = True
 
     @classmethod
     def check_case(cls, bodies: Sequence[Any], walls: Sequence[Any], field: str,
@@ -215,5 +223,5 @@ class Taylor(MeasureKind):
                               f"has {moving} moving bodies and {len(walls)} walls")
 
     @classmethod
-    def measure(cls, run: Snapshots, case: dict) -> dict:
+    def measure(cls, run: Snapshots, case: Mapping[str, Any]) -> dict:
         return measure_taylor([run.read(0)[:2], run.read(-1)[:2]], case)  # (it needs no other snapshot)

@@ -11,11 +11,12 @@ the PPE (:func:`pairing_by_row`) and by plastic strain
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from sphpetsc.analysis.casedict import required
+from sphpetsc.analysis.casedict import CaseView
 from sphpetsc.analysis.clusters import counted_particles
 from sphpetsc.core import kernel
 from sphpetsc.core import operators as op
@@ -47,12 +48,12 @@ def particle_order(x: np.ndarray, body: np.ndarray, dx: float, link: float) -> d
             "min_pair_distance_over_dx": float(nearest.min())}
 
 
-def particle_order_of(fields: dict[str, np.ndarray], case: dict) -> dict:
+def particle_order_of(fields: dict[str, np.ndarray], case: Mapping[str, Any]) -> dict:
     """:func:`particle_order` of a snapshot's ``fields`` (x, body) with dx and
-    the link 2 h0 of the resolved ``case`` dict."""
-    num = required(case, "numerics", "case")
-    dx = float(required(num, "dx", "numerics"))
-    link = 2.0 * float(required(num, "h_over_dx", "numerics")) * dx
+    the link 2 h0 of the resolved ``case`` dict (or its CaseView)."""
+    num = CaseView.of(case).numerics
+    dx = float(num.dx)
+    link = 2.0 * float(num.h_over_dx) * dx
     return particle_order(fields["x"], fields["body"], dx, link)
 
 
@@ -61,23 +62,23 @@ def particle_order_of(fields: dict[str, np.ndarray], case: dict) -> dict:
 ROW_CLASSES = ("projected", "dirichlet_full_support", "dirichlet_cut_support")
 
 
-def _nearest(fields: dict[str, np.ndarray], case: dict) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+def _nearest(fields: dict[str, np.ndarray], case: CaseView) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """(dx [m], the counted particles (:func:`counted_particles`, linked
     closer than 2 h0), each particle's nearest distance over dx, and that
     neighbour's index) of a snapshot's ``fields`` (x, body). Serial."""
-    num = required(case, "numerics", "case")
-    dx = float(required(num, "dx", "numerics"))
+    num = case.numerics
+    dx = float(num.dx)
     x = np.asarray(fields["x"], dtype=float)
-    counted = counted_particles(x, fields["body"], 2.0 * float(required(num, "h_over_dx", "numerics")) * dx)
+    counted = counted_particles(x, fields["body"], 2.0 * float(num.h_over_dx) * dx)
     distance, index = cKDTree(x).query(x, k=2)
     return dx, counted, distance[:, 1] / dx, index[:, 1]
 
 
-def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
+def pairing_by_row(fields: dict[str, np.ndarray], case: Mapping[str, Any]) -> dict:
     """Where the close pairs of a snapshot are. Serial.
 
     The counted particles (:func:`counted_particles`) of ``fields`` (x, h,
-    rho, mat, body, P) of the resolved ``case`` dict split into
+    rho, mat, body, P) of the resolved ``case`` dict (or its CaseView) split into
     :data:`ROW_CLASSES`: P != 0 (projected), and P = 0 (a Dirichlet row of
     the PPE) with the kernel sum (operators.kernel_sum, volumes rho0 dx^2 /
     rho) at least one, a full support, or below it, a support cut by a free
@@ -88,13 +89,13 @@ def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
     particles whose total normal stress -P + n.S.n along the axis n to the
     nearest neighbour is tensile (the tensile instability's signature when
     the first exceeds the second)."""
-    num = required(case, "numerics", "case")
-    dx, counted, nearest, neighbour = _nearest(fields, case)
+    view = CaseView.of(case)
+    dx, counted, nearest, neighbour = _nearest(fields, view)
     x, h = np.asarray(fields["x"], dtype=float), np.asarray(fields["h"], dtype=float)
-    rho0 = np.array([float(m["rho0"]) for m in required(case, "materials", "case").values()])
+    rho0 = np.array([float(m.rho0) for m in view.materials.values()])
     vol = rho0[fields["mat"]] * dx * dx / fields["rho"]
     g = op.PairGeometry(PairList(x, len(x), 2.0 * float(h.max())), x, h, 2,
-                        smoothing=kernel.KERNELS.get(num.get("kernel", "cubic_spline"))())
+                        smoothing=kernel.KERNELS.get(view.numerics.kernel)())
     full = op.kernel_sum(g, vol, h) >= 1.0
     dirichlet = np.asarray(fields["P"]) == 0.0
     close = nearest < 0.5
@@ -116,7 +117,7 @@ def pairing_by_row(fields: dict[str, np.ndarray], case: dict) -> dict:
 STRAIN_BINS = (0.0, 0.2, 0.5, 0.8, 1.2, 2.0, np.inf)
 
 
-def pairing_by_strain(fields: dict[str, np.ndarray], case: dict) -> list[dict]:
+def pairing_by_strain(fields: dict[str, np.ndarray], case: Mapping[str, Any]) -> list[dict]:
     """Paired particles against the plastic strain they carry. Serial.
 
     The counted particles (:func:`counted_particles`) of ``fields`` (x,
@@ -128,7 +129,7 @@ def pairing_by_strain(fields: dict[str, np.ndarray], case: dict) -> list[dict]:
     incompressible pure shear of the bin's median strain, exp(-(sqrt 3 / 2)
     eps_p) (the principal stretches lambda and 1/lambda with eps_p =
     (2 / sqrt 3) ln lambda)."""
-    _, counted, nearest, _ = _nearest(fields, case)
+    _, counted, nearest, _ = _nearest(fields, CaseView.of(case))
     eps = np.asarray(fields["eps_p"], dtype=float)
     rows = []
     for low, high in zip(STRAIN_BINS[:-1], STRAIN_BINS[1:]):

@@ -30,6 +30,8 @@ from typing import Sequence
 
 import numpy as np
 
+from sphpetsc.analysis.casedict import CaseView
+from sphpetsc.analysis.measures import MeasureKind, measure_kind
 from sphpetsc.errors import CaseError
 from sphpetsc.io.snapshots import list_snapshots, read_csv, read_snapshot, snapshot_times, to_json
 
@@ -60,8 +62,8 @@ def _save(fig, path: Path, meta: dict | None = None) -> Path:
 def _spacing(case: dict | None, x: np.ndarray) -> float:
     """Particle spacing dx (m): from the case, else the median nearest-neighbour distance."""
     try:
-        return float(case["numerics"]["dx"])
-    except (TypeError, KeyError, ValueError):
+        return float(CaseView(case).numerics.dx)
+    except (CaseError, TypeError, ValueError):
         pass
     if x.shape[0] < 2:
         return 1e-4
@@ -74,23 +76,29 @@ def _spacing(case: dict | None, x: np.ndarray) -> float:
 def _body_labels(case: dict | None, body_ids: np.ndarray) -> tuple[dict[int, str], dict[int, str]]:
     """Label ("name (material)") and colour of each body id present."""
     names, colours = {}, {}
-    bodies = (case or {}).get("bodies") or []
-    proj = ((case or {}).get("measure") or {}).get("projectile")
-    by_id = {int(b.get("id", i)): b for i, b in enumerate(bodies) if isinstance(b, dict)}
+    view = CaseView(case or {})
+    bodies = view.get("bodies") or ()
+    proj = (view.get("measure") or {}).get("projectile")
+    by_id = {int(b.get("id", i)): b for i, b in enumerate(bodies) if isinstance(b, CaseView)}
     others = iter(PALETTE[1:] * 4)
     for bid in sorted(int(b) for b in body_ids):
         b = by_id.get(bid)
         if b is None:
             names[bid] = f"body {bid}"
         else:
-            mat = b.get("material")
-            names[bid] = f"{b.get('name', bid)}" + (f" ({mat})" if mat else "")
-        is_proj = b is not None and proj is not None and b.get("name") == proj
+            names[bid] = f"{b.name} ({b.material})"
+        is_proj = b is not None and proj is not None and b.name == proj
         colours[bid] = PALETTE[0] if is_proj else next(others)
     if proj is None and colours:  # no measure table: the first body is grey
         first = min(colours)
         colours = {k: (PALETTE[0] if k == first else PALETTE[1 + (i % (len(PALETTE) - 1))]) for i, k in enumerate(sorted(colours))}
     return names, colours
+
+
+def _kind(case: CaseView) -> type[MeasureKind]:
+    """The measure kind of a stored case (sphpetsc.analysis.measures.measure_kind;
+    a case with no measure table: the impact)."""
+    return measure_kind(case.get("measure") or {})
 
 
 def plot_frame(path: Path | str, out: Path | str, title: str | None = None) -> Path:
@@ -100,6 +108,7 @@ def plot_frame(path: Path | str, out: Path | str, title: str | None = None) -> P
 
     time, fields, meta = read_snapshot(path)
     case = meta.get("case") if isinstance(meta, dict) else None
+    view = CaseView(case or {})
     x_mm = np.asarray(fields["x"], float) * 1e3
     n = x_mm.shape[0]
     body = np.asarray(fields.get("body", fields.get("mat", np.zeros(n, int))))
@@ -131,7 +140,7 @@ def plot_frame(path: Path | str, out: Path | str, title: str | None = None) -> P
         axes[0].legend(loc="best", fontsize=7, frameon=False, markerscale=1.0)
     axes[0].set_title("material")
 
-    if ((case or {}).get("measure") or {}).get("kind") == "taylor":
+    if _kind(view).strain_frames:
         eps = np.asarray(fields.get("eps_p", np.zeros(n)), float)
         sc_p = axes[1].scatter(x_mm[:, 0], x_mm[:, 1], c=eps, cmap="viridis", vmin=0.0,
                                vmax=max(float(eps.max(initial=0.0)), 1e-12), s=1.0, marker="o", linewidths=0)
@@ -149,8 +158,8 @@ def plot_frame(path: Path | str, out: Path | str, title: str | None = None) -> P
     axes[1].set_title(panel)
 
     for ax in axes:
-        for wall in (case or {}).get("walls", []):  # the line through point, along the wall
-            (px, py), (nx, ny) = (np.asarray(wall[k], float) for k in ("point", "normal"))
+        for wall in view.get("walls", ()):  # the line through point, along the wall
+            (px, py), (nx, ny) = np.asarray(wall.point, float), np.asarray(wall.normal, float)
             reach = 2.0 * float(np.hypot(*span)) + float(np.hypot(px * 1e3 - lo[0], py * 1e3 - lo[1]))
             ax.plot([px * 1e3 - ny * reach, px * 1e3 + ny * reach], [py * 1e3 + nx * reach, py * 1e3 - nx * reach],
                     color="k", lw=1.5)
@@ -328,16 +337,16 @@ def plot_run(outdir: Path | str, times_us: Sequence[float] | None = None) -> lis
     outdir = Path(outdir)
     snaps = list_snapshots(outdir)
     meta = read_snapshot(snaps[-1])[2] if snaps else None
-    kind = (((meta or {}).get("case") or {}).get("measure") or {}).get("kind")
+    kind = _kind(CaseView((meta or {}).get("case") or {}))
     if times_us is None:
-        times_us = IMPACT_TIMES_US if kind is None or not snaps else \
+        times_us = IMPACT_TIMES_US if kind.implicit or not snaps else \
             tuple(float(q * snapshot_times(snaps)[-1] * 1e6) for q in (0.25, 0.5, 0.75, 1.0))
     written = [plot_frame(snap, outdir / f"frame_{_time_label(t)}us.png")
                for t, snap in (_nearest_snapshots(outdir, times_us) if times_us else [])]
     probe = outdir / "probe.csv"
     if probe.exists():
-        written.append(plot_energy(probe, outdir / "energy.png", meta) if kind else
-                       plot_pressure_probe(probe, outdir / "pressure_center.png", meta))
+        written.append(plot_pressure_probe(probe, outdir / "pressure_center.png", meta) if kind.implicit else
+                       plot_energy(probe, outdir / "energy.png", meta))
     return written
 
 

@@ -5,15 +5,16 @@ kind (a case with a ``measure.flyer``). Serial, whole-problem arrays.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sphpetsc.analysis.casedict import named_body, required
+from sphpetsc.analysis.casedict import CaseView, named_body
 from sphpetsc.analysis.lengths import impact_frame, rectangle_s_range
-from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, Snapshots
+from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, Snapshots, flyer
 from sphpetsc.errors import CaseError, fail
-from sphpetsc.materials.pressure_density import interface_speed, rankine_hugoniot
+from sphpetsc.materials.pressure_density import RELATIONS, interface_speed, rankine_hugoniot
+from sphpetsc.schemes import SCHEMES
 
 __all__ = ["SHOCK_BAND", "SHOCK_MARGIN", "SHOCK_METRICS", "shock_front", "shock_state", "axis_depths",
            "measure_shock", "measure_shock_run", "Shock"]
@@ -76,36 +77,37 @@ def axis_depths(fields: dict[str, np.ndarray], target_id: int, d: np.ndarray, t:
     return x[near] @ d - s_face, fields["P"][near]
 
 
-def measure_shock(snapshots: Sequence[tuple[float, dict[str, np.ndarray]]], case: dict) -> dict:
+def measure_shock(snapshots: Sequence[tuple[float, dict[str, np.ndarray]]], case: Mapping[str, Any]) -> dict:
     """Plateau pressure and shock speed of a planar impact (``measure.flyer``
     on ``measure.target``) from two (time [s], fields) snapshots, beside the
-    Rankine-Hugoniot state of ``numerics.pressure_density`` (an explicit
-    scheme's: the Hugoniot, the reference curve of its equation of state;
-    pressure_density.rankine_hugoniot) at the target's particle speed u_p
-    where the two shocks' pressures meet (pressure_density.interface_speed;
-    |v| / 2 for like materials):
+    Rankine-Hugoniot state of the scheme's planar-shock relation
+    (``Scheme.shock_relation`` of the case's scheme: the projection's
+    ``numerics.pressure_density``, an explicit scheme's Hugoniot, the
+    reference curve of its equation of state; pressure_density.RELATIONS,
+    rankine_hugoniot) at the target's particle speed u_p where the two
+    shocks' pressures meet (pressure_density.interface_speed; |v| / 2 for
+    like materials):
     the plateau (:func:`shock_state`) of the later snapshot and the speed
     between the two of the front where the pressure crosses half that
     plateau, in GPa and m/s; the target is at rest, so the front's speed in
-    the laboratory is the shock speed in the target's frame."""
-    m = required(case, "measure", "case")
-    tid, target = named_body(case, required(m, "target", "measure"))
-    _, flyer = named_body(case, required(m, "flyer", "measure"))
-    num = required(case, "numerics", "case")
-    dx = float(required(num, "dx", "numerics"))
-    h0 = float(required(num, "h_over_dx", "numerics")) * dx
-    velocity = required(flyer, "velocity", f"bodies[{flyer.get('name')}]")
-    centre = 0.5 * (np.asarray(flyer["lower"], float) + np.asarray(flyer["upper"], float))
+    the laboratory is the shock speed in the target's frame. ``case`` is the
+    resolved case dict or its CaseView."""
+    view = CaseView.of(case)
+    tid, target = named_body(view, view.measure.target)
+    _, plate = named_body(view, view.measure.flyer)
+    num = view.numerics
+    dx = float(num.dx)
+    h0 = float(num.h_over_dx) * dx
+    velocity = plate.velocity
+    centre = 0.5 * (np.asarray(plate.lower, float) + np.asarray(plate.upper, float))
     d, t, c = impact_frame(velocity, centre)
-    s_face = rectangle_s_range(target["lower"], target["upper"], d)[0]
+    s_face = rectangle_s_range(target.lower, target.upper, d)[0]
     (t1, f1), (t2, f2) = snapshots
     plateau, front2 = shock_state(*axis_depths(f2, tid, d, t, c, s_face, SHOCK_BAND * h0), h0, dx)
     front1 = shock_front(*axis_depths(f1, tid, d, t, c, s_face, SHOCK_BAND * h0), 0.5 * plateau, dx)
-    materials = required(case, "materials", "case")
-    explicit = num.get("scheme", "projection") != "projection"
-    hugoniot = explicit or num.get("pressure_density", "linear") == "hugoniot"
-    flyer_m, target_m = ((float(mat["rho0"]), float(mat["c0"]), float(mat["s"]) if hugoniot else 0.0)
-                         for mat in (materials[flyer["material"]], materials[target["material"]]))
+    relation = RELATIONS.get(SCHEMES.get(num.scheme).shock_relation(num))
+    flyer_m, target_m = ((float(mat.rho0), float(mat.c0), float(relation.slopes(np.array([float(mat.s)]))[0]))
+                         for mat in (view.materials[plate.material], view.materials[target.material]))
     u_p = interface_speed(flyer_m, target_m, float(np.hypot(*velocity)))
     p_rh, speed_rh = rankine_hugoniot(*target_m, u_p)
     return dict(zip(SHOCK_METRICS, (plateau / 1e9, p_rh / 1e9, (front2 - front1) / (t2 - t1), speed_rh)),
@@ -133,14 +135,14 @@ class Shock(MeasureKind):
     def check_case(cls, bodies: Sequence[Any], walls: Sequence[Any], field: str,
                    measure: dict | None = None) -> None:
         """The shock is measured in the target a ``measure.flyer`` hits."""
-        if (measure or {}).get("flyer") is None:
+        if flyer(measure) is None:
             raise fail(field, "'shock' needs measure.flyer (the plate that hits the target) and "
                               "measure.shock_times; name the flyer")
 
     @classmethod
-    def measure(cls, run: Snapshots, case: dict) -> dict:
+    def measure(cls, run: Snapshots, case: Mapping[str, Any]) -> dict:
         """:func:`measure_shock` of the snapshots nearest ``measure.shock_times``."""
         times = run.times()
-        wanted = required(required(case, "measure", "case"), "shock_times", "measure")
+        wanted = CaseView.of(case).measure.shock_times
         chosen = [int(np.argmin(np.abs(times - tk))) for tk in wanted]
         return measure_shock([run.read(k)[:2] for k in chosen], case)

@@ -12,6 +12,7 @@ import json
 import statistics
 from pathlib import Path
 
+from sphpetsc.analysis.casedict import CaseView
 from sphpetsc.analysis.lengths import LENGTHS
 
 
@@ -56,20 +57,21 @@ def dt_study_table(runs: list[Path], tolerance: float) -> dict:
     alike in both in the order given), each run's lengths (cm) compared with
     the first run of the smallest fixed dt, within ``tolerance`` (cm) or
     not, and the largest fixed dt within it."""
-    rows = []
+    runs_by_dt = []  # (numerics of the run's case, its row)
     for run in runs:
         m = json.loads((run / "metrics.json").read_text())
-        num = m["case"]["numerics"]
-        rows.append({"run": str(run), "dt_s": num["dt"], "dt_from": num.get("dt_from", []),
-                     "steps": m["steps"], "wall_s": m["wall_s"],
-                     "p_center_1us_GPa": m.get("p_center_1us_GPa"), "commit": m.get("git_revision"),
-                     **{k: m[k] for k in LENGTHS}})
-    rows.sort(key=lambda r: (r["dt_s"], len(r["dt_from"])))
+        num = CaseView(m["case"], source=run / "metrics.json").numerics
+        runs_by_dt.append((num, {"run": str(run), "dt_s": num.dt, "dt_from": num.dt_from,
+                                 "steps": m["steps"], "wall_s": m["wall_s"],
+                                 "p_center_1us_GPa": m.get("p_center_1us_GPa"), "commit": m.get("git_revision"),
+                                 **{k: m[k] for k in LENGTHS}}))
+    runs_by_dt.sort(key=lambda run: (run[0].dt, len(run[0].dt_from)))
+    rows = [row for _, row in runs_by_dt]
     ref = rows[0]
     for r in rows:
         r["max_diff_cm"] = max(abs(r[k] - ref[k]) for k in LENGTHS)
         r["matches_reference"] = r["max_diff_cm"] <= tolerance
-    largest = max((r["dt_s"] for r in rows if r["matches_reference"] and not r["dt_from"]),
+    largest = max((num.dt for num, r in runs_by_dt if r["matches_reference"] and not num.dt_from),
                   default=ref["dt_s"])
     return {"reference_dt_s": ref["dt_s"], "tolerance_cm": tolerance, "rows": rows,
             "largest_matching_dt_s": largest}

@@ -21,15 +21,12 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from sphpetsc.errors import CaseError, describe, fail, quote
+from sphpetsc.errors import describe, fail, quote
 from sphpetsc.materials.eos import EQUATIONS_OF_STATE
 from sphpetsc.materials.strength import STRENGTH_MODELS
-from sphpetsc.settings import NAME_RE, Setting, as_float, check_keys, check_name, declare
+from sphpetsc.settings import NAME_RE, Setting, check_keys, declare
 
-# (as_float, check_name, NAME_RE, describe, fail, quote: re-exported for the case parser until it imports
-# them from sphpetsc.settings and sphpetsc.errors)
-__all__ = ["Material", "BUILTIN", "MATERIAL_FIELDS", "SETTINGS", "resolve_materials", "CaseError",
-           "as_float", "check_name", "NAME_RE", "describe", "fail", "quote"]
+__all__ = ["Material", "BUILTIN", "MATERIAL_FIELDS", "SETTINGS", "resolve_materials"]
 
 _POSITIVE = dict(low=0.0, low_open=True)
 _NON_NEGATIVE = dict(default=0.0, low=0.0)

@@ -12,10 +12,12 @@ from mpi4py import MPI
 
 from sphpetsc import __version__
 from sphpetsc.run import checkpoint
-from sphpetsc.analysis import diagnostics
+from sphpetsc.analysis.measures import measure_run, measured_keys
+from sphpetsc.analysis.order import ORDER_METRICS, particle_order_history, particle_order_of
+from sphpetsc.analysis.probes import pressure_probe_gid
 from sphpetsc.setup import lattice as geometry
 from sphpetsc.io import snapshots as io
-from sphpetsc.core import stress
+from sphpetsc.core import budget, stress
 from sphpetsc.setup.case import Case
 from sphpetsc.errors import CaseError, SimulationError
 from sphpetsc.parallel.manager import ParticleManager
@@ -118,7 +120,7 @@ class Simulation:
         bid = case.body_id(name)
         centre = case.bodies[bid].centre
         n = p.n_owned
-        return diagnostics.pressure_probe_gid(p.x[:n], p.body[:n], centre, bid, p.gid[:n], self.comm)
+        return pressure_probe_gid(p.x[:n], p.body[:n], centre, bid, p.gid[:n], self.comm)
 
     # -- output ---------------------------------------------------------------
     def fields(self) -> dict[str, np.ndarray]:
@@ -137,13 +139,13 @@ class Simulation:
 
     def output(self) -> None:
         """A snapshot, and on rank 0 its particle order (clumping,
-        diagnostics.particle_order of the gathered fields) kept for
+        order.particle_order of the gathered fields) kept for
         metrics.json and printed on one line. Collective."""
         snap = self.snapshot()
         if self.comm.rank:
             return
-        order = diagnostics.particle_order_of(self.writer.last_fields, self.meta["case"])
-        share, closest = (order[k] for k in diagnostics.ORDER_METRICS)
+        order = particle_order_of(self.writer.last_fields, self.meta["case"])
+        share, closest = (order[k] for k in ORDER_METRICS)
         self.order_rows.append([self.t, share, closest])
         if share is not None:
             print(f"snapshot {snap.name}  t {self.t:.4e} s  nearest neighbour < dx/2: {100 * share:.1f} % "
@@ -171,7 +173,7 @@ class Simulation:
         compressible projection's compression). Collective."""
         p, n = self.particles, self.particles.n_owned
         mat = p.mat[:n]
-        out = diagnostics.totals(self.comm, p.m[:n], p.u[:n], p.rho[:n],
+        out = budget.totals(self.comm, p.m[:n], p.u[:n], p.rho[:n],
                                  (p.S[:n], p.eps_p[:n], self.mu[mat], self.y0[mat]))
         out["elastic_energy"] += self.comm.allreduce(self.scheme.stored_energy(p), op=MPI.SUM)
         out["max_speed"] = self.comm.allreduce(largest_norm(p.u[:n]), op=MPI.MAX)
@@ -289,7 +291,7 @@ class Simulation:
         if self.restarted:  # continue the interrupted run's outputs from the checkpoint on
             self.writer.resume(self.t)
             if root:  # the particle order of the snapshots kept from the interrupted run
-                self.order_rows = diagnostics.particle_order_history(self.outdir)
+                self.order_rows = particle_order_history(self.outdir)
             if root:
                 io.truncate_csv(probe_path, "step", self.step_count)
         probe = io.ProbeWriter(comm, probe_path, PROBE_COLUMNS,
@@ -355,14 +357,14 @@ class Simulation:
         snapshot (None, with the reason, for a case that is no impact), the
         centre pressure at 1 us, energies, counts and the resolved case."""
         try:
-            metrics = diagnostics.measure_run(self.outdir)  # the lengths, a planar shock, a rebound, ...
+            metrics = measure_run(self.outdir)  # the lengths, a planar shock, a rebound, ...
         except CaseError as exc:  # a projectile at rest, no target body, no shock front: nothing to measure
-            keys, reason = diagnostics.measured_keys(self.meta["case"]["measure"])
+            keys, reason = measured_keys(self.meta["case"]["measure"])
             metrics = {**dict.fromkeys(keys), reason: str(exc)}
         metrics["totals_end"] = totals
         # Particle order at every snapshot (clusters of >= 1 % of their body), and at the end.
-        metrics.update(zip(diagnostics.ORDER_METRICS, self.order_rows[-1][1:]))
-        metrics["particle_order_over_time"] = {"columns": ["t_s", *diagnostics.ORDER_METRICS],
+        metrics.update(zip(ORDER_METRICS, self.order_rows[-1][1:]))
+        metrics["particle_order_over_time"] = {"columns": ["t_s", *ORDER_METRICS],
                                                "rows": self.order_rows}
         probe = io.read_csv(self.outdir / "probe.csv")
         metrics["p_center_1us_GPa"] = (float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9

@@ -3,8 +3,9 @@
 - :mod:`.base`: what every scheme shares (constants, pair-list cut, the
   stress step E4-E6, what a step reports), the registry :data:`SCHEMES`;
 - :mod:`.projection`: the SPH-projection method (E16-E23), incompressible
-  or compressible, with the settings beside the method (docs/METHOD.md 6),
-  and what it reads from the case (:mod:`.projection_case`);
+  or compressible, with the settings beside the method (docs/METHOD.md 6)
+  and what it reads from the case; its free surface's rows and conditions
+  in :mod:`.surface`;
 - :mod:`.explicit`: what the explicit equation-of-state schemes share
   (E33-E37: the materials' equation of state, energy equation, midpoint
   rule, CFL step), and their families :mod:`.viscosity` (SAV1, SAV2, BAL,
@@ -19,8 +20,7 @@ from __future__ import annotations
 
 from sphpetsc.parallel.manager import ParticleManager
 from sphpetsc.schemes.base import SCHEMES, Scheme, StepInfo, StepParams, step_params
-from sphpetsc.schemes.projection import ProjectionScheme  # (registered first: the default)
-from sphpetsc.schemes.projection_case import pressure_density
+from sphpetsc.schemes.projection import ProjectionScheme, pressure_density  # (registered first: the default)
 from sphpetsc.schemes.explicit import ExplicitScheme
 from sphpetsc.schemes.viscosity import ViscosityScheme
 from sphpetsc.schemes.contact import ContactScheme

@@ -65,9 +65,9 @@ class StepParams:
     shifting: float = 0.0  # the shifting coefficient A (sphpetsc.schemes.shifting; 0: no shifting)
     shifting_form: str = "fickian"  # | "delta_plus" (sphpetsc.schemes.shifting.FORMS)
     shift_carry: str = "taylor"  # | "conservative": how a shift carries the fields (sphpetsc.schemes.shifting.CARRIES)
-    surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; projection.surface_pressure)
-    free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (projection.free_surface)
-    free_surface_condition: str = "dirichlet"  # | "extrapolated": E32 (projection.surface_extrapolation)
+    surface_pressure: str = "zero"  # the free surface's P: 0 | S_nn (traction free; surface.surface_pressure)
+    free_surface_test: str = "divergence"  # | "truncated_support": div r and the kernel sum (surface.free_surface)
+    free_surface_condition: str = "dirichlet"  # | "extrapolated": E32 (surface.surface_extrapolation)
     density_invariance: float = 0.0  # beta of E29-E30 (ProjectionScheme.restore_positions); 0: off
     h_over_dx: float = 1.5  # h0 / dx of the lattice (E29's Gamma_lattice)
     artificial_stress: float = 0.0  # epsilon of E31 (Monaghan's artificial stress); 0: off
@@ -90,6 +90,31 @@ class StepInfo:
 # neighbours (sqrt(10) dx, 0.16 dx beyond the support) out of the cut, which
 # 1/4 lets in (docs/BENCHMARKS.md).
 CUT_RESERVE = 1.0 / 5.0
+
+
+def plain_velocity_gradient(manager: ParticleManager, g: op.PairGeometry, u: np.ndarray,
+                            vol: np.ndarray) -> tuple[np.ndarray, None]:
+    """The velocity gradient [1/s] (n_owned, 2, 2) of ``u`` [m/s] over the
+    pairs of ``g`` in the difference form (operators.velocity_gradient), and
+    no correction (``gradient_correction`` off)."""
+    return op.velocity_gradient(g, u, vol), None
+
+
+def corrected_velocity_gradient(manager: ParticleManager, g: op.PairGeometry, u: np.ndarray,
+                                vol: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The velocity gradient [1/s] (n_owned, 2, 2) of ``u`` [m/s] over the
+    pairs of ``g`` with the kernel-gradient correction
+    (operators.gradient_correction), and that correction of every particle,
+    its ghosts updated by ``manager`` (n_total, 2, 2). Collective."""
+    correction = np.empty((len(vol), 2, 2))
+    correction[: g.n] = op.gradient_correction(g, vol)
+    manager.update_arrays([correction.reshape(len(vol), 4)], g.n)
+    return op.velocity_gradient(g, u, vol, correction), correction
+
+
+#: the stress step's velocity gradient by ``gradient_correction``: a function
+#: (manager, g, u, vol) -> (grad u, the correction or None)
+VELOCITY_GRADIENTS = {False: plain_velocity_gradient, True: corrected_velocity_gradient}
 
 
 def step_params(case) -> StepParams:
@@ -125,6 +150,8 @@ class Scheme:
         self.strength = ElasticPerfectlyPlastic(self.y0, self.mu, params.szz_in_yield) if strength is None else strength
         self.smoothing = kernel.KERNELS.get(params.kernel)()
         self.lattice_sum = self.smoothing.lattice_sum(params.h_over_dx, params.dim)  # E29's Gamma_lattice
+        # the stress step's velocity gradient, corrected or not, chosen once (a function, not a bound method)
+        self.velocity_gradient = VELOCITY_GRADIENTS[bool(params.gradient_correction)]
         self.cut: SupportCut | None = None
         self.cuts_before = 0  # support cuts of the pair lists before the current one
 
@@ -207,30 +234,22 @@ class Scheme:
         the deviatoric elastic energy and the plastic work (0 here)."""
         return 0.0
 
-    def correction(self, g: op.PairGeometry, vol: np.ndarray) -> np.ndarray:
-        """The kernel-gradient correction (operators.gradient_correction) of
-        every particle, ghosts included (n_total, 2, 2). Collective."""
-        c = np.empty((len(vol), 2, 2))
-        c[: g.n] = op.gradient_correction(g, vol)
-        self.manager.update_arrays([c.reshape(len(vol), 4)], g.n)
-        return c
-
     def update_stress(self, p: Particles, g: op.PairGeometry, u: np.ndarray, vol: np.ndarray, dt: float,
                       start: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
         """The stress step: the velocity gradient of ``u`` [m/s] over the pairs
-        of ``g`` (corrected with ``gradient_correction``), the rate Hooke +
+        of ``g`` (``velocity_gradient``: corrected with ``gradient_correction``,
+        :data:`VELOCITY_GRADIENTS`), the rate Hooke +
         Jaumann (E4) of the current S, added over ``dt`` [s] to ``start``
         (n_owned, 3) [Pa] (default: the current S), and the return of the
         materials' strength model (``strength``; E5-E6) into the owned S and
         eps_p; S's ghosts updated. Returns the
         stress rate [Pa/s] (n_owned, 3), the correction (None without it) and
         the velocity gradient [1/s] (n_owned, 2, 2). Collective."""
-        n, prm = p.n_owned, self.params
+        n = p.n_owned
         mat = p.mat[:n]
         mu = self.mu[mat]
         with event("SPH velocity gradient"):
-            correction = self.correction(g, vol) if prm.gradient_correction else None
-            grad_u = op.velocity_gradient(g, u, vol, correction)
+            grad_u, correction = self.velocity_gradient(self.manager, g, u, vol)
         with event("SPH stress update"):
             rate = stress.jaumann_rate(p.S[:n], grad_u, mu)
             s_new, deps = self.strength.return_map((p.S[:n] if start is None else start) + dt * rate, mat)

@@ -165,7 +165,7 @@ class ExplicitScheme(Scheme):
         """(du/dt, drho/dt, de/dt, d(alpha)/dt) of the owned particles at the
         state ``p`` (ghosts current), and the stress step over ``dt`` [s]
         from ``start`` (Scheme.update_stress) into p.S. Collective."""
-        mgr, n, prm = self.manager, p.n_owned, self.params
+        mgr, prm = self.manager, self.params
         m, rho = p.m, p.rho
         vol = m / rho
         pressure, sound = self.eos.pressure(rho, p.e, p.mat)  # ghosts too: rho and e are current there

@@ -6,9 +6,10 @@ Choices the method leaves open (see docs/METHOD.md):
 - free surface: particles whose position divergence (operators.position_divergence
   at x~) is below ``free_surface_threshold`` (with ``free_surface_test =
   "truncated_support"`` and whose kernel sum is below one) and that are not compressed get
-  Dirichlet rows P = 0 (see :func:`free_surface`), or with
+  Dirichlet rows P = 0 (sphpetsc.schemes.surface: :func:`free_surface`), or with
   ``surface_pressure = "traction_free"`` P = S_nn, so that the solid's
-  surface carries no normal stress (:func:`surface_pressure`);
+  surface carries no normal stress (:func:`surface_pressure`; E32's rows:
+  :func:`surface_extrapolation`);
 - density after the step: rho~ corrected by the projection with the PPE's own
   operator, rho^{n+1} = rho~ / (1 - dt^2 L_E12(P)); where a PPE row holds and
   rho~ = rho0 (1 + delta) this is rho0 (1 + delta) / (1 + r delta) with the
@@ -36,11 +37,15 @@ Choices the method leaves open (see docs/METHOD.md):
   about rho~ (E26): the PPE gains a diagonal term (E27), the density after the
   step is the relation's rho0 / (1 - P/K) (linear) to the solver tolerance,
   and the next step's rho~ carries that compression; no relaxation.
+
+:class:`ProjectionScheme` also gives what it reads from the case (its
+relation, :func:`pressure_density`; what it asks of the materials; its
+planar shock's reference).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable, Mapping
 
 import numpy as np
 from mpi4py import MPI
@@ -56,7 +61,7 @@ from sphpetsc.materials.pressure_density import RELATIONS, PressureDensity
 from sphpetsc.profiling import event
 from sphpetsc.materials.strength import StrengthModel
 from sphpetsc.schemes.base import SCHEMES, Scheme, StepInfo, StepParams
-from sphpetsc.schemes.projection_case import ProjectionCase
+from sphpetsc.schemes.surface import free_surface, surface_extrapolation, surface_pressure
 from sphpetsc.settings import Setting, declare
 
 #: the values of ``numerics.projection`` (the first is the default)
@@ -127,44 +132,6 @@ def step_reach(u1: np.ndarray, dt: float) -> float:
     return REACH_OVER_SPEED_DT * dt * largest_norm(u1)
 
 
-# A surface particle compressed by more than this (relative) is projected, not
-# held at P = 0; the margin keeps round-off from flipping surfaces at rest.
-SURFACE_COMPRESSION = 1e-3
-
-
-def surface_pressure(g: op.PairGeometry, vol: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """The pressure [Pa] (n_owned,) that makes a free surface traction free,
-    sigma_nn = -P + S_nn = 0: S_nn = n . S . n with the outward normal
-    n = -grad C / |grad C| (operators.concentration_gradient; 0 where grad C = 0)."""
-    grad_c = op.concentration_gradient(g, vol)
-    size = np.hypot(grad_c[:, 0], grad_c[:, 1])
-    n = -grad_c / np.where(size > 0.0, size, 1.0)[:, None]
-    return stress.normal_stress(s[: g.n], n)
-
-
-#: the smallest depth below the surface, over h, that the extrapolated surface
-#: condition (E32) gives a particle (one sticking out of the surface, a corner)
-MIN_SURFACE_DEPTH = 0.1
-
-
-def surface_extrapolation(g: op.PairGeometry, w: np.ndarray, gamma: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """E32's coefficient D_a (n_owned,) [as the PPE weights w]: the E12 row
-    of a particle whose support the free surface cuts, sum_b w_ab (P_a -
-    P_b), lacks the neighbours beyond the surface. For a pressure linear in
-    the depth that is the surface pressure P_s on the surface, their terms
-    are D_a (P_a - P_s) with
-
-        D_a = |sum_b w_ab r_ab| / d_a                                       (E32)
-
-    (the weights' first moment vanishes over a full support, so the missing
-    neighbours' is minus the present ones'), d_a the particle's depth below
-    the surface: h_a kernel.surface_depth of ``gamma``, its kernel sum
-    (operators.kernel_sum) over the lattice's (at least MIN_SURFACE_DEPTH h_a)."""
-    first = [g.weighted_sum(w * c, None, -1.0) for c in (g.rx, g.ry)]
-    depth = h[: g.n] * np.maximum(g.kernel.surface_depth(gamma), MIN_SURFACE_DEPTH)
-    return np.hypot(*first) / depth
-
-
 def field_carry(manager: ParticleManager, g: op.PairGeometry, vol: np.ndarray, m: np.ndarray,
                 dr: np.ndarray, carry: str) -> Callable[[np.ndarray], np.ndarray]:
     """The increment of the fields the shifts ``dr`` [m] (n_owned, 2) carry,
@@ -188,31 +155,18 @@ def relaxed_source(relaxation: float, m: np.ndarray, rho1: np.ndarray, rho0: np.
     return relaxation * m * (rho1 - rho0) / (rho0 * dt * dt)
 
 
-def free_surface(g: op.PairGeometry, vol: np.ndarray, rho: np.ndarray,
-                 rho0: np.ndarray, threshold: float, dim: int = 2,
-                 kernel_sums: np.ndarray | None = None, divr: np.ndarray | None = None) -> np.ndarray:
-    """Owned particles that get the Dirichlet condition P = 0: position
-    divergence below ``threshold`` (truncated kernel support) and not
-    compressed (rho <= rho0 (1 + SURFACE_COMPRESSION)), so two surfaces being
-    pushed together (a contact) are projected like the bulk; and, compressed
-    or not, every particle of operators.sparse_support, whose PPE row would be
-    nearly empty. ``divr``: operators.position_divergence when at hand.
-
-    With the particles' ``kernel_sums`` (operators.kernel_sum;
-    ``free_surface_test = "truncated_support"``) the first rule also asks
-    for a kernel sum below one: a close pair adds little to div r (r_ab .
-    grad W_ab -> 0) and pushes it below the threshold although the support
-    is full; its kernel sum is above one, a cut support's below."""
-    n = g.n
-    divr = op.position_divergence(g, vol) if divr is None else divr
-    surface = (divr < threshold) & (rho[:n] <= rho0[:n] * (1.0 + SURFACE_COMPRESSION))
-    if kernel_sums is not None:
-        surface &= kernel_sums < 1.0
-    return surface | op.sparse_support(divr, dim)
+def pressure_density(case) -> PressureDensity | None:
+    """The materials' pressure-density relation of a compressible projection
+    (``numerics.pressure_density``, :data:`RELATIONS`), None for the
+    incompressible one."""
+    num = case.numerics
+    if num.projection == "incompressible":
+        return None
+    return RELATIONS.get(num.pressure_density).from_materials(case.materials)
 
 
 @SCHEMES.register
-class ProjectionScheme(ProjectionCase, Scheme):
+class ProjectionScheme(Scheme):
     """The SPH-projection step on the particles of a :class:`ParticleManager`.
 
     ``mu`` and ``y0`` are per-material tables [Pa] indexed by material id;
@@ -220,6 +174,32 @@ class ProjectionScheme(ProjectionCase, Scheme):
     projection (None: the incompressible one, E20).
     """
 
+    name = "projection"
+
+    # -- what the case gives the scheme ------------------------------------------
+    @classmethod
+    def case_arguments(cls, case) -> dict[str, Any]:
+        """The relation of the compressible projection (:func:`pressure_density`)."""
+        return {"relation": pressure_density(case)}
+
+    @classmethod
+    def check_materials(cls, numerics, materials_by_body: Mapping[str, Any]) -> None:
+        """The compressible projection's relation needs every material's
+        sound speed c0 > 0; the incompressible projection needs nothing."""
+        if numerics.projection == "incompressible":
+            return
+        relation = RELATIONS.get(numerics.pressure_density)
+        for mat in materials_by_body.values():
+            relation.check_material(mat, f"numerics.projection = {numerics.projection!r}",
+                                    "use projection = 'incompressible'")
+
+    @classmethod
+    def shock_relation(cls, numerics) -> str:
+        """``numerics.pressure_density``: the compressible projection's
+        relation, and the incompressible one's reference."""
+        return numerics.pressure_density
+
+    # -- the scheme ----------------------------------------------------------------
     def __init__(self, comm, manager: ParticleManager, mu: np.ndarray, y0: np.ndarray,
                  params: StepParams, relation: PressureDensity | None = None,
                  strength: StrengthModel | None = None) -> None:
@@ -265,17 +245,6 @@ class ProjectionScheme(ProjectionCase, Scheme):
         """:func:`step_reach` of the step of ``dt`` [s] from ``p`` (this rank's
         particles, ghosts included): the pair list must hold at x~ too."""
         return step_reach(p.u + np.asarray(self.params.gravity) * dt, dt)
-
-    def ppe_terms(self, m: np.ndarray, rho1: np.ndarray, rho0: np.ndarray, mat: np.ndarray,
-                  dt: float) -> tuple[np.ndarray, np.ndarray | None]:
-        """The right-hand side [Pa] of the PPE rows of the owned particles (mass
-        ``m`` [kg/m], provisional density ``rho1`` = rho~, reference density
-        ``rho0`` [kg/m^3], material ids ``mat``) in a step of ``dt`` [s], and
-        the diagonal term [-] of the compressible PPE (None for E20): E20 row a
-        times -m_a with the relaxation, or the relation's E27."""
-        if self.relation is None:
-            return relaxed_source(self.params.relaxation, m, rho1, rho0, dt), None
-        return self.relation.ppe_terms(m, rho1, rho0, mat, dt)
 
     def shift(self, p: Particles, g: op.PairGeometry, surface: np.ndarray, dt: float) -> None:
         """Particle shifting (sphpetsc.schemes.shifting) after a step of ``dt`` [s] with

@@ -56,7 +56,7 @@ def markdown(level: int = 3) -> str:
 def _object(settings: Sequence[Setting]) -> dict[str, Any]:
     return {"type": "object", "additionalProperties": False,
             "properties": {s.name: s.json_schema() for s in settings},
-            "required": [s.name for s in settings if s.required]}
+            "required": sorted(s.name for s in settings if s.required)}
 
 
 def json_schema() -> dict[str, Any]:
