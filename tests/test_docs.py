@@ -4,6 +4,7 @@ the drivers print for the data kept in docs/data, the project stands alone
 and the documents stay within their length limits."""
 from __future__ import annotations
 
+import ast
 import re
 import subprocess
 import sys
@@ -129,12 +130,61 @@ def test_every_case_is_in_the_readme_and_the_case_reference():
         assert f"cases/{path.name}" in readme, f"README.md has no line on cases/{path.name}"
 
 
-def test_every_driver_has_a_test():
-    tests = "".join(p.read_text() for p in (REPO / "tests").glob("test_*.py") if p.name != "test_docs.py")
-    for path in sorted((REPO / "drivers").glob("*.py")) + sorted((REPO / "drivers").glob("*.sh")):
-        if path.name == "update_docs.py":  # tested here
+#: the calls that run a driver: a subprocess, test_drivers.driver, runpy, importlib's loaders
+RUNNERS = {"run", "Popen", "check_call", "check_output", "driver", "run_path", "run_module",
+           "spec_from_file_location", "import_module"}
+
+
+def _call_name(node: ast.Call) -> str:
+    return node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", "")
+
+
+def _docstrings(tree: ast.AST) -> set[int]:
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
+                out.add(id(first.value))
+    return out
+
+
+def drivers_run_by(tree: ast.Module) -> set[str]:
+    """The drivers (file names) a test module runs: a string naming the driver
+    ("x.py" or ".../drivers/x.py", not in a docstring; comments are not in the
+    tree) inside a top-level function (its decorators included) or a module
+    statement that also calls a runner (RUNNERS); or ``import x`` (stem) with a
+    call of one of its functions."""
+    docs, out = _docstrings(tree), set()
+    for stmt in tree.body:
+        if isinstance(stmt, (ast.Import, ast.ImportFrom)):
             continue
-        assert path.name in tests, f"no test runs drivers/{path.name}"
+        nodes = list(ast.walk(stmt))
+        if not any(isinstance(n, ast.Call) and _call_name(n) in RUNNERS for n in nodes):
+            continue
+        for n in nodes:
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs:
+                name = n.value.rsplit("/", 1)[-1]
+                if name.endswith((".py", ".sh")) and (n.value == name or n.value.endswith("drivers/" + name)):
+                    out.add(name)
+    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    called = {n.func.value.id for n in ast.walk(tree) if isinstance(n, ast.Call)
+              and isinstance(n.func, ast.Attribute) and isinstance(n.func.value, ast.Name)}
+    out |= {f"{stem}.py" for stem in imported & called}
+    return out
+
+
+def test_every_driver_has_a_test():
+    # A test that runs it: its file name in a call of a runner (not a comment,
+    # a docstring or a string elsewhere), or the driver imported and called
+    # (update_docs, here).
+    run = set().union(*(drivers_run_by(ast.parse(p.read_text())) for p in (REPO / "tests").glob("test_*.py")))
+    for path in sorted((REPO / "drivers").glob("*.py")) + sorted((REPO / "drivers").glob("*.sh")):
+        assert path.name in run, f"no test runs drivers/{path.name}"
+    # (a name in a comment or a docstring alone does not count)
+    said = ast.parse('"""Runs drivers/x.py."""\n# subprocess.run(["drivers/x.py"])\ndef test_y():\n'
+                     '    """drivers/x.py"""\n    assert "x.py"\n')
+    assert drivers_run_by(said) == set()
 
 
 def test_every_test_a_document_cites_exists():

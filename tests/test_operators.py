@@ -186,6 +186,8 @@ def _all_operators(mgr, p):
     }
 
 
+@pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="compares all ranks with one: the same run on one "
+                    "process (run under mpirun -n 2)")
 def test_operators_same_on_one_and_all_ranks(comm):
     lat = lattice_block(26, DX, jitter=0.25, seed=7)
     n_global = len(lat["gid"])

@@ -229,10 +229,13 @@ def test_density_is_rho0_after_every_step(comm, mpi_tmp_path):
 
 
 @pytest.mark.slow
-def test_relaxed_projection_removes_the_density_error_geometrically(comm, mpi_tmp_path):
+def test_relaxed_projection_carries_the_density_error_without_building_it_up(comm, mpi_tmp_path):
     # With relaxation a the PPE removes the share a of the density error of a
     # step, the rest is carried to the next one: the density of a projected
-    # particle is rho0 + (1 - a) (rho~ - rho0), and no error builds up.
+    # particle is rho0 + (1 - a) (rho~ - rho0), and no error builds up: over
+    # 100 steps of an impact rho0 to 1e-9 for a = 1, for a = 0.5 bounded
+    # (measured 9.6e-4). The share of one step:
+    # test_a_relaxed_projection_step_removes_its_share_of_the_density_error.
     bodies = _impact_case(mpi_tmp_path, 1e-6)
     for relax in (0.5, 1.0):
         sim = make_sim(comm, mpi_tmp_path / str(relax), bodies, dt=5e-10, dx=5e-4, projection_relaxation=relax)
@@ -247,6 +250,33 @@ def test_relaxed_projection_removes_the_density_error_geometrically(comm, mpi_tm
         else:
             assert 1e-5 < worst < 2e-2  # measured: see the printout
         print(f"relaxation {relax}: largest |rho/rho0 - 1| over 100 steps {worst:.2e}")
+
+
+@pytest.mark.parametrize("relax", [0.5, 0.25])
+def test_a_relaxed_projection_step_removes_its_share_of_the_density_error(comm, mpi_tmp_path, relax):
+    # A disk at rest, compressed by delta = 1e-3: one step leaves each projected
+    # particle at rho0 (1 + delta) / (1 + a delta), the error (1 - a) delta to
+    # first order (schemes/projection.py, project), to the solver tolerance
+    # (measured: 1.4e-7 of it, 208 projected particles); the surface rows (P = 0)
+    # at rho0. Not a geometric law over steps: the velocity the projection
+    # gives a step compresses the next (measured, a = 0.5: the largest error
+    # 1.0, 1.5, 2.3, 5.0 times (1 - a)^k delta after k = 1..4 steps).
+    delta = 1e-3
+    sim = make_sim(comm, mpi_tmp_path, [disk("ball", (0.0, 0.0), 0.005, (0.0, 0.0))], dt=5e-10, dx=5e-4,
+                   projection_relaxation=relax)
+    p, n = sim.particles, sim.particles.n_owned
+    p.rho[:n] = p.rho0[:n] * (1.0 + delta)
+    sim.manager.update_ghosts(p, ["rho"])
+    advance(sim, 1)
+    p, n = sim.particles, sim.particles.n_owned
+    err = p.rho[:n] / p.rho0[:n] - 1.0
+    want = (1.0 + delta) / (1.0 + relax * delta) - 1.0
+    surface = err == 0.0
+    off = comm.allreduce(float(np.abs(err[~surface] / want - 1.0).max(initial=0.0)), op=MPI.MAX)
+    projected = comm.allreduce(int((~surface).sum()))
+    print(f"relaxation {relax}: one step's error / ((1 - a) delta) off by {off:.1e} on {projected} particles")
+    assert projected > 0.5 * sim.manager.n_global
+    assert off < 1e-3
 
 
 def _gathered(comm, sim):
@@ -267,6 +297,8 @@ EXTRAPOLATED = {"gradient_correction": True, "free_surface_condition": "extrapol
                                                   ("incompressible", REMEDIES), ("incompressible", EXTRAPOLATED)],
                          ids=["incompressible", "compressible", "remedies", "extrapolated"])
 @pytest.mark.slow
+@pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="compares all ranks with one: the same run on one "
+                    "process (run under mpirun -n 2)")
 def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, settings):
     from sphpetsc.analysis.lengths import measure_case
 

@@ -122,12 +122,13 @@ def test_manufactured_pressure_error_falls_with_resolution(comm):
     assert inner[0] > inner[1] > inner[2]
 
 
-def test_extrapolated_surface_rows_are_ten_times_closer_to_the_field(comm):
+def test_extrapolated_surface_rows_are_nine_times_closer_to_the_field(comm):
     # The same manufactured field with the two outer rows (threshold 1.9) as
     # unknowns whose missing neighbours carry P extrapolated through P* = 0 on the
     # surface (E32, surface.surface_extrapolation), no Dirichlet row: first order in
-    # dx like the Dirichlet rows, about ten times closer to P*, and the rows off the
-    # surface too.
+    # dx like the Dirichlet rows, over nine times closer to P* (measured: the
+    # Dirichlet rows' error over this one 10.3 / 10.2 / 9.9 at 20 / 40 / 80
+    # across, so not ten at every size), and the rows off the surface too.
     lattice = kernel.CUBIC_SPLINE.lattice_sum(1.5)
     errors, dirichlet_errors = [], []
     for n_side in (20, 40, 80):
@@ -143,9 +144,11 @@ def test_extrapolated_surface_rows_are_ten_times_closer_to_the_field(comm):
         dirichlet_errors.append(comm.allreduce(float(np.abs(held - exact).max(initial=0.0)), op=MPI.MAX) / P0)
     print(f"extrapolated surface rows: max error / P0 = {errors}; Dirichlet rows {dirichlet_errors}")
     assert errors[0] > errors[1] > errors[2] and errors[2] < 0.012
-    assert all(e < 0.125 * d for e, d in zip(errors, dirichlet_errors))
+    assert all(9.0 * e < d for e, d in zip(errors, dirichlet_errors))
 
 
+@pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="compares all ranks with one: the same run on one "
+                    "process (run under mpirun -n 2)")
 def test_one_and_all_ranks_agree(comm):
     p, pressure, _, _, _, n_global = _solve(comm, 40)
     p1, pressure1, _, _, _, _ = _solve(MPI.COMM_SELF, 40)

@@ -75,6 +75,8 @@ def test_uniform_translation_stays_stress_free(comm, mpi_tmp_path, scheme):
 
 @pytest.mark.parametrize("scheme", EXPLICIT)
 @pytest.mark.slow
+@pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="compares all ranks with one: the same run on one "
+                    "process (run under mpirun -n 2)")
 def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, scheme):
     bodies = _impact_case(mpi_tmp_path, 1e-7)
     par = make_sim(comm, mpi_tmp_path / "par", bodies, dt=1e-8, t_end=1e-6, dx=5e-4, scheme=scheme)
@@ -192,9 +194,11 @@ def test_hot_slab_on_a_cold_one_has_the_exact_contact_pressure(comm, mpi_tmp_pat
     speeds = np.concatenate(comm.allgather(-p.u[:n, 1][plateau]))  # the contact's speed
     assert len(pressures) > 20
     print(scheme, len(pressures), np.median(pressures) / p_star - 1, np.median(speeds) / u_star - 1)
-    tolerance = {"con": 0.02, "sav1": 0.1}[scheme]
-    assert np.median(pressures) == pytest.approx(p_star, rel=0.05)
-    assert np.median(speeds) == pytest.approx(u_star, rel=tolerance)
+    # Within 2 % as the commit said, but for SAV1's contact speed: measured
+    # (1 and 2 ranks) pressure SAV1 -0.09 %, CON -1.4 %; speed CON -0.97 %,
+    # SAV1 -2.02 %, just outside 2 %, so 3 % for it.
+    assert np.median(pressures) == pytest.approx(p_star, rel=0.02)
+    assert np.median(speeds) == pytest.approx(u_star, rel={"con": 0.02, "sav1": 0.03}[scheme])
 
 
 # --------------------------------------------------------------------------- registries

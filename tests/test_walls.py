@@ -9,6 +9,7 @@ from sphpetsc.setup.case import case_from_dict
 from sphpetsc.errors import CaseError
 from sphpetsc.run.simulation import Simulation
 from sphpetsc.core.walls import Wall, reflect_fields
+from sphpetsc.analysis.clusters import body_pieces, cluster_labels
 
 from test_physics import _gathered, ppe_options
 
@@ -82,6 +83,8 @@ def test_a_wall_is_the_mirror_plane_of_a_symmetric_collision(comm, mpi_tmp_path,
 
 @pytest.mark.parametrize("scheme", ["projection", "sav1"])
 @pytest.mark.slow
+@pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="compares all ranks with one: the same run on one "
+                    "process (run under mpirun -n 2)")
 def test_a_wall_run_is_the_same_on_one_and_all_ranks(comm, mpi_tmp_path, scheme):
     """The images of ghosts and double images in a corner of two walls: the
     rank count changes only the order of the sums (and the PPE's solve, to its
@@ -108,7 +111,9 @@ def test_a_disk_bounces_off_a_wall_in_one_piece(comm, mpi_tmp_path, scheme, dt):
     its impact speed, the momentum along the wall kept to round-off, every
     particle in front of the wall, the energy never above E0: kept to 1e-3
     by SAV1; the incompressible projection takes the normal velocity out of
-    the contact (E/E0 0.73 at the end, measured)."""
+    the contact (E/E0 0.73 at the end, measured); and in one piece: at the
+    end every particle of the disk is in one cluster linked closer than 2 h0
+    (sphpetsc.analysis.clusters.body_pieces), no debris."""
     sim = simulation(comm, mpi_tmp_path, [soft_disk("d", (0.0, 5.5e-3), (5.0, -10.0))], [FLOOR], dt=dt,
                      scheme=scheme)
     p, n = sim.particles, sim.particles.n_owned
@@ -128,6 +133,12 @@ def test_a_disk_bounces_off_a_wall_in_one_piece(comm, mpi_tmp_path, scheme, dt):
     if scheme == "sav1":
         assert sim.total_energy() == pytest.approx(e0, rel=1e-3)
     assert lowest > 0.0
+    f = _gathered(comm, sim)
+    link = 2.0 * sim.case.numerics.h_over_dx * DX
+    counted, pieces = body_pieces(f["x"], f["body"], link)
+    assert pieces == {0: 1}  # one piece
+    assert np.all(counted)  # holding every particle of the disk
+    assert np.all(cluster_labels(f["x"], link) == 0)  # (no stray below ORDER_MIN_CLUSTER either)
 
 
 @pytest.mark.slow
