@@ -16,7 +16,10 @@ DATA is laid out as ``drivers/run_validation.sh`` keeps it:
 
 Per quantity: the incompressible value, the compressible one, the reference
 (Howell & Ball, Rankine-Hugoniot) where there is one, and the runs it comes
-from (their commands are listed under the validation and planar tables).
+from (their commands are listed under the validation and planar tables). Beside
+each impact's lengths: the share of the projectile's particles in the
+cluster they were measured on, the lengths marked "†" below 90 % (a footnote
+says so; sphpetsc.analysis.lengths.share_of).
 """
 from __future__ import annotations
 
@@ -32,7 +35,16 @@ PROJECTIONS = ("", "_compressible")
 
 
 def _lengths(r: dict) -> str:
-    return " / ".join(f"{r[k]:.2f}" for k in ("d_cra_cm", "L_exten_cm", "L_proj_cm"))
+    from sphpetsc.analysis.lengths import SHARE_MARK, marked
+
+    mark = SHARE_MARK if marked(r) else ""
+    return " / ".join(f"{r[k]:.2f}{mark}" for k in ("d_cra_cm", "L_exten_cm", "L_proj_cm"))
+
+
+def _share(r: dict) -> str:
+    from sphpetsc.analysis.lengths import share_text
+
+    return share_text(r)
 
 
 def _energy(r: dict) -> str:
@@ -66,17 +78,20 @@ def _iterations(runs: list[Path]) -> str:
 
 def table(data: Path) -> str:
     """The side-by-side table of the data directory (see the module docstring)."""
-    from sphpetsc.analysis.lengths import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
+    from sphpetsc.analysis.lengths import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE, share_note, share_of
 
     hb = REFERENCE[0]
     out = ["| quantity | incompressible | compressible (linear) | reference | runs |", "|---|---|---|---|---|"]
+    shares = []
     for run, label in IMPACTS:
         pair = [json.loads((data / "validation" / f"{run}{suffix}.json").read_text()) for suffix in PROJECTIONS]
+        shares += [share_of(r) for r in pair]
         names = f"{run}, {run}_compressible"
         al_al = run.startswith("al_al")
         for quantity, cell, reference in (
                 ("d_cra / L_exten / L_proj (cm)", _lengths,
                  f"HB {hb.d_cra_cm:.1f} / {hb.L_exten_cm:.1f} / {hb.L_proj_cm:.1f}" if al_al else "-"),
+                ("projectile in its measured cluster", _share, "-"),
                 ("p centre, 1 us (GPa)", _pressure, f"HB {HB_CENTRE_PRESSURE_1US_GPA:.1f}" if al_al else "kept back"),
                 ("E end / max (E0)", _energy, "max 1"),
                 ("wall (min, ranks)", _wall, "-")):
@@ -94,7 +109,8 @@ def table(data: Path) -> str:
                f"{_largest_dt(studies[1])} | - | dt_study, dt_study_compressible |")
     out.append(f"| Al-Al 0.25 mm: CG iterations per step at 0.25 ns | {_iterations(studies[0])} | "
                f"{_iterations(studies[1])} | - | dt_study, dt_study_compressible |")
-    return "\n".join(out)
+    notes = share_note(shares)
+    return "\n".join(out + ([""] + notes if notes else []))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,7 +25,7 @@ import json
 import sys
 from pathlib import Path
 
-from sphpetsc.analysis.lengths import LENGTHS, REFERENCE
+from sphpetsc.analysis.lengths import LENGTHS, REFERENCE, SHARE_MARK, marked, share_note, share_of, share_text
 from sphpetsc.cli import driver_parser, energy_cell, print_markdown, run_then_tabulate, share_cell
 from sphpetsc.schemes import SCHEMES, ExplicitScheme
 
@@ -62,7 +62,10 @@ def rows(runs: list[Path]) -> list[dict]:
         al_al = pair == "Al-Al"
         quoted = references[QUOTED[scheme]] if al_al else None
         row = {"run": str(run), "scheme": scheme, "pair": pair, "dx_mm": case["numerics"]["dx"] * 1e3,
-               **{k: m[k] for k in LENGTHS}, "p_center_1us_GPa": m.get("p_center_1us_GPa"),
+               **{k: m[k] for k in LENGTHS}, "projectile_share": share_of(m)[0],
+               "projectile_share_derived": share_of(m)[1], "projectile_share_text": share_text(m),
+               "marked": marked(m), "projectile_extent_p01_p99_cm": m.get("projectile_extent_p01_p99_cm"),
+               "p_center_1us_GPa": m.get("p_center_1us_GPa"),
                "paired": m.get("share_nearest_below_half_dx"),
                "energy": [m.get("energy_end_over_start"), m.get("energy_max_over_start")],
                "steps": m["steps"], "wall_s": m["wall_s"],
@@ -75,18 +78,23 @@ def rows(runs: list[Path]) -> list[dict]:
 
 def print_table(table: list[dict]) -> None:
     """The rows as a Markdown table."""
-    header = ("scheme", "pair", "dx (mm)", "d_cra", "L_exten", "L_proj", "p centre, 1 us (GPa)", "paired at 8 us",
+    header = ("scheme", "pair", "dx (mm)", "d_cra", "L_exten", "L_proj", "projectile in cluster",
+              "projectile p1-p99", "p centre, 1 us (GPa)", "paired at 8 us",
               "E end / max (E0)", "steps", "wall (s)", "ranks", "quoted d_cra / L_exten / L_proj", "largest difference")
     cells = []
     for r in table:
         p = r["p_center_1us_GPa"]
         quoted = "-" if r["quoted"] is None else " / ".join(f"{q:.1f}" for q in r["quoted"])
-        cells.append((r["scheme"], r["pair"], f"{r['dx_mm']:g}", *(f"{r[k]:.2f}" for k in LENGTHS),
+        mark = SHARE_MARK if r["marked"] else ""
+        extent = r["projectile_extent_p01_p99_cm"]
+        cells.append((r["scheme"], r["pair"], f"{r['dx_mm']:g}", *(f"{r[k]:.2f}{mark}" for k in LENGTHS),
+                      r["projectile_share_text"], "n/a" if extent is None else f"{extent:.2f}",
                       "-" if p is None else f"{p:.2f}", share_cell(r["paired"]), energy_cell(r["energy"]), r["steps"],
                       f"{r['wall_s']:.0f}", r["ranks"], quoted,
                       "-" if r["max_diff_cm"] is None else f"{r['max_diff_cm']:.2f}"))
-    print_markdown(header, cells, f"(lengths in cm; the runs' commits: "
-                                  f"{', '.join(sorted({str(r['commit']) for r in table}))})")
+    notes = share_note([(r["projectile_share"], r["projectile_share_derived"]) for r in table])
+    print_markdown(header, cells, "\n".join([f"(lengths in cm; the runs' commits: "
+                                             f"{', '.join(sorted({str(r['commit']) for r in table}))})", *notes]))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,10 @@ of such files. Per run: the benchmark lengths at the last snapshot (`sphpetsc
 measure`) beside Howell & Ball's, the projectile-centre pressure at 1 us,
 the energy budget (kinetic + elastic + plastic work, largest and last over
 the start: an impact can only lose it) and the kinetic energy over the
-snapshots, the density drift (|rho/rho0 - 1| median and 99th percentile
+snapshots, how much of each body the lengths were measured on (the
+projectile's share of particles in its largest cluster, "†" on the lengths
+below 90 %, and its 1st-99th percentile extent along the impact direction
+over all its particles; sphpetsc.analysis.lengths), the density drift (|rho/rho0 - 1| median and 99th percentile
 over all particles at the last snapshot), the total momentum drift,
 particle order (sphpetsc.analysis.order.particle_order: over the particles of clusters
 of at least 1 % of their body, the share whose nearest neighbour is closer
@@ -30,14 +33,16 @@ from pathlib import Path
 
 import numpy as np
 
+from sphpetsc.analysis.lengths import COVERAGE
 from sphpetsc.cli import report_driver
 
 SUMMARY_KEYS = ("case", "projection", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
                 "energy_end_over_start", "energy_max_over_start", "ke_max_over_start", "ke_end_over_start",
                 "density_dev_median", "density_dev_p99", "momentum_drift_rel", "min_pair_distance_over_dx",
-                "share_nearest_below_half_dx", "ignored_debris", "ignored_stray", "n_faster_than_5x_impact",
-                "max_speed_km_s")
+                "share_nearest_below_half_dx", "ignored_debris", "ignored_stray", "n_projectile", "n_target",
+                "projectile_cluster_share", "projectile_fragments", "projectile_extent_p01_p99_cm",
+                "target_cluster_share", "target_fragments", "n_faster_than_5x_impact", "max_speed_km_s")
 
 
 def report(run: Path) -> dict:
@@ -84,6 +89,7 @@ def report(run: Path) -> dict:
         "momentum_drift_rel": (float(np.abs(mom - mom0).max() / np.abs(mom0).max()) if mom0 is not None else None),
         **particle_order_of(last, case),
         "ignored_debris": m.get("n_target_debris"), "ignored_stray": m.get("n_projectile_stray"),
+        **{k: m.get(k) for k in ("n_projectile", "n_target", *COVERAGE)},
         "n_faster_than_5x_impact": int(np.count_nonzero(speed > 5 * impact)), "max_speed_km_s": speed.max() / 1e3,
     }
 
@@ -106,24 +112,32 @@ def _dt(r: dict) -> str:
     return text + "".join(f"; {dt * 1e9:g} from {t * 1e6:g} us" for t, dt in r["dt_from"])
 
 
-def _cell(value, fmt: str) -> str:
-    return "-" if value is None else format(value, fmt)
+def _cell(value, fmt: str, missing: str = "-") -> str:
+    return missing if value is None else format(value, fmt)
 
 
 def tables(rows: list[tuple[str, dict]]) -> str:
     """The Markdown tables of docs/VALIDATION.md (lengths and pressure;
     conservation and particle order), and how each run was made."""
-    from sphpetsc.analysis.lengths import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE
+    from sphpetsc.analysis.lengths import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE, SHARE_MARK, marked, share_note, share_of, \
+        share_text
 
     hb = REFERENCE[0]
-    out = ["| run | projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | p centre, 1 us (GPa) |",
-           "|---|---|---|---|---|---|---|---|"]
+    out = ["| run | projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | projectile in cluster "
+           "| projectile p1-p99 (cm) | p centre, 1 us (GPa) |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in rows:
+        mark = SHARE_MARK if marked(r) else ""
         out.append(f"| {name} | {r.get('projection', 'incompressible')} | {r['dx_m'] * 1e3:g} | {_dt(r)} | "
-                   f"{_cell(r['d_cra_cm'], '.2f')} | "
-                   f"{_cell(r['L_exten_cm'], '.2f')} | {_cell(r['L_proj_cm'], '.2f')} | "
+                   f"{_cell(r['d_cra_cm'], '.2f')}{mark} | "
+                   f"{_cell(r['L_exten_cm'], '.2f')}{mark} | {_cell(r['L_proj_cm'], '.2f')}{mark} | "
+                   f"{share_text(r)} | {_cell(r.get('projectile_extent_p01_p99_cm'), '.2f', 'n/a')} | "
                    f"{_cell(r['p_center_1us_GPa'], '.2f')} |")
-    out.append(f"| {hb.method} | | | | {hb.d_cra_cm:.1f} | {hb.L_exten_cm:.1f} | {hb.L_proj_cm:.1f} | {HB_CENTRE_PRESSURE_1US_GPA:.1f} |")
+    out.append(f"| {hb.method} | | | | {hb.d_cra_cm:.1f} | {hb.L_exten_cm:.1f} | {hb.L_proj_cm:.1f} | | | "
+               f"{HB_CENTRE_PRESSURE_1US_GPA:.1f} |")
+    notes = share_note([share_of(r) for _, r in rows])
+    if notes:
+        out += ["", *notes]
     out += ["", "| run | E end / max (E0) | KE end (KE0) | density dev. median / p99 | momentum drift | "
             "min distance (dx) | nearest < dx/2 | > 5x impact speed | max speed (km/s) |",
             "|---|---|---|---|---|---|---|---|---|"]

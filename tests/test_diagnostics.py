@@ -78,6 +78,32 @@ def test_projectile_extension_ignores_strays_and_penetration():
     assert m["L_proj_cm"] == pytest.approx((s_lead - (-2e-3)) * 100, abs=1e-9)
 
 
+
+def test_measure_says_how_much_of_each_body_it_measured():
+    # The projectile in two pieces (its main block and a piece 10 mm ahead) and
+    # one stray; the plate holed through (two pieces) with three debris bits.
+    main = projectile_block(s_front_m=5e-3)
+    piece = projectile_block(s_front_m=17e-3, length_m=2e-3)
+    stray = np.array([[0.0, -40e-3]])
+    xp = np.vstack([main, piece, stray])
+    xt = np.vstack([plate(hole_mm=19.0), [[0.0, 1e-3], [DX, 1e-3], [3e-3, 1.05e-3]]])
+    x = np.vstack([xp, xt])
+    body = np.r_[np.zeros(len(xp), int), np.ones(len(xt), int)]
+    m = measure(x, body, **kw())
+    assert m["L_exten_cm"] == pytest.approx(0.7, abs=1e-9)  # of the main block, as before
+    assert m["n_projectile"] == len(xp) and m["n_projectile_stray"] == len(piece) + 1
+    assert m["projectile_cluster_share"] == pytest.approx(len(main) / len(xp)) and m["projectile_cluster_share"] < 0.9
+    assert m["projectile_fragments"] == 2  # the stray is below 1 % of the projectile
+    s = -xp[:, 1]  # d = (0, -1)
+    assert m["projectile_extent_p01_p99_cm"] == pytest.approx(100 * (np.percentile(s, 99) - np.percentile(s, 1)))
+    assert m["projectile_extent_p01_p99_cm"] > m["L_exten_cm"]
+    assert m["target_fragments"] == 2 and m["n_target_debris"] == 3
+    assert m["target_cluster_share"] == pytest.approx(1 - 3 / len(xt))
+    # A whole body: one fragment, all of it measured; no particles: NaN, 0.
+    whole = measure(x[body == 0][: len(main)], np.zeros(len(main), int), **kw())
+    assert whole["projectile_cluster_share"] == 1.0 and whole["projectile_fragments"] == 1
+    assert np.isnan(whole["target_cluster_share"]) and whole["target_fragments"] == 0
+
 def test_other_impact_direction():
     # projectile moving along +x into a plate normal to x: s = x, s_front = 0
     lower, upper = (0.0, -25e-3), (2e-3, 25e-3)

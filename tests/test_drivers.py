@@ -297,6 +297,41 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     assert bad.returncode == 2 and "neither a run directory" in bad.stderr
 
 
+def test_validation_report_marks_lengths_of_a_small_cluster(tmp_path):
+    # Kept summaries (synthetic): one with the share (97 %), an older one whose
+    # share is derived from its strays (150 of 1000: 85 %, marked), one with neither.
+    base = {"projection": "incompressible", "command": "sphpetsc run x", "ranks": 1, "commit": "abc1234",
+            "date_utc": "2026-12-18 20:20", "n_particles": 2864, "dx_m": 2.5e-4, "dt_s": 2.5e-10, "dt_from": [],
+            "steps": 10, "wall_s": 60.0, "t_s": 8e-6, "d_cra_cm": 1.99, "L_exten_cm": 0.71, "L_proj_cm": 1.99,
+            "p_center_1us_GPa": 1.56, "energy_end_over_start": 0.9, "energy_max_over_start": 1.0,
+            "ke_max_over_start": 1.0, "ke_end_over_start": 0.8, "density_dev_median": 0.0, "density_dev_p99": 1e-7,
+            "momentum_drift_rel": 1e-14, "min_pair_distance_over_dx": 0.1, "share_nearest_below_half_dx": 0.2,
+            "ignored_debris": 10, "ignored_stray": 150, "n_faster_than_5x_impact": 0, "max_speed_km_s": 3.0}
+    runs = {"a_kept": {"projectile_cluster_share": 0.97, "projectile_extent_p01_p99_cm": 0.93, "n_projectile": 1000},
+            "b_older": {"n_projectile": 1000}, "c_unknown": {}}
+    for name, extra in runs.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps({**base, **extra}))
+    report = [sys.executable, str(REPO / "drivers" / "validation_report.py"), str(tmp_path)]
+    proc = subprocess.run(report, env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("| run | projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | "
+                               "projectile in cluster | projectile p1-p99 (cm) |")
+    assert lines[2] == "| a_kept | incompressible | 0.25 | 0.25 | 1.99 | 0.71 | 1.99 | 97.0 % | 0.93 | 1.56 |"
+    assert lines[3] == ("| b_older | incompressible | 0.25 | 0.25 | 1.99\u2020 | 0.71\u2020 | 1.99\u2020 | 85.0 % | n/a "
+                        "| 1.56 |")
+    assert lines[4] == "| c_unknown | incompressible | 0.25 | 0.25 | 1.99 | 0.71 | 1.99 | n/a | n/a | 1.56 |"
+    assert lines[6:10] == ["", "\u2020 lengths of a cluster holding less than 90 % of its body",
+                           "share of a record kept without it: 1 - stray / projectile particles (n_projectile_stray)",
+                           "n/a: a record kept without the share and without the projectile's particle count"]
+    again = subprocess.run(report, env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert again.stdout == proc.stdout  # deterministic
+    # Without a marked, derived or unknown share: no footnote.
+    for name in ("b_older", "c_unknown"):
+        (tmp_path / f"{name}.json").unlink()
+    alone = subprocess.run(report, env=mpi_env(), capture_output=True, text=True, timeout=60).stdout.splitlines()
+    assert alone[4] == "" and alone[5].startswith("| run | E end / max (E0) |")
+
 @pytest.mark.slow
 def test_shock_report_tabulates_planar_runs_beside_rankine_hugoniot(tmp_path):
     # A planar run's metrics.json (synthetic): the plateau 2 % above its
@@ -334,6 +369,10 @@ def test_projection_table_puts_both_projections_side_by_side(tmp_path):
                              "al_al_coarse", "al_al_coarse_compressible")):
         summary = {"d_cra_cm": 1.8 + 0.01 * k, "L_exten_cm": 0.7, "L_proj_cm": 2.0, "p_center_1us_GPa": 1.5 + 10 * (k % 2),
                    "energy_end_over_start": 0.9, "energy_max_over_start": 1.0, "wall_s": 600.0 * (k + 1), "ranks": 2}
+        if run == "al_al_compressible":  # an older summary: 438 of 1264 strays, 65.3 %: marked
+            summary.update(ignored_stray=438, n_projectile=1264)
+        elif run != "steel_al":  # steel_al keeps no share: n/a
+            summary.update(projectile_cluster_share=0.95)
         (tmp_path / "validation" / f"{run}.json").write_text(json.dumps(summary))
     for name, plateau, speed in (("incompressible_coarse", 0.2, 174.0), ("linear_coarse", 7.7, 5250.0)):
         (tmp_path / "planar" / name).mkdir(parents=True)
@@ -352,8 +391,16 @@ def test_projection_table_puts_both_projections_side_by_side(tmp_path):
                           env=mpi_env(), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     rows = {line.split(" | ")[0][2:]: line.split(" | ")[1:4] for line in proc.stdout.splitlines()[2:]}
-    assert rows["Al-Al 0.1 mm: d_cra / L_exten / L_proj (cm)"] == ["1.80 / 0.70 / 2.00", "1.81 / 0.70 / 2.00",
+    assert rows["Al-Al 0.1 mm: d_cra / L_exten / L_proj (cm)"] == ["1.80 / 0.70 / 2.00",
+                                                                    "1.81\u2020 / 0.70\u2020 / 2.00\u2020",
                                                                     "HB 1.9 / 0.7 / 2.0"]
+    assert rows["Al-Al 0.1 mm: projectile in its measured cluster"] == ["95.0 %", "65.3 %", "-"]
+    assert rows["steel-Al 0.1 mm: projectile in its measured cluster"][:2] == ["n/a", "95.0 %"]
+    assert rows["steel-Al 0.1 mm: d_cra / L_exten / L_proj (cm)"][:2] == ["1.82 / 0.70 / 2.00", "1.83 / 0.70 / 2.00"]
+    assert proc.stdout.splitlines()[-4:] == [
+        "", "\u2020 lengths of a cluster holding less than 90 % of its body",
+        "share of a record kept without it: 1 - stray / projectile particles (n_projectile_stray)",
+        "n/a: a record kept without the share and without the projectile's particle count"]
     assert rows["Al-Al 0.1 mm: p centre, 1 us (GPa)"] == ["1.50", "11.50", "HB 18.6"]
     assert rows["steel-Al 0.1 mm: p centre, 1 us (GPa)"][2] == "kept back"
     assert rows["steel-Al 0.1 mm: wall (min, ranks)"][:2] == ["30.0 (2)", "40.0 (2)"]
@@ -408,6 +455,10 @@ def test_scheme_table_sets_each_run_beside_its_quoted_row(tmp_path):
                    "share_nearest_below_half_dx": 0.125, "energy_end_over_start": 0.9999,
                    "energy_max_over_start": 1.00001, "steps": 1300, "wall_s": 95.0, "ranks": 2,
                    "git_revision": "abc1234"}
+        if name == "projection":  # the share and the extent kept
+            metrics.update(projectile_cluster_share=0.95, projectile_extent_p01_p99_cm=0.93)
+        elif name == "sav1":  # an older metrics.json: the share derived from the strays, 85 %: marked
+            metrics.update(n_projectile=1000, n_projectile_stray=150)
         (tmp_path / name / "metrics.json").write_text(json.dumps(metrics))
     table = [sys.executable, str(REPO / "drivers" / "scheme_table.py"), "--table", *(str(tmp_path / n) for n in runs)]
     rows = json.loads(subprocess.run([*table, "--json"], capture_output=True, text=True, timeout=60,
@@ -416,10 +467,19 @@ def test_scheme_table_sets_each_run_beside_its_quoted_row(tmp_path):
     assert rows[0]["quoted"] == [1.9, 0.7, 1.9] and rows[0]["max_diff_cm"] == pytest.approx(0.09)
     assert rows[1]["quoted"] == [2.0, 0.7, 1.8] and rows[1]["max_diff_cm"] == pytest.approx(0.30)
     assert rows[2]["quoted"] is None and rows[2]["max_diff_cm"] is None
+    assert [r["projectile_share"] for r in rows] == [0.95, 0.85, None]
+    assert [r["marked"] for r in rows] == [False, True, False]
     text = subprocess.run(table, capture_output=True, text=True, timeout=60, check=True).stdout
-    assert ("| sav1 | Al-Al | 0.25 | 2.30 | 0.70 | 1.95 | 14.00 | 12.5 % | 0.9999 / 1.0000 | 1300 | 95 | 2 | 2.0 / 0.7 / 1.8 "
-            "| 0.30 |") in text
-    assert "| con | steel-Al | 0.25 | 1.50 |" in text and text.splitlines()[4].endswith("| - | - |")
+    assert ("| sav1 | Al-Al | 0.25 | 2.30\u2020 | 0.70\u2020 | 1.95\u2020 | 85.0 % | n/a | 14.00 | 12.5 % | 0.9999 / 1.0000 "
+            "| 1300 | 95 | 2 | 2.0 / 0.7 / 1.8 | 0.30 |") in text
+    assert "| projection | Al-Al | 0.25 | 1.99 | 0.70 | 1.95 | 95.0 % | 0.93 | 14.00 |" in text
+    assert "| con | steel-Al | 0.25 | 1.50 | 0.70 | 1.95 | n/a | n/a |" in text
+    assert text.splitlines()[4].endswith("| - | - |")
+    assert text.splitlines()[-3:] == [
+        "\u2020 lengths of a cluster holding less than 90 % of its body",
+        "share of a record kept without it: 1 - stray / projectile particles (n_projectile_stray)",
+        "n/a: a record kept without the share and without the projectile's particle count"]
+    assert subprocess.run(table, capture_output=True, text=True, timeout=60, check=True).stdout == text
 
 
 @pytest.mark.slow

@@ -24,6 +24,27 @@ particles are linked into clusters when closer than ``2 h0``
 1 % of the target particles; projectile strays = projectile particles outside
 its largest cluster. Lengths are returned in cm, as published.
 
+How much of each body was measured (beside the lengths, in :func:`measure`
+and so in metrics.json; issue 35):
+
+- ``projectile_cluster_share``: the share of the projectile's particles in
+  its largest cluster, the one L_exten and L_proj are measured on
+  (``1 - n_projectile_stray / n_projectile``);
+- ``target_cluster_share``: the share of the target's particles in its
+  clusters of at least 1 % of it, those d_cra is measured on
+  (``1 - n_target_debris / n_target``);
+- ``projectile_fragments``, ``target_fragments``: the number of the body's
+  clusters holding at least 1 % of its particles (at least
+  ``ceil(0.01 n)``, the debris threshold above and the particle order's
+  pieces, sphpetsc.analysis.clusters.ORDER_MIN_CLUSTER);
+- ``projectile_extent_p01_p99_cm``: the projectile's extent along the impact
+  direction over *all* its particles, the 99th minus the 1st percentile of
+  ``s`` (cm; L_exten's units and direction, but no cluster).
+
+A share is NaN and a count 0 for a body without particles. A length taken
+from a cluster holding less than :data:`MIN_CLUSTER_SHARE` of its body is
+marked in the length tables (:func:`share_of`, :func:`marked`).
+
 Body ids: the ``body`` field holds the index of the body in the case's
 ``bodies`` list (0-based) unless a body dict carries an explicit ``"id"``.
 """
@@ -35,14 +56,16 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sphpetsc.analysis.casedict import CaseView, named_body
-from sphpetsc.analysis.clusters import big_clusters, largest_cluster
+from sphpetsc.analysis.clusters import ORDER_MIN_CLUSTER, big_clusters, cluster_labels, largest_cluster
 from sphpetsc.analysis.measures import MEASURE_KINDS, MeasureKind, Snapshots, flyer
 from sphpetsc.analysis.order import particle_order_of
 from sphpetsc.errors import CaseError, fail
 
 __all__ = ["CM", "Reference", "REFERENCE", "HB_CENTRE_PRESSURE_1US_GPA", "THIS_RUN", "format_comparison",
-           "impact_frame", "rectangle_s_range", "crater_diameter", "projectile_extent", "LENGTHS", "measure",
-           "measure_case", "Impact"]
+           "impact_frame", "rectangle_s_range", "crater_diameter", "projectile_extent", "fragments",
+           "percentile_extent", "LENGTHS", "COVERAGE", "MIN_CLUSTER_SHARE", "SHARE_MARK", "SHARE_NOTE",
+           "SHARE_NOTE_DERIVED", "SHARE_NOTE_UNKNOWN", "share_of", "share_text", "below", "marked", "share_note", "measure", "measure_case",
+           "Impact"]
 
 CM = 100.0  # m -> cm
 
@@ -206,8 +229,33 @@ def projectile_extent(x_proj: np.ndarray, d: np.ndarray, link: float) -> tuple[f
     return lo, hi, hi - lo, int(x_proj.shape[0] - main.sum())
 
 
+def fragments(x_body: np.ndarray, link: float, min_fraction: float = ORDER_MIN_CLUSTER) -> int:
+    """The number of clusters (linked closer than ``link``) of one body's
+    particles that hold at least ``ceil(min_fraction n)`` of its ``n``
+    particles (0 without particles)."""
+    x_body = np.asarray(x_body, float).reshape(-1, 2)
+    n = x_body.shape[0]
+    if n == 0:
+        return 0
+    sizes = np.bincount(cluster_labels(x_body, link))
+    return int(np.count_nonzero(sizes >= max(1, int(np.ceil(min_fraction * n)))))
+
+
+def percentile_extent(x_body: np.ndarray, d: np.ndarray, low: float = 1.0, high: float = 99.0) -> float:
+    """The extent (m) along ``d`` of all of a body's particles: the ``high``
+    minus the ``low`` percentile of ``s = x . d`` (NaN without particles)."""
+    x_body = np.asarray(x_body, float).reshape(-1, 2)
+    if x_body.shape[0] == 0:
+        return float("nan")
+    lo, hi = np.percentile(x_body @ d, [low, high])
+    return float(hi - lo)
+
+
 #: the benchmark lengths of :func:`measure` (cm)
 LENGTHS = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
+#: how much of each body the lengths were measured on (module docstring)
+COVERAGE = ("projectile_cluster_share", "projectile_fragments", "projectile_extent_p01_p99_cm",
+            "target_cluster_share", "target_fragments")
 
 
 def measure(
@@ -230,7 +278,9 @@ def measure(
     corners. See :func:`crater_diameter` (d_cra) and :func:`projectile_extent`
     (L_exten = s_max - s_min of the projectile's largest cluster,
     L_proj = its s_max - s_front). Also returns the ignored particle counts
-    ``n_target_debris`` and ``n_projectile_stray``.
+    ``n_target_debris`` and ``n_projectile_stray``, the bodies' particle
+    counts, and how much of each body was measured (COVERAGE, see the module
+    docstring).
     """
     x = np.asarray(x, float).reshape(-1, 2)
     body = np.asarray(body).reshape(-1)
@@ -238,15 +288,89 @@ def measure(
     s_lo, s_hi = rectangle_s_range(target_lower, target_upper, d)
     s_front, s_mid = s_lo, 0.5 * (s_lo + s_hi)
     link = 2.0 * h0
-    d_cra, n_debris = crater_diameter(x[body == target_id], d, t, c, s_mid, h0, dx, link=link)
-    _, s_max, L_ext, n_stray = projectile_extent(x[body == projectile_id], d, link)
+    x_target, x_proj = x[body == target_id], x[body == projectile_id]
+    d_cra, n_debris = crater_diameter(x_target, d, t, c, s_mid, h0, dx, link=link)
+    _, s_max, L_ext, n_stray = projectile_extent(x_proj, d, link)
+    n_target, n_proj = len(x_target), len(x_proj)
     return {
         **dict(zip(LENGTHS, (d_cra * CM, L_ext * CM, (s_max - s_front) * CM))),
         "n_target_debris": n_debris,
         "n_projectile_stray": n_stray,
-        "n_target": int(np.count_nonzero(body == target_id)),
-        "n_projectile": int(np.count_nonzero(body == projectile_id)),
+        "n_target": n_target,
+        "n_projectile": n_proj,
+        "projectile_cluster_share": (n_proj - n_stray) / n_proj if n_proj else float("nan"),
+        "projectile_fragments": fragments(x_proj, link),
+        "projectile_extent_p01_p99_cm": percentile_extent(x_proj, d) * CM,
+        "target_cluster_share": (n_target - n_debris) / n_target if n_target else float("nan"),
+        "target_fragments": fragments(x_target, link),
     }
+
+
+# ---------------------------------------------------------------------------
+# the measured share in the length tables
+# ---------------------------------------------------------------------------
+
+#: a length is marked when its cluster holds less than this share of its body
+MIN_CLUSTER_SHARE = 0.90
+#: the mark of such a length
+SHARE_MARK = "\u2020"
+#: the footnote under a table with a marked length
+SHARE_NOTE = f"{SHARE_MARK} lengths of a cluster holding less than {100 * MIN_CLUSTER_SHARE:.0f} % of its body"
+#: the footnote's line when a share was derived from an older record
+SHARE_NOTE_DERIVED = "share of a record kept without it: 1 - stray / projectile particles (n_projectile_stray)"
+#: the footnote's line when a record keeps neither the share nor the projectile's particle count
+SHARE_NOTE_UNKNOWN = "n/a: a record kept without the share and without the projectile's particle count"
+
+
+def share_of(record: Mapping[str, Any], body: str = "projectile") -> tuple[float | None, bool]:
+    """(share, derived): ``<body>_cluster_share`` of a metrics.json or a kept
+    summary; for an older record without it, derived from its ignored count
+    (``n_projectile_stray`` / ``ignored_stray``, ``n_target_debris`` /
+    ``ignored_debris``) and the body's particle count ``n_<body>``
+    (derived True); (None, False) when neither is kept."""
+    share = record.get(f"{body}_cluster_share")
+    if share is not None:
+        return float(share), False
+    if body not in ("projectile", "target"):
+        raise ValueError(f"share_of: body {body!r} is neither 'projectile' nor 'target'")
+    ignored = ("n_projectile_stray", "ignored_stray") if body == "projectile" else ("n_target_debris", "ignored_debris")
+    lost = next((record[k] for k in ignored if record.get(k) is not None), None)
+    n = record.get(f"n_{body}")
+    if lost is None or not n:
+        return None, False
+    return (n - lost) / n, True
+
+
+def below(share: float | None) -> bool:
+    """Whether a share is known and below MIN_CLUSTER_SHARE (its lengths are marked)."""
+    return share is not None and bool(np.isfinite(share)) and share < MIN_CLUSTER_SHARE
+
+
+def marked(record: Mapping[str, Any]) -> bool:
+    """Whether the record's lengths come from a projectile cluster holding
+    less than MIN_CLUSTER_SHARE of the projectile (False when unknown)."""
+    return below(share_of(record)[0])
+
+
+def share_text(record: Mapping[str, Any]) -> str:
+    """The projectile's share as a table cell: "97.6 %", "n/a" when unknown."""
+    share, _ = share_of(record)
+    return "n/a" if share is None or not np.isfinite(share) else f"{100 * share:.1f} %"
+
+
+def share_note(shares: Sequence[tuple[float | None, bool]]) -> list[str]:
+    """The footnote lines under a length table of records of ``shares``
+    (:func:`share_of` of each): SHARE_NOTE when one is marked,
+    SHARE_NOTE_DERIVED when a share was derived, SHARE_NOTE_UNKNOWN when one
+    is unknown (in this order; none when none applies)."""
+    out = []
+    if any(below(share) for share, _ in shares):
+        out.append(SHARE_NOTE)
+    if any(derived for _, derived in shares):
+        out.append(SHARE_NOTE_DERIVED)
+    if any(share is None for share, _ in shares):
+        out.append(SHARE_NOTE_UNKNOWN)
+    return out
 
 
 # ---------------------------------------------------------------------------
