@@ -11,8 +11,10 @@ Under mpirun (size > 1):
 * ranks > 0 have no terminal reporter: rank 0 prints the one summary;
 * tests marked ``skip_in_parallel`` are skipped.
 
-After every test an autouse fixture runs ``gc.collect()`` (so PETSc objects
-are destroyed on all ranks at the same point) and ``COMM_WORLD.Barrier()``.
+Under mpirun, after every test an autouse fixture runs ``gc.collect()`` (so
+PETSc objects are destroyed on all ranks at the same point) and
+``COMM_WORLD.Barrier()``; one process has no other rank to keep in step
+and skips both (they were a third of the quick subset's time there).
 
 Fixtures: ``comm`` (MPI.COMM_WORLD) and ``mpi_tmp_path`` (one directory
 shared by all ranks: rank 0's ``tmp_path``).
@@ -84,10 +86,11 @@ def pytest_collectreport(report: pytest.CollectReport) -> None:
 
 @pytest.fixture(autouse=True)
 def _mpi_sync_after_test():
-    """After each test: collect garbage, then wait for all ranks."""
+    """After each test under mpirun: collect garbage, then wait for all ranks."""
     yield
-    gc.collect()
-    _WORLD.Barrier()
+    if _WORLD.size > 1:
+        gc.collect()
+        _WORLD.Barrier()
 
 
 @pytest.fixture(scope="session")

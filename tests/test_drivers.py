@@ -297,6 +297,7 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     assert bad.returncode == 2 and "neither a run directory" in bad.stderr
 
 
+@pytest.mark.slow
 def test_validation_report_marks_lengths_of_a_small_cluster(tmp_path):
     # Kept summaries (synthetic): one with the share (97 %), an older one whose
     # share is derived from its strays (150 of 1000: 85 %, marked), one with neither.
@@ -361,6 +362,7 @@ def test_shock_report_tabulates_planar_runs_beside_rankine_hugoniot(tmp_path):
         assert bad.returncode == 2 and bad.stderr.startswith("shock_report.py: error:"), bad.stderr
 
 
+@pytest.mark.slow
 def test_projection_table_puts_both_projections_side_by_side(tmp_path):
     # Synthetic kept data in run_validation.sh's layout: each quantity's row
     # holds the incompressible value, the compressible one and the reference.

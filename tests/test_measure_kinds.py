@@ -127,6 +127,7 @@ def test_check_case_of_the_impact_and_the_shock():
         shock.check_case(bodies, [], "measure.kind", {"target": "b1"})
 
 
+@pytest.mark.slow
 @pytest.mark.skip_in_parallel  # (a fresh interpreter; nothing parallel)
 def test_importing_the_registry_alone_registers_every_kind():
     """The case parser imports only sphpetsc.analysis.measures: the package

@@ -92,6 +92,7 @@ def test_the_kept_schema_file_is_the_current_one():
                                              "python -m sphpetsc settings --json-schema > cases/case.schema.json")
 
 
+@pytest.mark.slow
 @pytest.mark.skip_in_parallel
 def test_the_settings_command_prints_the_reference_and_the_schema():
     run = [sys.executable, "-m", "sphpetsc", "settings"]
