@@ -24,7 +24,7 @@ from typing import Sequence
 
 from sphpetsc.analysis.tables import median, phase_table
 from sphpetsc.cli import driver_parser
-from sphpetsc.setup.case import VALIDATED_DT_FROM
+from sphpetsc.schemes.timestep import VALIDATED_DT_FROM
 
 T_END = 8e-6  # s, the benchmark's measuring time
 (T_SWITCH, DT_LATE), = VALIDATED_DT_FROM  # s: the validated schedule's longer step dt from t

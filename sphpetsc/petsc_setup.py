@@ -61,16 +61,14 @@ def init_petsc(argv: Sequence[str] = ()):
 
 class _PETScOnFirstUse:
     """``petsc4py.PETSc``, imported at the first attribute access (initialised
-    with no flags if :func:`init_petsc` has not run)."""
+    with no flags if :func:`init_petsc` has not run), then kept."""
+
+    _module = None
 
     def __getattr__(self, name: str):
-        return getattr(init_petsc() if not getattr(init_petsc, "_done", False) else _petsc(), name)
-
-
-def _petsc():
-    from petsc4py import PETSc as module
-
-    return module
+        if self._module is None:
+            type(self)._module = init_petsc()
+        return getattr(self._module, name)
 
 
 #: petsc4py's PETSc module, imported at its first use

@@ -19,7 +19,7 @@ import re
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
-from sphpetsc.errors import CaseError, describe, fail, quote
+from sphpetsc.errors import describe, fail, quote
 
 
 class _Required:
@@ -258,8 +258,7 @@ class Setting:
         listed = self.kind == "choice" or (self.kind == "int" and self.choices is not None)
         allowed = " \\| ".join(f"`{c}`" for c in self.choice_names) if listed else self.range_text()
         default = ("required" if self.required else "none" if self.default is None else
-                   self.help.split("(default: ")[-1].rstrip(")") if self.default_from else
-                   f"`{format_value(self.default)}`")
+                   str(self.default) if self.default_from else f"`{format_value(self.default)}`")
         return (f"`{self.name}`", self.kind if not self.length else f"{self.kind}[{self.length}]",
                 self.unit or "", allowed, default, ", ".join(self.used_by) or "all", self.help)
 
@@ -362,4 +361,4 @@ def reference_table(settings: Sequence[Setting]) -> list[str]:
 
 __all__ = ["Setting", "REQUIRED", "declare", "section", "read_section", "refuse_unused", "record_type",
            "reference_table", "as_float", "check_name", "numbers", "table", "check_keys", "key_path",
-           "plain", "format_value", "CaseError"]
+           "plain", "format_value"]

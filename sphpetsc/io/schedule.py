@@ -34,7 +34,7 @@ def _one_schedule(every: float, values: Mapping[str, Any]) -> str | None:
 
 declare(
     "output",
-    Setting("directory", "str", "the run's output directory (default runs/<case name>)", default="runs/<case>",
+    Setting("directory", "str", "the run's output directory", default="runs/ + the case name",
             check=_printable_path, default_from=lambda v: f"runs/{v['case_name']}"),
     Setting("times", "floats", "the snapshot times", unit="s", default=(), example="[2e-6, 4e-6]",
             check=_times_within_run),

@@ -31,14 +31,14 @@ from sphpetsc.materials.library import Material, resolve_materials
 from sphpetsc.petsc_setup import options_from_table
 from sphpetsc.schemes import SCHEMES
 from sphpetsc.schemes.shifting import check_stable_shifting
-from sphpetsc.schemes.timestep import VALIDATED_DT_FROM, StepSchedule
+from sphpetsc.schemes.timestep import StepSchedule
 from sphpetsc.settings import (Setting, declare, key_path, read_section, record_type,
                                refuse_unused, section, table)
 from sphpetsc.setup.bodies import Body, BodyPoints, body_keys, check_overlaps, parse_bodies
 from sphpetsc.setup.measure import Measure, parse_measure
 
 __all__ = ["Numerics", "Body", "Domain", "Measure", "Output", "Case", "load_case", "case_from_dict",
-           "parse_override", "SECTIONS", "VALIDATED_DT_FROM", "changed_settings"]
+           "parse_override", "SECTIONS", "changed_settings"]
 
 #: the sections of a case file, in the order the reference lists them
 SECTIONS: tuple[str, ...] = ("case", "numerics", "materials", "bodies", "walls", "domain",
@@ -56,7 +56,7 @@ def _case_name(name: str, values: Mapping[str, Any]) -> str | None:
     return None
 
 
-declare("case", Setting("name", "str", "the case's name (default: the case file's stem)", default="<file stem>",
+declare("case", Setting("name", "str", "the case's name", default="the file's stem",
                         check=_case_name, default_from=lambda v: v["file_stem"]))
 declare("domain",
         Setting("lower", "vector", "the lower-left corner [x, y] of the box the particles must stay in",
