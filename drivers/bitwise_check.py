@@ -91,8 +91,11 @@ class Run:
 HB = "cases/howell_ball_al_al_coarse.toml"
 RUNS: tuple[Run, ...] = (
     Run("hb_projection", HB),
-    Run("hb_compressible", HB, ("numerics.projection=compressible", "numerics.pressure_density=linear")),
-    Run("hb_compressible_hugoniot", HB, ("numerics.projection=compressible", "numerics.pressure_density=hugoniot")),
+    # without the shock dissipation (the compressible default since 1.0, 1.5; the reference's runs are without)
+    Run("hb_compressible", HB, ("numerics.projection=compressible", "numerics.pressure_density=linear",
+                                "numerics.shock_viscosity=[0.0, 0.0]")),
+    Run("hb_compressible_hugoniot", HB, ("numerics.projection=compressible", "numerics.pressure_density=hugoniot",
+                                         "numerics.shock_viscosity=[0.0, 0.0]")),
     *(Run(f"hb_{scheme}", HB, (f"numerics.scheme={scheme}",)) for scheme in ("sav1", "sav2", "bal", "mon", "con")),
     Run("annulus_collapse", "cases/annulus_collapse.toml"),
     # E37's step (about 70 ns): t = 13.94 us after step 199, 14.01 us after step 200 at 51a983f

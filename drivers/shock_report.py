@@ -57,14 +57,17 @@ SHORT = {"aluminium": "Al", "steel": "steel"}
 
 def scheme_label(case: dict) -> str:
     """The scheme of a stored case: the projection with its constraint and
-    (compressible) its relation, an explicit scheme by name; the target's
+    (compressible) its relation and shock dissipation (Pi alpha/beta of E38,
+    or "no Pi"), an explicit scheme by name; the target's
     yield stress when it is not STRENGTH_FREE."""
     num = case["numerics"]
     scheme = num.get("scheme", SCHEMES.default)
     if scheme == "projection":
         projection = num.get("projection", "incompressible")
+        viscosity = num.get("shock_viscosity", (0.0, 0.0))  # a record older than the setting: none
         scheme = (f"projection ({projection}" +
-                  (f", {num['pressure_density']})" if projection == "compressible" else ")"))
+                  (f", {num['pressure_density']}, " + (f"Pi {viscosity[0]:g}/{viscosity[1]:g})" if any(viscosity)
+                                                        else "no Pi)") if projection == "compressible" else ")"))
     y0 = max(float(m["Y0"]) for m in case["materials"].values())
     return scheme if y0 <= STRENGTH_FREE else f"{scheme}, Y0 {y0 / 1e9:g} GPa"
 

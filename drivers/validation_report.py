@@ -36,7 +36,7 @@ import numpy as np
 from sphpetsc.analysis.lengths import COVERAGE
 from sphpetsc.cli import report_driver
 
-SUMMARY_KEYS = ("case", "projection", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
+SUMMARY_KEYS = ("case", "geometry", "scheme", "projection", "h_over_dx", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
                 "energy_end_over_start", "energy_max_over_start", "ke_max_over_start", "ke_end_over_start",
                 "density_dev_median", "density_dev_p99", "momentum_drift_rel", "min_pair_distance_over_dx",
@@ -64,12 +64,11 @@ def report(run: Path) -> dict:
         datetime.timezone.utc).strftime("%Y-%m-%d %H:%M")  # (runs of earlier versions: the file's time)
     rho0 = np.array([mat["rho0"] for mat in case["materials"].values()])[last["mat"]]  # id order
     dev = np.abs(last["rho"] / rho0 - 1.0)
-    mass = rho0 * dx * dx  # per particle, 2D, as in geometry.lattice
-    mom0 = (mass[:, None] * first["u"]).sum(0) if len(first["u"]) == len(mass) else None
-    mom = (mass[:, None] * last["u"]).sum(0)
+    mom0 = momentum(first, case, dx) if len(first["u"]) == len(last["u"]) else None
+    mom = momentum(last, case, dx)
     ke = [kinetic_energy(io.read_snapshot(f)[1], case, dx) for f in snaps]
-    impact = max(float(np.hypot(*b["velocity"])) for b in case["bodies"])
-    speed = np.hypot(last["u"][:, 0], last["u"][:, 1])
+    impact = max(float(np.linalg.norm(b["velocity"])) for b in case["bodies"])
+    speed = np.linalg.norm(last["u"], axis=1)
     probe = io.read_csv(run / "probe.csv")
     p1 = float(np.interp(1e-6, probe["time_s"], probe["p_center_Pa"])) / 1e9 if probe["time_s"][-1] >= 1e-6 else None
     ranks = meta["ranks"]
@@ -79,6 +78,8 @@ def report(run: Path) -> dict:
         "ranks": ranks, "commit": meta.get("git_revision"), "date_utc": finished,
         "n_particles": len(last["gid"]), "dx_m": dx, "dt_s": case["numerics"]["dt"],
         "dt_from": case["numerics"].get("dt_from", []), "steps": metrics.get("steps"), "wall_s": metrics.get("wall_s"),
+        "geometry": case["numerics"].get("geometry", "plane_strain"),
+        "scheme": case["numerics"].get("scheme", "projection"), "h_over_dx": case["numerics"]["h_over_dx"],
         "projection": projection_of(case["numerics"]),
         "t_s": t, "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],
         "p_center_1us_GPa": p1,
@@ -95,15 +96,33 @@ def report(run: Path) -> dict:
 
 
 def projection_of(numerics: dict) -> str:
-    """The projection of a resolved case's numerics, with its relation when compressible."""
+    """The projection of a resolved case's numerics, with its relation and
+    its shock dissipation (Pi alpha/beta of E38, or "no Pi") when compressible."""
     projection = numerics.get("projection", "incompressible")
-    return projection if projection == "incompressible" else f"{projection} ({numerics['pressure_density']})"
+    if projection == "incompressible":
+        return projection
+    viscosity = numerics.get("shock_viscosity", (0.0, 0.0))  # a record older than the setting: none
+    pi = f"Pi {viscosity[0]:g}/{viscosity[1]:g}" if any(viscosity) else "no Pi"
+    return f"{projection} ({numerics['pressure_density']}, {pi})"
+
+
+def masses(fields: dict, case: dict, dx: float) -> np.ndarray:
+    """The particles' masses of a snapshot: its stored m (kg per metre in
+    plane strain, per radian in RZ, kg in 3D), or rho0 dx^2 (a plane-strain
+    snapshot of a version that did not store m)."""
+    if "m" in fields:
+        return fields["m"]
+    return np.array([mat["rho0"] for mat in case["materials"].values()])[fields["mat"]] * dx * dx
+
+
+def momentum(fields: dict, case: dict, dx: float) -> np.ndarray:
+    """The total momentum of a snapshot (per metre, per radian or total, as its masses)."""
+    return (masses(fields, case, dx)[:, None] * fields["u"]).sum(0)
 
 
 def kinetic_energy(fields: dict, case: dict, dx: float) -> float:
-    """Kinetic energy [J/m] of a snapshot (particle mass rho0 dx^2, as in geometry.lattice)."""
-    rho0 = np.array([mat["rho0"] for mat in case["materials"].values()])[fields["mat"]]
-    return float(0.5 * np.sum(rho0 * dx * dx * np.einsum("ij,ij->i", fields["u"], fields["u"])))
+    """Kinetic energy of a snapshot (J/m, J/rad or J, as its masses)."""
+    return float(0.5 * np.sum(masses(fields, case, dx) * np.einsum("ij,ij->i", fields["u"], fields["u"])))
 
 
 def _dt(r: dict) -> str:
@@ -123,18 +142,19 @@ def tables(rows: list[tuple[str, dict]]) -> str:
         share_text
 
     hb = REFERENCE[0]
-    out = ["| run | projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | projectile in cluster "
+    out = ["| run | scheme / projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | projectile in cluster "
            "| projectile p1-p99 (cm) | p centre, 1 us (GPa) |",
            "|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in rows:
         mark = SHARE_MARK if marked(r) else ""
-        out.append(f"| {name} | {r.get('projection', 'incompressible')} | {r['dx_m'] * 1e3:g} | {_dt(r)} | "
+        out.append(f"| {name} | {method_of(r)} | {r['dx_m'] * 1e3:g} | {_dt(r)} | "
                    f"{_cell(r['d_cra_cm'], '.2f')}{mark} | "
                    f"{_cell(r['L_exten_cm'], '.2f')}{mark} | {_cell(r['L_proj_cm'], '.2f')}{mark} | "
                    f"{share_text(r)} | {_cell(r.get('projectile_extent_p01_p99_cm'), '.2f', 'n/a')} | "
                    f"{_cell(r['p_center_1us_GPa'], '.2f')} |")
-    out.append(f"| {hb.method} | | | | {hb.d_cra_cm:.1f} | {hb.L_exten_cm:.1f} | {hb.L_proj_cm:.1f} | | | "
-               f"{HB_CENTRE_PRESSURE_1US_GPA:.1f} |")
+    if all(r.get("geometry", "plane_strain") == "plane_strain" for _, r in rows):  # HB's is a plane-strain disk
+        out.append(f"| {hb.method} | | | | {hb.d_cra_cm:.1f} | {hb.L_exten_cm:.1f} | {hb.L_proj_cm:.1f} | | | "
+                   f"{HB_CENTRE_PRESSURE_1US_GPA:.1f} |")
     notes = share_note([share_of(r) for _, r in rows])
     if notes:
         out += ["", *notes]
@@ -152,7 +172,49 @@ def tables(rows: list[tuple[str, dict]]) -> str:
         wall = "-" if r["wall_s"] is None else f"{r['wall_s'] / 60:.1f} min"
         out.append(f"- {name} ({r['n_particles']} particles, {r['ranks']} rank(s), {r['steps']} steps, {wall}, "
                    f"`{r['commit']}`, {r['date_utc']}): `{r['command']}`")
+    out += twins_table(rows)
     return "\n".join(out)
+
+
+def method_of(r: dict) -> str:
+    """The scheme of a summary, or its projection (the projection scheme's, or a record older than "scheme")."""
+    scheme = r.get("scheme", "projection")
+    return r.get("projection", "incompressible") if scheme == "projection" else scheme
+
+
+#: the geometry modes' case-name suffixes of a twin pair (the same impact in RZ and in 3D)
+TWIN_SUFFIXES = ("_rz", "_3d")
+
+
+def twins(rows: list[tuple[str, dict]]) -> list[tuple[str, dict, dict]]:
+    """(case stem, RZ summary, 3D summary) of the runs of one case in RZ
+    (its name ending TWIN_SUFFIXES[0]) and in 3D (ending TWIN_SUFFIXES[1])
+    at the same dx and the same scheme."""
+    found: dict[tuple, dict[str, dict]] = {}
+    for _, r in rows:
+        for k, suffix in enumerate(TWIN_SUFFIXES):
+            if r.get("case", "").endswith(suffix):
+                found.setdefault((r["case"][:-len(suffix)], r["dx_m"], method_of(r)), {})[suffix] = r
+    return [(stem, pair[TWIN_SUFFIXES[0]], pair[TWIN_SUFFIXES[1]]) for (stem, _, _), pair in sorted(found.items())
+            if len(pair) == 2]
+
+
+def twins_table(rows: list[tuple[str, dict]]) -> list[str]:
+    """The lines of the RZ-against-3D table (empty without twins): each
+    length of both runs, their difference and 2 h0 = 2 h_over_dx dx."""
+    pairs = twins(rows)
+    if not pairs:
+        return []
+    out = ["", "The same impact in RZ and in 3D at the same dx (difference against 2 h0):", "",
+           "| case | dx (mm) | d_cra RZ / 3D (cm) | L_exten RZ / 3D (cm) | L_proj RZ / 3D (cm) | largest difference "
+           "(cm) | 2 h0 (cm) |", "|---|---|---|---|---|---|---|"]
+    for stem, rz, d3 in pairs:
+        keys = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
+        diff = max(abs(rz[k] - d3[k]) for k in keys)
+        two_h = 2 * rz.get("h_over_dx", 1.5) * rz["dx_m"] * 100
+        out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | " + " | ".join(f"{rz[k]:.2f} / {d3[k]:.2f}" for k in keys)
+                   + f" | {diff:.2f} | {two_h:.2f} |")
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -330,7 +330,7 @@ def test_validation_report_marks_lengths_of_a_small_cluster(tmp_path):
     proc = subprocess.run(report, env=mpi_env(), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
-    assert lines[0].startswith("| run | projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | "
+    assert lines[0].startswith("| run | scheme / projection | dx (mm) | dt (ns) | d_cra (cm) | L_exten (cm) | L_proj (cm) | "
                                "projectile in cluster | projectile p1-p99 (cm) |")
     assert lines[2] == "| a_kept | incompressible | 0.25 | 0.25 | 1.99 | 0.71 | 1.99 | 97.0 % | 0.93 | 1.56 |"
     assert lines[3] == ("| b_older | incompressible | 0.25 | 0.25 | 1.99\u2020 | 0.71\u2020 | 1.99\u2020 | 85.0 % | n/a "
@@ -347,12 +347,41 @@ def test_validation_report_marks_lengths_of_a_small_cluster(tmp_path):
     alone = subprocess.run(report, env=mpi_env(), capture_output=True, text=True, timeout=60).stdout.splitlines()
     assert alone[4] == "" and alone[5].startswith("| run | E end / max (E0) |")
 
+@pytest.mark.slow
+def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference(tmp_path):
+    # Kept summaries (synthetic) of one impact in RZ and in 3D at dx = 0.5 mm,
+    # h0 = 1.5 dx (2 h0 = 0.15 cm), and an RZ run at another dx with no twin:
+    # one twin row whose largest difference is the L_exten's 0.08 cm; HB's
+    # plane-strain disk is no reference for a sphere, so no HB row.
+    base = {"scheme": "sav1", "projection": "incompressible", "h_over_dx": 1.5, "command": "sphpetsc run x",
+            "ranks": 2, "commit": "abc1234", "date_utc": "2026-12-23 22:00", "n_particles": 9000, "dx_m": 5e-4,
+            "dt_s": 1e-7, "dt_from": [], "steps": 10, "wall_s": 60.0, "t_s": 8e-6, "p_center_1us_GPa": 9.0,
+            "energy_end_over_start": 0.9, "energy_max_over_start": 1.0, "ke_max_over_start": 1.0,
+            "ke_end_over_start": 0.8, "density_dev_median": 0.0, "density_dev_p99": 1e-3, "momentum_drift_rel": 1e-3,
+            "min_pair_distance_over_dx": 0.1, "share_nearest_below_half_dx": 0.2, "n_faster_than_5x_impact": 0,
+            "max_speed_km_s": 3.0, "projectile_cluster_share": 0.97, "n_projectile": 1000}
+    runs = {"p_rz": {"case": "sphere_p_rz", "geometry": "axisymmetric", "d_cra_cm": 1.70, "L_exten_cm": 0.60,
+                     "L_proj_cm": 1.90},
+            "p_3d": {"case": "sphere_p_3d", "geometry": "3d", "d_cra_cm": 1.65, "L_exten_cm": 0.68, "L_proj_cm": 1.93},
+            "p_rz_fine": {"case": "sphere_p_rz", "geometry": "axisymmetric", "dx_m": 1e-4, "d_cra_cm": 1.7,
+                          "L_exten_cm": 0.6, "L_proj_cm": 1.9}}
+    for name, extra in runs.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps({**base, **extra}))
+    proc = subprocess.run([sys.executable, str(REPO / "drivers" / "validation_report.py"), str(tmp_path)],
+                          env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[2].startswith("| p_3d | sav1 | 0.5 |") and not any(line.startswith("| HB") for line in lines)
+    twins = [line for line in lines if line.startswith("| sphere_p |")]
+    assert twins == ["| sphere_p | 0.5 | 1.70 / 1.65 | 0.60 / 0.68 | 1.90 / 1.93 | 0.08 | 0.15 |"]
+
+
 def _planar_metrics(dx: float, plateau: float, speed: float, scheme: str = "projection") -> dict:
     """A synthetic planar run's metrics.json: Al on Al at 1 km/s (the
     material Hugoniot: u_p = 500 m/s, U = 5328 + 1.338 * 500 = 5997 m/s,
     P = 2785 * 5997 * 500 = 8.351 GPa)."""
     case = {"numerics": {"dx": dx, "dt": 40 * dx * 1e-6, "scheme": scheme, "projection": "compressible",
-                         "pressure_density": "hugoniot"},
+                         "pressure_density": "hugoniot", "shock_viscosity": [1.0, 1.5]},
             "materials": {"aluminium": {"rho0": 2785.0, "c0": 5328.0, "s": 1.338, "Y0": 1e3}},
             "bodies": [{"name": "target", "material": "aluminium", "velocity": [0.0, 0.0]},
                        {"name": "flyer", "material": "aluminium", "velocity": [0.0, -1000.0]}],
@@ -378,7 +407,7 @@ def test_shock_report_tabulates_planar_runs_beside_the_material_hugoniot(tmp_pat
                           timeout=60)
     assert proc.returncode == 0, proc.stderr
     row = [line for line in proc.stdout.splitlines() if line.startswith("| Al on Al, 1 km/s |")]
-    assert row == ["| Al on Al, 1 km/s | projection (compressible, hugoniot) | 0.25 / 0.125 | 8.351 | +2.0 % / +1.0 % | "
+    assert row == ["| Al on Al, 1 km/s | projection (compressible, hugoniot, Pi 1/1.5) | 0.25 / 0.125 | 8.351 | +2.0 % / +1.0 % | "
                    "5997 | -1.0 % / +0.0 % | 10 / 10 | 0.950 / 0.950 | 5 / 5 |"]
     assert "abc1234" in proc.stdout and "`sphpetsc run x`" in proc.stdout
     # An impact's metrics (no shock figures) and a directory without metrics are refused in one line.

@@ -339,8 +339,12 @@ def test_short_impact_same_on_one_and_all_ranks(comm, mpi_tmp_path, projection, 
 CASES = sorted((__import__("pathlib").Path(__file__).resolve().parents[1] / "cases").glob("*.toml"))
 
 
+#: the case files of tens of thousands of particles (a 3-step smoke test of each takes tens of seconds)
+LARGE_CASES = ("howell_ball_al_al_double", "sphere_plate_al_al_3d", "sphere_plate_steel_al_3d")
+
+
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow)
-                                  if p.stem == "howell_ball_al_al_double" else p for p in CASES],
+                                  if p.stem in LARGE_CASES else p for p in CASES],
                          ids=[p.stem for p in CASES])
 def test_case_file_smoke(comm, mpi_tmp_path, path):
     from sphpetsc.setup.case import load_case
@@ -545,9 +549,11 @@ def test_a_stiff_compressible_material_gives_the_incompressible_pressures(comm, 
     # (measured: 1.0e-8 after 50 steps, 2.2e-7 after 10). The linear
     # relation: the Hugoniot's right-hand side P~/K~ = eta~ (1 - s eta~) /
     # (1 + s eta~) differs from E20's eta~ at second order in the step's
-    # compression (measured 6e-5 of the largest P with it).
+    # compression (measured 6e-5 of the largest P with it). Without the shock
+    # dissipation, whose Pi_ab grows with c0 (E38) and which E20 does not have.
     steps = 50
-    stiff = _gathered(comm, _compressible(mpi_tmp_path / "stiff", steps, c0=1e9, pressure_density="linear"))
+    stiff = _gathered(comm, _compressible(mpi_tmp_path / "stiff", steps, c0=1e9, pressure_density="linear",
+                                          shock_viscosity=(0.0, 0.0)))
     sim = make_sim(comm, mpi_tmp_path / "incompressible", _impact_case(mpi_tmp_path, 1e-6), dt=5e-10,
                    projection_relaxation=1.0)
     advance(sim, steps)

@@ -90,12 +90,6 @@ PLANAR_CASES = {
                                        "bodies.flyer.velocity=[0.0, -3100.0]"]),
 }
 EXPLICIT_SCHEMES = ("sav1", "sav2", "bal", "mon", "con")
-#: the measured miss (docs/VALIDATION.md, "The planar impact"): the non-dissipative
-#: projection's density runs 3 % above the particles' own compression in this shock
-STEEL_FAST_MISS = pytest.mark.xfail(strict=True, reason="the compressible projection's plateau is +6.5 % above "
-                                                        "the steel-on-Al Hugoniot at 3.1 km/s (docs/VALIDATION.md)")
-
-
 def impedance_match(flyer: tuple, target: tuple, v: float) -> tuple[float, float]:
     """(pressure [Pa], shock speed [m/s]) in the target: the particle speed u
     where rho_t (c_t + s_t u) u = rho_f (c_f + s_f (v - u)) (v - u), by
@@ -115,7 +109,7 @@ def planar_params():
     schemes serially (1 vs N ranks: test_schemes' short-impact test)."""
     out = []
     for case in PLANAR_CASES:
-        out.append(pytest.param("projection", case, marks=[STEEL_FAST_MISS] if case == "steel_al_3.1" else []))
+        out.append(pytest.param("projection", case))
         out += [pytest.param(scheme, case, marks=pytest.mark.skip_in_parallel) for scheme in EXPLICIT_SCHEMES]
     return out
 
@@ -126,8 +120,9 @@ def test_planar_impact_is_on_the_material_hugoniot(comm, mpi_tmp_path, scheme, c
     # The case file at its coarse resolution (dx = 0.25 mm) with the --sets of
     # its header: the plateau and the shock speed within 5 % of the state the
     # materials' own Hugoniots give (impedance match solved here from rho0,
-    # c0, s), for the compressible projection with its default relation and
-    # for every explicit scheme at its E37 step (measured: docs/VALIDATION.md).
+    # c0, s), for the compressible projection with its defaults (the Hugoniot
+    # relation and the shock dissipation [1.0, 1.5]) and for every explicit
+    # scheme at its E37 step (measured: docs/VALIDATION.md).
     flyer, speed, sets = PLANAR_CASES[case_name]
     scheme_sets = [] if scheme == "projection" else [f"numerics.scheme={scheme}", "numerics.projection=incompressible",
                                                      "numerics.dt=1e-7"]

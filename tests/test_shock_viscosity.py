@@ -3,7 +3,6 @@ E38 in the provisional acceleration, docs/METHOD.md 5.5): refused where it
 has no meaning, and, in a planar impact, it removes the pressure overshoot
 behind the shock while the plateau stays the material's Rankine-Hugoniot
 pressure and the energy never rises."""
-import numpy as np
 import pytest
 
 from sph_setup import REPO, ppe_options
@@ -57,38 +56,3 @@ def test_shock_viscosity_removes_the_overshoot_and_keeps_the_hugoniot_plateau(co
     overshoot_bare, overshoot_damped = bare["p_max_GPa"] / p_rh - 1.0, damped["p_max_GPa"] / p_rh - 1.0
     assert overshoot_damped < 0.5 * overshoot_bare
     assert damped["energy_max_over_start"] <= 1.0 + 1e-9
-
-
-STEEL = (7900.0, 4600.0, 1.49)  # the built-in steel's rho0, c0, s
-CASES = {  # flyer material and speed [m/s]: the four planar checks of cases/planar_impact.toml
-    "al_1": ([], (RHO0, C0, S), 1000.0),
-    "al_3.1": (["bodies.flyer.velocity=[0.0, -3100.0]"], (RHO0, C0, S), 3100.0),
-    "steel_1": (["bodies.flyer.material=steel", "materials.steel.Y0=1e3"], STEEL, 1000.0),
-    "steel_3.1": (["bodies.flyer.material=steel", "materials.steel.Y0=1e3", "bodies.flyer.velocity=[0.0, -3100.0]"],
-                  STEEL, 3100.0),
-}
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(CASES))
-def test_with_shock_viscosity_every_planar_check_is_on_the_material_hugoniot(comm, mpi_tmp_path, name):
-    # The compressible projection (its default relation) with shock_viscosity = [1.0, 1.5], coarse:
-    # plateau and shock speed within 5 % of the materials' Hugoniot, the impedance match of
-    # rho_t (c_t + s_t u) u = rho_f (c_f + s_f (v - u)) (v - u) solved here (measured: at most
-    # +1.4 % and -0.7 %; without the dissipation steel on Al at 3.1 km/s is +6.5 %).
-    from scipy.optimize import brentq
-
-    sets, flyer, v = CASES[name]
-    case = load_case(REPO / "cases" / "planar_impact.toml", [*sets, "numerics.shock_viscosity=[1.0, 1.5]",
-                                                             f"output.directory={mpi_tmp_path}"])
-    metrics = Simulation(comm, case, mpi_tmp_path).run()
-
-    def shock(mat, u):
-        return mat[0] * (mat[1] + mat[2] * u) * u
-
-    target = (RHO0, C0, S)
-    u = brentq(lambda u: shock(target, u) - shock(flyer, v - u), 0.0, v, xtol=1e-12)
-    print(f"{name}: plateau {metrics['p_plateau_GPa']:.2f} GPa (Hugoniot {shock(target, u) / 1e9:.2f}), "
-          f"speed {metrics['shock_speed_m_s']:.0f} m/s (Hugoniot {C0 + S * u:.0f})")
-    assert metrics["p_plateau_GPa"] == pytest.approx(shock(target, u) / 1e9, rel=0.05)
-    assert metrics["shock_speed_m_s"] == pytest.approx(C0 + S * u, rel=0.05)

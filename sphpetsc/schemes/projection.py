@@ -71,6 +71,10 @@ from sphpetsc.settings import Setting, declare, dimension
 
 #: the values of ``numerics.projection`` (the first is the default)
 PROJECTIONS: tuple[str, ...] = ("incompressible", "compressible")
+#: the compressible projection's default (alpha, beta) of E38 (docs/METHOD.md 5.5:
+#: with it every planar check is on the material's Hugoniot within 5 % and
+#: the paper-resolution projectile stays whole, docs/PARTICLE_ORDER.md)
+COMPRESSIBLE_SHOCK_VISCOSITY: tuple[float, float] = (1.0, 1.5)
 #: the values of ``numerics.surface_pressure`` (the first is the default; :func:`surface_pressure`)
 SURFACE_PRESSURES: tuple[str, ...] = ("zero", "traction_free")
 #: the values of ``numerics.free_surface_test`` (the first is the default; :func:`free_surface`)
@@ -135,9 +139,11 @@ declare(
     Setting("surface_pressure", "choice", "the free surface's Dirichlet pressure: 'zero' (the method's) or "
             "'traction_free' P = S_nn", default="zero", choices=SURFACE_PRESSURES, used_by=_PROJECTION, group="method"),
     Setting("shock_viscosity", "vector", "alpha and beta of Monaghan's viscosity (E38) added to the compressible "
-            "projection's provisional acceleration, a dissipation that acts only where particles close in",
-            default=(0.0, 0.0), length=2, example="[1.0, 2.0]", used_by=_PROJECTION,
-            check=_viscosity_of_compressible, group="method"),
+            "projection's provisional acceleration, a dissipation that acts only where particles close in "
+            "(default [1.0, 1.5] with the compressible projection, [0, 0] with the incompressible one)",
+            default=(0.0, 0.0), length=2, example="[1.0, 1.5]", used_by=_PROJECTION,
+            check=_viscosity_of_compressible, group="method",
+            default_from=lambda v: COMPRESSIBLE_SHOCK_VISCOSITY if _compressible(v) else (0.0, 0.0)),
     Setting("density_invariance", "float", "the share beta of the kernel sum's excess removed per step by "
             "moving positions (E29-E30; 0: off)", default=0.0, low=0.0, high=1.0, example="0.1",
             used_by=_PROJECTION, group="method"),
