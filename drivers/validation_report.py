@@ -14,7 +14,7 @@ snapshots, how much of each body the lengths were measured on (the
 projectile's share of particles in its largest cluster, "†" on the lengths
 below 90 %, and its 1st-99th percentile extent along the impact direction
 over all its particles; sphpetsc.analysis.lengths), the density drift (|rho/rho0 - 1| median and 99th percentile
-over all particles at the last snapshot), the total momentum drift,
+over all particles at the last snapshot), the total momentum drift (in RZ of the axial momentum, the conserved one),
 particle order (sphpetsc.analysis.order.particle_order: over the particles of clusters
 of at least 1 % of their body, the share whose nearest neighbour is closer
 than dx/2 and the smallest such distance over dx), the particles
@@ -116,8 +116,11 @@ def masses(fields: dict, case: dict, dx: float) -> np.ndarray:
 
 
 def momentum(fields: dict, case: dict, dx: float) -> np.ndarray:
-    """The total momentum of a snapshot (per metre, per radian or total, as its masses)."""
-    return (masses(fields, case, dx)[:, None] * fields["u"]).sum(0)
+    """The conserved total momentum of a snapshot (per metre, per radian or
+    total, as its masses): in RZ only its axial component (the hoop stress
+    pushes a section's rings outwards, so the radial sum is not conserved)."""
+    total = (masses(fields, case, dx)[:, None] * fields["u"]).sum(0)
+    return total[1:] if case["numerics"].get("geometry") == "axisymmetric" else total
 
 
 def kinetic_energy(fields: dict, case: dict, dx: float) -> float:
