@@ -4,6 +4,7 @@ restart), a flyer plate that spalls its target where the acoustic wave
 analysis puts the spall plane, the energy budget and the fragments' masses
 with damage on, and bad constants."""
 import shutil
+import sys
 
 import numpy as np
 import pytest
@@ -18,35 +19,13 @@ from sphpetsc.materials.library import resolve_materials
 from sphpetsc.run.simulation import Simulation
 from sphpetsc.setup.case import case_from_dict
 from sphpetsc.setup.lattice import lattice
+from sph_setup import REPO
+
+sys.path.insert(0, str(REPO / "drivers"))
+from spall_report import FLYER, SPALL, SPEED, TARGET, plates_case  # noqa: E402  (the runs of docs/data/damage/spall.json)
 
 RHO0, C0 = 2785.0, 5328.0  # the built-in aluminium's reference density [kg/m^3] and bulk sound speed [m/s]
-FLYER, TARGET = 2e-3, 4e-3  # m: the plates' thicknesses
-SPEED = 400.0  # m/s: the flyer's
-SPALL = 1.5e9  # Pa: the spall strength set
 WEIBULL = {"weibull_k": 4e35, "weibull_m": 9.0}  # assumed constants (1/m^3, -): flaws that open at ~1e-3 strain
-
-
-def plates_case(outdir, dx, damage=None, t_end=1.6e-6, every=1e-8, checkpoint_every=0):
-    """A planar flyer-plate impact: FLYER of strength-free aluminium at SPEED
-    onto TARGET of it, four particles wide between two free-slip walls (the
-    mirror images make it laterally infinite), the contact scheme CON;
-    ``damage``: the target and flyer's damage model and its constants."""
-    width = 4 * dx
-    material = {"Y0": 1e3, **(damage or {})}  # (1 kPa: hydrodynamic, the acoustic analysis's material)
-    return case_from_dict({
-        "case": {"name": "plates"},
-        "numerics": {"dx": dx, "dt": 5e-9, "t_end": t_end, "scheme": "con"},
-        "materials": {"aluminium": material},
-        "bodies": [
-            {"name": "target", "shape": "rectangle", "material": "aluminium",
-             "lower": [-width / 2, -TARGET], "upper": [width / 2, 0.0]},
-            {"name": "flyer", "shape": "rectangle", "material": "aluminium",
-             "lower": [-width / 2, 0.0], "upper": [width / 2, FLYER], "velocity": [0.0, -SPEED]}],
-        "walls": [{"point": [-width / 2, 0.0], "normal": [1.0, 0.0]},
-                  {"point": [width / 2, 0.0], "normal": [-1.0, 0.0]}],
-        "domain": {"lower": [-0.01, -0.01], "upper": [0.01, 0.01]},
-        "output": {"directory": str(outdir), "every": every, "checkpoint_every": checkpoint_every},
-    })
 
 
 def shared_dir(comm, factory, name):
@@ -252,13 +231,12 @@ def test_free_surface_pull_back_is_the_spall_strengths(plates):
     # sigma_spall = rho0 c0 delta_u / 2: the free-surface velocity pulls back
     # from its peak by delta_u = 2 sigma_spall / (rho0 c0) (202 m/s at 1.5 GPa)
     # before the spall plane's signal brings it up again. Measured at
-    # dx = 0.125 mm: 178 m/s (-12 %); the scheme's diffused fronts (the shock
-    # front 1.5 mm wide here, narrowing as sqrt(dx)) round the pull-back off,
-    # and the tolerance is 15 % (the issue asks 10 %, which this resolution
-    # misses). Finer is not closer: -27 % at dx/2, -24 % at dx/4 (the failure
-    # band then holds scattered rows, the nearest to the free surface first);
-    # at dx = 0.125 mm other strengths give -12 to -17 % (1 to 2.5 GPa at
-    # 400 m/s, 1.5 to 2.5 GPa at 600 m/s; one -6 %).
+    # dx = 0.125 mm: 178 m/s (-12 %), and the tolerance is 15 % (the issue
+    # asks 10 %, which this case misses): the square pulse's dip is about as
+    # short as the scheme spreads the spall signal, and whether rows nearer
+    # the free surface fail too is decided by the numerical error (a step
+    # capped at 1.25 ns: -22 %; -27 % at dx/2, -24 % at dx/4;
+    # docs/MATERIALS.md, drivers/spall_report.py).
     _, traces, _, _ = plates
     t, u, _ = traces["cutoff"]
     peak = int(np.argmax(u))

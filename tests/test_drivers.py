@@ -396,6 +396,25 @@ def test_shock_report_tabulates_planar_runs_beside_the_material_hugoniot(tmp_pat
 
 
 @pytest.mark.slow
+def test_spall_report_prints_the_pull_back_beside_the_acoustic_value():
+    # The flyer-plate scan's driver on 2 ranks at dx = 0.5 mm (8 rows of
+    # target): its JSON has the test's row, the scan row and the unspalled
+    # run; the pull-back is the peak less the minimum, the acoustic value
+    # 2 sigma_s / (rho0 c0) of the built-in aluminium (2785 kg/m^3,
+    # 5328 m/s), the failed rows are in the target and those of the first
+    # failure among them.
+    out = json.loads(driver("spall_report.py", "--dx", "5e-4", "--strengths", "1.5e9", "--dts", "2e-8").stdout)
+    assert out["ranks"] == 2 and out["test"] == out["scan"][0] and len(out["unspalled"]) == 1
+    row = out["test"]
+    assert row["pull_back_m_s"] == pytest.approx(row["peak_m_s"] - row["minimum_m_s"], abs=0.11)
+    assert row["acoustic_m_s"] == pytest.approx(2 * 1.5e9 / (2785.0 * 5328.0), abs=0.05)
+    assert row["error"] == pytest.approx(row["pull_back_m_s"] / row["acoustic_m_s"] - 1, abs=1e-3)
+    assert row["failed_rows"] and all(0 <= r < 8 for r in row["failed_rows"])
+    assert set(row["rows_failing_first"]) <= set(row["failed_rows"]) and row["rows_failing_first"]
+    assert row["minimum_t_s"] > row["peak_t_s"] and 0.0 < out["unspalled"][0]["shock_width_m"] < 4e-3
+
+
+@pytest.mark.slow
 def test_projection_table_puts_both_projections_side_by_side(tmp_path):
     # Synthetic kept data in run_validation.sh's layout: each quantity's row
     # holds the incompressible value, the compressible one and the reference.
