@@ -139,7 +139,8 @@ def pull_back(t: np.ndarray, u: np.ndarray) -> dict:
 def spalled_row(run: dict, dx: float, speed: float, spall: float, dt: float) -> dict:
     """The figures of a run with the cut-off: the pull-back beside the
     acoustic value, the failed rows (their depths below the impact face in
-    dx, the first failure's time and the rows that failed in that step)."""
+    dx, the time each first held a failed particle, the first failure's
+    time and the rows that failed in that step)."""
     t, u = run["t"], run["speed"][:, -1]
     acoustic = 2.0 * spall / (RHO0 * C0)
     figures = pull_back(t, u)
@@ -147,7 +148,8 @@ def spalled_row(run: dict, dx: float, speed: float, spall: float, dt: float) -> 
     first = int(run["failed_step"][failed].min()) if len(failed) else -1
     return {"dx_m": dx, "speed_m_s": speed, "spall_strength_Pa": spall, "dt_cap_s": dt, **figures,
             "acoustic_m_s": round(acoustic, 1), "error": round(figures["pull_back_m_s"] / acoustic - 1.0, 3),
-            "failed_rows": failed.tolist(), "first_failure_t_s": round(float(t[first]), 10) if first >= 0 else None,
+            "failed_rows": failed.tolist(), "failure_t_s": [round(float(t[k]), 10) for k in run["failed_step"][failed]],
+            "first_failure_t_s": round(float(t[first]), 10) if first >= 0 else None,
             "rows_failing_first": np.flatnonzero(run["failed_step"] == first).tolist() if first >= 0 else [],
             "acoustic_spall_row": (TARGET - FLYER) / dx - 0.5, **integrity(run, dx)}
 

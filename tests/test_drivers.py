@@ -401,8 +401,8 @@ def test_spall_report_prints_the_pull_back_beside_the_acoustic_value():
     # target): its JSON has the test's row, the scan row and the unspalled
     # run; the pull-back is the peak less the minimum, the acoustic value
     # 2 sigma_s / (rho0 c0) of the built-in aluminium (2785 kg/m^3,
-    # 5328 m/s), the failed rows are in the target and those of the first
-    # failure among them.
+    # 5328 m/s), the failed rows are in the target, each with its time, and
+    # those of the first failure among them.
     out = json.loads(driver("spall_report.py", "--dx", "5e-4", "--strengths", "1.5e9", "--dts", "2e-8").stdout)
     assert out["ranks"] == 2 and out["test"] == out["scan"][0] and len(out["unspalled"]) == 1
     row = out["test"]
@@ -411,6 +411,7 @@ def test_spall_report_prints_the_pull_back_beside_the_acoustic_value():
     assert row["error"] == pytest.approx(row["pull_back_m_s"] / row["acoustic_m_s"] - 1, abs=1e-3)
     assert row["failed_rows"] and all(0 <= r < 8 for r in row["failed_rows"])
     assert set(row["rows_failing_first"]) <= set(row["failed_rows"]) and row["rows_failing_first"]
+    assert len(row["failure_t_s"]) == len(row["failed_rows"]) and min(row["failure_t_s"]) == row["first_failure_t_s"]
     assert row["minimum_t_s"] > row["peak_t_s"] and 0.0 < out["unspalled"][0]["shock_width_m"] < 4e-3
 
 
