@@ -18,6 +18,18 @@ from sphpetsc.core.particles import Particles
 REPO = Path(__file__).resolve().parents[1]
 
 
+def load_driver(name: str):
+    """The module of drivers/``name``.py, imported (a driver's functions in a test)."""
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location(name, REPO / "drivers" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
 def on_full_list(g, values: np.ndarray, n_full: int) -> np.ndarray:
     """Per-pair ``values`` of a PairGeometry ``g`` as values on the full pair
     list (``n_full`` pairs) it was cut from (zeros on the pairs its margin left out)."""

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from sph_setup import gather_by_gid
+from sph_setup import load_driver
 from sphpetsc.core import operators as op
 from sphpetsc.core.geometry import geometry_mode
 from sphpetsc.errors import CaseError
@@ -131,53 +131,34 @@ def test_planar_shock_along_z_is_rankine_hugoniots(comm, mpi_tmp_path):
     assert m["shock_speed_m_s"] == pytest.approx(m["shock_speed_hugoniot_m_s"], rel=0.05)
 
 
-#: beryllium: rho0 and Y0 of the issue's Verney shell; the shear modulus G0 =
-#: 1.51 Mbar of Steinberg, Cochran & Guinan (1980, J. Appl. Phys. 51, 1498,
-#: Table I, S-200 Be; its Y0 = 3.3 kbar); the Hugoniot c0 = 7.998 km/s, s =
-#: 1.124, Grueneisen 1.11 of Steinberg's (1996, UCRL-MA-106439) Be table
-BERYLLIUM = {"rho0": 1845.0, "mu": 1.51e11, "Y0": 3.306e8, "c0": 7998.0, "s": 1.124, "gamma0": 1.11}
-SHELL = (0.08, 0.10)  # m: the inner and outer radius
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("speed", [300.0, 500.0])
 def test_spherical_verney_shell_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_path, speed):
-    # The Be shell (8 - 10 cm) given u_r = -speed (R0 / r)^2 collapses until
-    # plastic work has taken its kinetic energy: the inner radius where the
-    # kinetic energy is least is the closed form's (G7-G9: 7.106 cm at 300 m/s,
-    # 5.503 cm at 500 m/s) to 5 % (measured at dx = 4 mm: 7.097 and 5.689 cm,
-    # -0.13 % and +3.4 %; at 2.5 mm 7.094 and 5.564 cm, -0.17 % and +1.1 %).
+    # The Be shell (8 - 10 cm, its section) given u_r = -speed (R0 / r)^2
+    # collapses until plastic work has taken its kinetic energy: the inner
+    # radius where the kinetic energy is least is the closed form's (G7-G9:
+    # 7.106 cm at 300 m/s, 5.503 cm at 500 m/s) to 5 % (measured at dx = 4 mm:
+    # 7.097 and 5.689 cm, -0.13 % and +3.4 %; at 2.5 mm 7.094 and 5.564 cm,
+    # -0.17 % and +1.1 %). The run: drivers/verney_report.py's.
+    check_verney_collapse(comm, mpi_tmp_path, "axisymmetric", speed, 1.0 / (2.0 * math.pi))
+
+
+def check_verney_collapse(comm, outdir, geometry: str, speed: float, share: float) -> None:
+    """The Verney shell's run in ``geometry`` at ``speed`` [m/s], dx = 4 mm
+    (drivers/verney_report.py): its kinetic energy at the start G7's times
+    ``share`` (the part of the whole shell the run holds) to 2 %, at rest
+    (below 5 %) at the end, and the inner radius there G9's to 5 %."""
     from sphpetsc.analysis import collapse
 
-    inner0, outer0 = SHELL
-    shell = {"name": "shell", "shape": "half_annulus", "material": "beryllium", "centre": [0.0, 0.0],
-             "inner_radius": inner0, "outer_radius": outer0,
-             "radial": {"centre": [0.0, 0.0], "speed": speed, "radius": inner0}}
-    case = case_from_dict({"numerics": {"geometry": "axisymmetric", "scheme": "sav1", "dx": 4e-3, "dt": 1e-6,
-                                        "t_end": 1e-3},
-                           "materials": {"beryllium": BERYLLIUM}, "bodies": [shell],
-                           "output": {"directory": str(mpi_tmp_path)}})
-    sim = Simulation(comm, case, mpi_tmp_path)
-    n_global = sim.manager.n_global
-    first = lambda: gather_by_gid(comm, sim.particles, sim.particles.x[: sim.particles.n_owned], n_global)
-    x0 = first()
-    ke0 = sim.energies()["kinetic_energy"]
-    # the lattice's kinetic energy per radian is the closed form's / (2 pi) to its discretisation
-    assert ke0 == pytest.approx(collapse.spherical_kinetic_energy(1845.0, speed, inner0, outer0) / (2 * math.pi),
-                                rel=0.02)
-    least, inner = ke0, None
-    while sim.t < 2e-4:
-        sim.advance(sim.next_dt())
-        ke = sim.energies()["kinetic_energy"]
-        if ke > least and ke < 0.05 * ke0:
-            break  # past the least kinetic energy: the shell has stopped
-        if ke < least:
-            least = ke
-            if ke < 0.05 * ke0:
-                inner = collapse.spherical_inner_radius(x0, first(), (0.0, 0.0), inner0)
-    assert least < 0.05 * ke0 and inner is not None  # (4 % at 500 m/s: the elastic waves)
-    closed = collapse.spherical_final_inner_radius(1845.0, 3.306e8, speed, inner0, outer0)
+    verney = load_driver("verney_report")
+    got = verney.collapse_run(comm, geometry, speed, 4e-3, outdir)
+    rho0, y0, inner0, outer0 = verney.BERYLLIUM["rho0"], verney.BERYLLIUM["Y0"], verney.INNER, verney.OUTER
+    assert got["kinetic0_J"] == pytest.approx(collapse.spherical_kinetic_energy(rho0, speed, inner0, outer0) * share,
+                                              rel=0.02)
+    assert got["least_kinetic_over_start"] < 0.05 and got["inner_radius_m"] is not None
+    closed = collapse.spherical_final_inner_radius(rho0, y0, speed, inner0, outer0)
     assert closed == pytest.approx({300.0: 0.07106, 500.0: 0.05503}[speed], abs=1e-5)
+    inner = got["inner_radius_m"]
     print(f"inner radius {inner:.5f} m, closed form {closed:.5f} m, {inner / closed - 1:+.2%}")
     assert inner == pytest.approx(closed, rel=0.05)
 

@@ -672,3 +672,26 @@ def test_memory_per_particle_json():
     out = json.loads(proc.stdout)
     assert out["n_particles"][0] < out["n_particles"][1] and len(out["kb_per_added_particle"]) == 1
     assert all(r > 0 for r in out["peak_rss_mb"])
+
+
+@pytest.mark.slow
+def test_verney_report_keeps_the_collapse_and_prints_its_table(tmp_path):
+    # The 3D shell's octant at dx = 1 cm (two particles across its wall) on 2
+    # ranks: the kept record's run, at rest, names G9's radius and its
+    # particles (an eighth of the shell's lattice), and --table prints it.
+    import math
+
+    from sphpetsc.analysis import collapse
+
+    kept = tmp_path / "verney.json"
+    driver("verney_report.py", "--geometry", "3d", "--dx", "0.01", "--speeds", "300", "--save", str(kept))
+    record = json.loads(kept.read_text())
+    (run,) = record["runs"]
+    assert record["ranks"] == 2 and record["command"].startswith("mpirun -n 2 python drivers/verney_report.py")
+    assert run["closed_form_m"] == pytest.approx(collapse.spherical_final_inner_radius(1845.0, 3.306e8, 300.0,
+                                                                                       0.08, 0.10), rel=1e-12)
+    assert run["least_kinetic_over_start"] < 0.05 and run["error"] == run["inner_radius_m"] / run["closed_form_m"] - 1
+    assert run["particles"] == pytest.approx(math.pi / 6 * (0.10 ** 3 - 0.08 ** 3) / 0.01 ** 3, rel=0.3)
+    text = subprocess.run([sys.executable, str(REPO / "drivers" / "verney_report.py"), "--table", str(kept)],
+                          capture_output=True, text=True, timeout=60, check=True).stdout
+    assert f"| 3d | 10 | {run['particles']} | 300 | {run['inner_radius_m'] * 100:.3f} | " in text

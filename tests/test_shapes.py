@@ -201,7 +201,9 @@ def test_each_shape_declares_its_settings_once():
             "annulus": ("centre", "inner_radius", "outer_radius"), "polygon": ("vertices",),
             "mesh": ("file", "scale", "offset"), "half_disk": ("centre", "radius"),
             "half_annulus": ("centre", "inner_radius", "outer_radius"), "sphere": ("centre", "radius"),
-            "cylinder": ("centre", "axis", "radius", "length"), "box": ("lower", "upper", "axis", "angle")}
+            "cylinder": ("centre", "axis", "radius", "length"), "box": ("lower", "upper", "axis", "angle"),
+            "spherical_shell": ("centre", "inner_radius", "outer_radius"),
+            "shell_octant": ("centre", "inner_radius", "outer_radius")}
     assert SHAPES.names() == tuple(keys)
     for name, cls in SHAPES.items():
         assert cls.name == name and tuple(cls.SETTINGS) == keys[name]
@@ -326,7 +328,8 @@ def test_the_reference_tables_of_bodies():
                                               "radial = {centre, speed, radius}", 'shape = "disk"',
                                               'shape = "rectangle"', 'shape = "annulus"', 'shape = "polygon"',
                                               'shape = "mesh"', 'shape = "half_disk"', 'shape = "half_annulus"',
-                                              'shape = "sphere"', 'shape = "cylinder"', 'shape = "box"']
+                                              'shape = "sphere"', 'shape = "cylinder"', 'shape = "box"',
+                                              'shape = "spherical_shell"', 'shape = "shell_octant"']
     assert [s.name for s in tables[0][1]] == ["name", "shape", "material", "velocity", "rotation", "radial"]
     text = "\n".join(line for _, settings in tables for line in reference_table(settings))
     assert "`inner_radius`" in text and "| `rotation` | number or table | degrees |" in text

@@ -186,6 +186,48 @@ def test_3d_planar_shock_with_the_compressible_projection(comm, mpi_tmp_path, re
           f"(Hugoniot {rho0 * speed * u_p / 1e9:.3f}), speed {metrics['shock_speed_m_s']:.0f} m/s (Hugoniot {speed:.0f})")
 
 
+def test_shell_octant_is_the_shells_lattice_in_its_octant():
+    # The octant's points are the whole shell's with x, y, z > centre (first
+    # layers at dx / 2 from the three planes), an eighth of them by symmetry;
+    # its radial field is u = -speed (radius / r)^2 (x - c) / r; an inner
+    # radius not below the outer one is one line.
+    from sphpetsc.setup.lattice import lattice
+
+    centre, dx = [0.01, -0.02, 0.03], 4e-3
+
+    def points(shape, inner=0.08, **radial):
+        body = {"name": "s", "shape": shape, "material": "aluminium", "centre": centre, "inner_radius": inner,
+                "outer_radius": 0.1, **radial}
+        return lattice(case_from_dict({"numerics": {"geometry": "3d", "dx": dx, "dt": 1e-6, "t_end": 1e-5},
+                                       "bodies": [body]}))
+
+    with pytest.raises(CaseError, match=r"^bodies\.s\.inner_radius: must be below outer_radius"):
+        points("shell_octant", inner=0.1)
+
+    whole, octant = points("spherical_shell")["x"], points("shell_octant", radial={
+        "centre": centre, "speed": 300.0, "radius": 0.08})
+    inside = whole[np.all(whole > centre, axis=1)]
+    assert len(whole) == 8 * len(inside) and np.array_equal(octant["x"], inside)
+    assert np.allclose((octant["x"] - centre).min(axis=0), dx / 2, rtol=1e-9)
+    d = octant["x"] - centre
+    r = np.linalg.norm(d, axis=1)
+    assert np.allclose(octant["u"], -300.0 * (0.08 / r[:, None]) ** 2 * d / r[:, None], rtol=1e-14)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [300.0, 500.0])
+def test_spherical_verney_shell_octant_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_path, speed):
+    # The Be shell (8 - 10 cm) in 3D: its octant between the mirror walls
+    # x = 0, y = 0, z = 0 (free slip, the shell's flow along them), dx = 4 mm,
+    # given u_r = -speed (R0 / r)^2, stops where plastic work has taken its
+    # kinetic energy: the inner radius there G9's to 5 % (measured on 1 and
+    # 2 ranks: 7.098 and 5.695 cm, -0.12 % and +3.5 %; RZ's at the same dx
+    # -0.13 % and +3.4 %), the octant's kinetic energy G7's / 8 to 2 %.
+    from test_axisymmetric import check_verney_collapse
+
+    check_verney_collapse(comm, mpi_tmp_path, "3d", speed, 1.0 / 8.0)
+
+
 @pytest.mark.parametrize("scheme", ["sav1", "sav2", "bal", "mon", "con"])
 def test_3d_sphere_on_plate_runs_a_few_steps(comm, mpi_tmp_path, scheme):
     # Momentum and energy of the sphere's impact: the explicit schemes conserve
@@ -285,6 +327,8 @@ def test_bad_input_of_the_3d_mode_is_one_line():
     assert bad(walls=[{"point": [0, 0, -0.01], "normal": [0, 0, 0]}]).startswith("walls[0].normal: must not be zero")
     assert bad(walls=[{"point": [0, 0], "normal": [0, 1]}]).startswith("walls[0].point: expected 3 numbers")
     assert bad(body__rotation=30.0).startswith("bodies.b.rotation: a 2D setting, this is a 3D case")
+    assert bad(body__radial={"centre": [0.0, 0.0], "speed": 1.0, "radius": 0.01}).startswith(
+        "bodies.b.radial.centre: expected 3 numbers for a 3D case")
     assert bad(body__shape="cylinder", body__axis=[0, 0, 0], body__length=0.01).startswith(
         "bodies.b.axis: must not be zero")
 

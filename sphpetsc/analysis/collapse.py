@@ -109,9 +109,9 @@ def spherical_final_inner_radius(rho0: float, y0: float, speed: float, inner0: f
 
 def spherical_inner_radius(x0: np.ndarray, x: np.ndarray, centre, inner0: float) -> float:
     """The inner radius [m] of a shell whose inner radius was ``inner0`` [m],
-    from its particles' first and current (r, z) positions x0, x (n, 2) [m]
-    about ``centre`` (on the axis), by volume conservation:
-    a^3 = inner0^3 - median(r0^3 - r^3)."""
+    from its particles' first and current positions x0, x [m] about
+    ``centre``: (n, 2) in (r, z), the centre on the axis, or (n, 3) in 3D; by
+    volume conservation, a^3 = inner0^3 - median(r0^3 - r^3)."""
     c = np.asarray(centre, dtype=float)
-    shrink = float(np.median(np.hypot(*(x0 - c).T) ** 3 - np.hypot(*(x - c).T) ** 3))
+    shrink = float(np.median(np.linalg.norm(x0 - c, axis=1) ** 3 - np.linalg.norm(x - c, axis=1) ** 3))
     return (inner0 ** 3 - shrink) ** (1.0 / 3.0)

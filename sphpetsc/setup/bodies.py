@@ -93,7 +93,7 @@ _ROTATION_KEYS = declare(
     Setting("omega", "float", "the angular velocity (counter-clockwise > 0)", unit="rad/s"))
 _RADIAL_KEYS = declare(
     "bodies.radial",
-    Setting("centre", "vector", "the collapse centre [x, y]", unit="m", length=2),
+    Setting("centre", "vector", "the collapse centre [x, y(, z)]", unit="m"),
     Setting("speed", "float", "the inward speed at the radius (outward < 0)", unit="m/s"),
     Setting("radius", "float", "the reference radius (where the inward speed is speed)", unit="m", low=0.0,
             low_open=True))
@@ -109,9 +109,9 @@ BODY_SETTINGS: dict[str, Setting] = {s.name: s for s in declare(
                  keys=_ROTATION_KEYS, number="the angle that turns the body's lattice about its anchor",
                  number_unit="degrees",
                  form="{centre = [x, y], omega = rad/s} (a rigid spin) or a number of degrees (turns the lattice)"),
-    TableSetting("radial", "table", "the incompressible radial field u_r = -speed radius / r (axisymmetric: a "
-                 "sphere's, -speed (radius / r)^2) added to the initial velocity", default=None, keys=_RADIAL_KEYS,
-                 form="{centre = [x, y], speed = m/s, radius = m}"))}
+    TableSetting("radial", "table", "the incompressible radial field u_r = -speed radius / r (axisymmetric and 3D: "
+                 "a sphere's, -speed (radius / r)^2) added to the initial velocity", default=None, keys=_RADIAL_KEYS,
+                 form="{centre = [x, y(, z)], speed = m/s, radius = m}"))}
 
 
 @dataclass(frozen=True, init=False)
@@ -136,12 +136,12 @@ class Body:
     velocity: Vec2 = (0.0, 0.0)
     lattice_angle: float = 0.0
     rotation: Optional[tuple[Vec2, float]] = None
-    radial: Optional[tuple[Vec2, float, float]] = None
+    radial: Optional[tuple[tuple[float, ...], float, float]] = None
 
     def __init__(self, *, name: str, material: str, geometry: Optional[Shape] = None, shape: Optional[str] = None,
                  velocity: Vec2 = (0.0, 0.0), lattice_angle: float = 0.0,
                  rotation: Optional[tuple[Vec2, float]] = None,
-                 radial: Optional[tuple[Vec2, float, float]] = None, **settings: Any) -> None:
+                 radial: Optional[tuple[tuple[float, ...], float, float]] = None, **settings: Any) -> None:
         if geometry is None:
             if shape is None:
                 raise TypeError("Body: give a geometry, or a shape name and its settings")
@@ -333,10 +333,14 @@ def parse_bodies(raw: Any, materials: Mapping[str, Any], dx: float, base: Path =
         velocity = _velocity(t, p, dim)
         rotation = BODY_SETTINGS["rotation"].read(t, p)
         radial = BODY_SETTINGS["radial"].read(t, p)
-        for extra, given in (("rotation", rotation), ("radial", radial)):
-            if dim != 2 and given is not None:
-                raise fail(f"{p}.{extra}", f"a 2D setting, this is a {dim}D case; remove it (turn a 3D box "
-                                           f"with its own axis and angle)")
+        if dim != 2 and rotation is not None:
+            raise fail(f"{p}.rotation", f"a 2D setting, this is a {dim}D case; remove it (turn a 3D box "
+                                        f"with its own axis and angle)")
+        if radial is not None:
+            radial = (radial["centre"], radial["speed"], radial["radius"])
+            if len(radial[0]) != dim:
+                raise fail(f"{p}.radial.centre", f"expected {dim} numbers for a {dim}D case (got {len(radial[0])}); "
+                                                 f"give [{', '.join('xyz'[:dim])}]")
         geometry = cls.read({key: t[key] for key in cls.SETTINGS if key in t}, p, base)
         if geometry.space != dim:  # a shape of its file's dimension (a mesh)
             raise fail(f"{p}.file", f"is a {geometry.space}D mesh, this is a {dim}D case (numerics.geometry); "
@@ -345,7 +349,7 @@ def parse_bodies(raw: Any, materials: Mapping[str, Any], dx: float, base: Path =
         body = Body(name=name, material=material, geometry=geometry, velocity=velocity,
                     lattice_angle=rotation if turned else 0.0,
                     rotation=None if turned or rotation is None else (rotation["centre"], rotation["omega"]),
-                    radial=None if radial is None else (radial["centre"], radial["speed"], radial["radius"]))
+                    radial=radial)
         for lo, hi in zip(*body.bbox()):
             if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(hi - lo)):
                 raise fail(p, "extent too large to represent; give coordinates in metres")

@@ -275,7 +275,7 @@ def lattice_anchor(body: Any) -> np.ndarray:
 
 
 def initial_velocity(body: Any, x: np.ndarray, power: int = 1) -> np.ndarray:
-    """The (N, 2) initial velocity [m/s] of ``body`` at its points ``x`` [m]:
+    """The (N, dim) initial velocity [m/s] of ``body`` at its points ``x`` [m]:
     ``velocity`` + omega x (x - c) (``rotation``) + u_r = -speed (radius /
     r)^power (``radial``: the incompressible collapse field, div u = 0, of a
     cylinder with power 1, of a sphere with 2: the geometry mode's radial_power)."""
@@ -285,8 +285,8 @@ def initial_velocity(body: Any, x: np.ndarray, power: int = 1) -> np.ndarray:
         u[:, 0] -= omega * (x[:, 1] - cy)
         u[:, 1] += omega * (x[:, 0] - cx)
     if body.radial is not None:
-        (cx, cy), speed, radius = body.radial
-        d = x - np.array([cx, cy])
+        centre, speed, radius = body.radial
+        d = x - np.array(centre)
         r2 = np.einsum("ij,ij->i", d, d)
         if np.any(r2 == 0.0):
             raise CaseError(f"bodies.{body.name}.radial: a particle sits on the centre, where u_r = -speed "

@@ -395,7 +395,7 @@ def _corners(upper: Vec2, values: Mapping[str, Any]) -> Optional[str]:
     return None
 
 
-def _inner_below_outer(inner: float, values: Mapping[str, Any]) -> Optional[str]:
+def inner_below_outer(inner: float, values: Mapping[str, Any]) -> Optional[str]:
     outer = values["outer_radius"]
     if not inner < outer:
         return f"must be below outer_radius (got {inner!r} >= {outer!r}); swap them or fix one"
@@ -499,7 +499,7 @@ class Rectangle(shape_record("rectangle", _vector("lower", "the lower-left corne
 
 @SHAPES.register
 class Annulus(shape_record("annulus", _vector("centre", "the annulus's centre [x, y]"),
-                           _length("inner_radius", "the inner radius", check=_inner_below_outer),
+                           _length("inner_radius", "the inner radius", check=inner_below_outer),
                            _length("outer_radius", "the outer radius"), base=_Round)):
     """A ring: the points at distance r from ``centre`` with inner_radius <= r < outer_radius."""
 
@@ -680,6 +680,6 @@ class HalfDisk(_RightHalf, shape_record("half_disk", _vector("centre", "the cent
 @SHAPES.register
 class HalfAnnulus(_RightHalf, shape_record("half_annulus",
                                            _vector("centre", "the centre [x, y] of the annulus it is half of"),
-                                           _length("inner_radius", "the inner radius", check=_inner_below_outer),
+                                           _length("inner_radius", "the inner radius", check=inner_below_outer),
                                            _length("outer_radius", "the outer radius"), base=Annulus)):
     """The half x > centre_x of an annulus (a spherical shell's section in (r, z) when centred on the axis)."""

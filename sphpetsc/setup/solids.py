@@ -4,12 +4,17 @@
 - ``sphere`` (centre, radius);
 - ``cylinder`` (centre of its axis, axis direction, radius, length);
 - ``box`` (lower, upper corners; turned by ``angle`` degrees about
-  ``axis`` through its centre).
+  ``axis`` through its centre);
+- ``spherical_shell`` (centre, inner and outer radius) and
+  ``shell_octant``, its octant x, y, z > centre (the whole shell's
+  eighth between three mirror walls through the centre: the Verney
+  problem's set-up, docs/GEOMETRY.md).
 
 Each is filled with the cubic lattice anchored at its anchor (a sphere's
 or cylinder's centre, a box's lower corner), keeping the points inside
-(:func:`sphpetsc.setup.lattice.cubic_points`): a sphere's lattice is
-symmetric about the three planes through its centre, an unturned 2 x 40 x
+(:func:`sphpetsc.setup.lattice.cubic_points`): a sphere's or shell's lattice is
+symmetric about the three planes through its centre (an octant's first
+layers at dx / 2 from them), an unturned 2 x 40 x
 40 mm box at dx = 1 mm has exactly 2 x 40 x 40 points. A shape's
 ``volume`` [m^3] stands where a 2D shape's area does (the bounding box,
 the size of the round-off allowed in an overlap). Overlaps of 3D shapes
@@ -24,9 +29,9 @@ import numpy as np
 
 from sphpetsc.settings import Setting
 from sphpetsc.setup.lattice import cubic_points
-from sphpetsc.setup.shapes import SHAPES, Shape, shape_record
+from sphpetsc.setup.shapes import SHAPES, Shape, inner_below_outer, shape_record
 
-__all__ = ["Solid", "Sphere", "Cylinder", "Box", "turn_matrix"]
+__all__ = ["Solid", "Sphere", "Cylinder", "Box", "SphericalShell", "ShellOctant", "turn_matrix"]
 
 Vec3 = tuple[float, float, float]
 
@@ -35,8 +40,8 @@ def _point(name: str, help: str, **kw: Any) -> Setting:
     return Setting(name, "vector", help, unit="m", length=3, **kw)
 
 
-def _length(name: str, help: str) -> Setting:
-    return Setting(name, "float", help, unit="m", low=0.0, low_open=True)
+def _length(name: str, help: str, **kw: Any) -> Setting:
+    return Setting(name, "float", help, unit="m", low=0.0, low_open=True, **kw)
 
 
 def _direction(axis: Vec3, values: Mapping[str, Any]) -> Optional[str]:
@@ -173,3 +178,48 @@ class Box(shape_record("box", _point("lower", "the lower corner [x, y, z] (befor
         c = self._centre()
         back = (points - c) @ turn_matrix(self.axis, self.angle) + c  # R^T (p - c) + c, row by row
         return np.all((back > np.asarray(self.lower)) & (back < np.asarray(self.upper)), axis=1)
+
+
+@SHAPES.register
+class SphericalShell(shape_record("spherical_shell", _point("centre", "the shell's centre [x, y, z]"),
+                                  _length("inner_radius", "the inner radius", check=inner_below_outer),
+                                  _length("outer_radius", "the outer radius"), base=Solid)):
+    """A spherical shell: the points at distance r from ``centre`` with
+    inner_radius <= r < outer_radius."""
+
+    def bbox(self) -> tuple[Vec3, Vec3]:
+        c, r = self.centre, self.outer_radius
+        return tuple(v - r for v in c), tuple(v + r for v in c)
+
+    @property
+    def volume(self) -> float:
+        return 4.0 / 3.0 * math.pi * (self.outer_radius ** 3 - self.inner_radius ** 3)
+
+    def anchor(self) -> np.ndarray:
+        return np.asarray(self.centre, dtype=np.float64)
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        r2 = np.sum(np.square(points - np.asarray(self.centre)), axis=1)
+        return (r2 >= self.inner_radius ** 2) & (r2 < self.outer_radius ** 2)
+
+
+@SHAPES.register
+class ShellOctant(shape_record("shell_octant", _point("centre", "the centre [x, y, z] of the shell it is an "
+                                                                "eighth of"),
+                               _length("inner_radius", "the inner radius", check=inner_below_outer),
+                               _length("outer_radius", "the outer radius"), base=SphericalShell)):
+    """The octant x, y, z > centre of a spherical shell: between mirror walls
+    through the centre with normals +x, +y and +z, the whole shell (its
+    lattice the shell's points in that octant, first layers at dx / 2 from
+    the walls)."""
+
+    def bbox(self) -> tuple[Vec3, Vec3]:
+        c, r = self.centre, self.outer_radius
+        return tuple(c), tuple(v + r for v in c)
+
+    @property
+    def volume(self) -> float:
+        return super().volume / 8.0
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        return super().contains(points) & np.all(points > np.asarray(self.centre), axis=1)
