@@ -132,6 +132,26 @@ def test_planar_shock_along_z_is_rankine_hugoniots(comm, mpi_tmp_path):
 
 
 @pytest.mark.slow
+def test_an_rz_frame_is_the_meridian_half_plane(comm, mpi_tmp_path):
+    # A frame of an RZ run draws every particle at its (r, z), r >= 0, its
+    # axes named r and z, and the axis r = 0 (the run's mirror) as a line.
+    from sphpetsc.analysis import plot
+    from sphpetsc.io.snapshots import list_snapshots, read_snapshot
+
+    case = _case(mpi_tmp_path, [dict(ROD, velocity=[0.0, -100.0])], t_end=2e-9)
+    Simulation(comm, case, mpi_tmp_path).run()
+    if comm.rank == 0:
+        snap = list_snapshots(mpi_tmp_path)[-1]
+        x = read_snapshot(snap)[1]["x"] * 1e3
+        fig, _ = plot.frame_figure(snap)
+        for ax in fig.axes[:2]:
+            drawn = np.asarray(ax.collections[0].get_offsets())
+            assert np.array_equal(drawn[np.lexsort(drawn.T)], x[np.lexsort(x.T)]) and drawn[:, 0].min() > 0
+            assert (ax.get_xlabel(), ax.get_ylabel()) == ("r (mm)", "z (mm)")
+            assert any(np.all(np.asarray(line.get_xdata()) == 0.0) for line in ax.lines)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", [300.0, 500.0])
 def test_spherical_verney_shell_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_path, speed):
     # The Be shell (8 - 10 cm, its section) given u_r = -speed (R0 / r)^2

@@ -354,6 +354,38 @@ def sphere_on_plate(comm, outdir, steps=STEPS, **numerics):
     return comm.bcast(gather_fields(comm, sim.fields()), root=0)
 
 
+@pytest.mark.slow
+def test_a_3d_frame_shows_the_cut_through_the_impact_axis(comm, mpi_tmp_path):
+    # The coarse sphere on the plate (dx = 2 mm), 3 steps: a frame's two panels
+    # draw the particles within dx of y = 0 (the plane through the sphere's
+    # centre, the measure's projectile, holding its velocity along -z), each at
+    # its (x, z), and no other; `sphpetsc plot` writes the frame.
+    from sphpetsc.analysis import plot
+    from sphpetsc.cli import main
+    from sphpetsc.io.snapshots import list_snapshots, read_snapshot
+
+    dx = 0.002
+    case = load_case(REPO / "cases" / "sphere_plate_steel_al_3d_coarse.toml",
+                     [f"numerics.dx={dx}", "numerics.t_end=6e-9", "output.every=0", "output.times=[6e-9]",
+                      f"output.directory={mpi_tmp_path}"])
+    Simulation(comm, case, mpi_tmp_path).run()
+    if comm.rank == 0:
+        snap = list_snapshots(mpi_tmp_path)[-1]
+        _, fields, _ = read_snapshot(snap)
+        x = fields["x"]
+        cut = np.abs(x[:, 1] - 0.0) < dx
+        want = x[cut][:, [0, 2]] * 1e3
+        fig, _ = plot.frame_figure(snap)
+        assert 0 < cut.sum() < len(x) / 4
+        for ax in fig.axes[:2]:
+            drawn = np.asarray(ax.collections[0].get_offsets())
+            assert drawn.shape == want.shape
+            assert np.array_equal(drawn[np.lexsort(drawn.T)], want[np.lexsort(want.T)])
+            assert (ax.get_xlabel(), ax.get_ylabel()) == ("x (mm)", "z (mm)")
+        assert main(["plot", str(mpi_tmp_path), "--times", "0.006"]) == 0
+        assert (mpi_tmp_path / "frame_0.006us.png").stat().st_size > 1000
+
+
 def _largest_differences(got: dict, one: dict) -> dict:
     assert np.array_equal(got["gid"], one["gid"])
     return {k: float(np.abs(got[k] - one[k]).max() / np.abs(one[k]).max()) for k in COMPARED}

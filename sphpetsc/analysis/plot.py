@@ -5,6 +5,9 @@
   steel grey, target light blue, more bodies from a fixed palette) and by
   pressure in GPa (MPa or kPa for softer bodies; diverging colormap centred
   at 0, symmetric limits at the 99.5th percentile of |p|). Equal aspect, axes in mm, marker diameter = dx.
+  The plane drawn is the run's (sphpetsc.analysis.section): a 2D run's (x, y),
+  an axisymmetric run's (r, z) with its axis, a 3D run's cut through the
+  impact axis (the particles within dx of it), the walls where they cross it.
 - ``pressure_center.png`` from ``probe.csv`` (step, time_s, p_center_Pa):
   pressure at the projectile centre (GPa) against time (us).
 - for a case whose ``measure.kind`` is set (a rebound, a Taylor impact:
@@ -32,6 +35,7 @@ import numpy as np
 
 from sphpetsc.analysis.casedict import CaseView
 from sphpetsc.analysis.measures import MeasureKind, measure_kind
+from sphpetsc.analysis.section import Section, projectile, section_of
 from sphpetsc.errors import CaseError
 from sphpetsc.io.snapshots import list_snapshots, read_csv, read_snapshot, snapshot_times, to_json
 
@@ -78,7 +82,7 @@ def _body_labels(case: dict | None, body_ids: np.ndarray) -> tuple[dict[int, str
     names, colours = {}, {}
     view = CaseView(case or {})
     bodies = view.get("bodies") or ()
-    proj = (view.get("measure") or {}).get("projectile")
+    proj = projectile(view)
     by_id = {int(b.get("id", i)): b for i, b in enumerate(bodies) if isinstance(b, CaseView)}
     others = iter(PALETTE[1:] * 4)
     for bid in sorted(int(b) for b in body_ids):
@@ -101,20 +105,42 @@ def _kind(case: CaseView) -> type[MeasureKind]:
     return measure_kind(case.get("measure") or {})
 
 
+def _in_section(fields: dict, case: dict | None) -> tuple[Section, dict, float]:
+    """The figure's plane of a snapshot (sphpetsc.analysis.section), the
+    fields of its particles with ``x`` their positions on it, and dx [m]."""
+    x = np.asarray(fields["x"], float)
+    dx = _spacing(case, x)
+    section = section_of(case, fields, dx)
+    keep = section.select(x)
+    shown = {k: np.asarray(v)[keep] for k, v in fields.items() if np.ndim(v) and len(v) == len(x)}
+    shown["x"] = section.coordinates(x[keep])
+    return section, shown, dx
+
+
 def plot_frame(path: Path | str, out: Path | str, title: str | None = None) -> Path:
     """Two-panel PNG (body/material with the failed particles, D = 1, in
     black; pressure in GPa or, for a Taylor impact, the plastic strain) of
-    one snapshot file, with its case's walls."""
+    one snapshot file, with its case's walls: :func:`frame_figure`, saved."""
+    fig, meta = frame_figure(path, title)
+    return _save(fig, Path(out), meta if isinstance(meta, dict) else None)
+
+
+def frame_figure(path: Path | str, title: str | None = None):
+    """The figure of :func:`plot_frame` and the snapshot's metadata: the
+    particles of the run's plane (sphpetsc.analysis.section: a 2D run's
+    own, a 3D run's cut through the impact axis), each panel one scatter of
+    them first (then the failed ones, on the first panel)."""
     from matplotlib.colors import ListedColormap, Normalize
 
     time, fields, meta = read_snapshot(path)
     case = meta.get("case") if isinstance(meta, dict) else None
     view = CaseView(case or {})
+    section, fields, dx = _in_section(fields, case)
     x_mm = np.asarray(fields["x"], float) * 1e3
     n = x_mm.shape[0]
     body = np.asarray(fields.get("body", fields.get("mat", np.zeros(n, int))))
     p_gpa = np.asarray(fields.get("P", np.zeros(n)), float) / 1e9
-    dx_mm = _spacing(case, x_mm / 1e3) * 1e3
+    dx_mm = dx * 1e3
 
     if n:
         lo, hi = x_mm.min(axis=0), x_mm.max(axis=0)
@@ -162,18 +188,22 @@ def plot_frame(path: Path | str, out: Path | str, title: str | None = None) -> P
     cb.set_label(label)
     axes[1].set_title(panel)
 
+    lines = [section.wall_line(wall.point, wall.normal) for wall in view.get("walls", ())]
     for ax in axes:
-        for wall in view.get("walls", ()):  # the line through point, along the wall
-            (px, py), (nx, ny) = np.asarray(wall.point, float), np.asarray(wall.normal, float)
+        for (px, py), (nx, ny) in (line for line in lines if line is not None):  # the line through p, along the wall
             reach = 2.0 * float(np.hypot(*span)) + float(np.hypot(px * 1e3 - lo[0], py * 1e3 - lo[1]))
             ax.plot([px * 1e3 - ny * reach, px * 1e3 + ny * reach], [py * 1e3 + nx * reach, py * 1e3 - nx * reach],
                     color="k", lw=1.5)
+        if section.axis:  # the axis r = 0 (the run's mirror)
+            ax.axvline(0.0, color="k", lw=0.8, ls="-.")
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal", adjustable="box")
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("y (mm)")
-    fig.suptitle(title or f"t = {time * 1e6:.2f} us")
+        ax.set_xlabel(f"{section.labels[0]} (mm)")
+        ax.set_ylabel(f"{section.labels[1]} (mm)")
+    cut = "" if section.half_width is None else \
+        f", the cut {section.labels[0]}-{section.labels[1]} through the impact axis (within dx = {dx_mm:g} mm)"
+    fig.suptitle(title or f"t = {time * 1e6:.2f} us{cut}")
     fig.tight_layout()
 
     # marker diameter = dx in points, from the drawn axes box
@@ -183,7 +213,7 @@ def plot_frame(path: Path | str, out: Path | str, title: str | None = None) -> P
     size = max((dx_mm * pts_per_mm) ** 2, 0.05)
     for drawn in (sc_b, sc_f, sc_p):
         drawn.set_sizes([size])
-    return _save(fig, Path(out), meta if isinstance(meta, dict) else None)
+    return fig, meta
 
 
 def _time_label(t_us: float) -> str:
@@ -284,10 +314,13 @@ def plot_runs(outdirs: Sequence[Path | str], out: Path | str, times_us: Sequence
         frames = []
         for t, snap in _nearest_snapshots(outdir, times_us):
             _, fields, meta = read_snapshot(snap)
-            frames.append((t, fields, meta.get("case") if isinstance(meta, dict) else None))
-        dx_mm = _spacing(frames[-1][2], np.asarray(frames[-1][1]["x"], float)) * 1e3
+            case = meta.get("case") if isinstance(meta, dict) else None
+            section, fields, dx = _in_section(fields, case)
+            frames.append((t, fields, case))
+        dx_mm = dx * 1e3
         label = labels[k] if labels else f"{outdir.name}, dx = {dx_mm:g} mm"
         rows.append((label, frames, dx_mm))
+        names = section.labels  # (the runs compared are of one geometry)
     lo, hi = _window([np.asarray(f["x"], float) * 1e3 for _, frames, _ in rows for _, f, _ in frames],
                      min(r[2] for r in rows))
     span = hi - lo
@@ -318,9 +351,9 @@ def plot_runs(outdirs: Sequence[Path | str], out: Path | str, times_us: Sequence
             ax.tick_params(labelsize=6)
             ax.set_title(f"t = {t:g} us", fontsize=8)
             if c == 0:
-                ax.set_ylabel(f"{label}\ny (mm)", fontsize=7)
+                ax.set_ylabel(f"{label}\n{names[1]} (mm)", fontsize=7)
             if r == len(rows) - 1:
-                ax.set_xlabel("x (mm)", fontsize=7)
+                ax.set_xlabel(f"{names[0]} (mm)", fontsize=7)
     fig.tight_layout()
     # marker diameter = each run's dx in points, from the drawn axes box
     fig.canvas.draw()
