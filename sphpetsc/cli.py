@@ -41,7 +41,7 @@ def _parser() -> argparse.ArgumentParser:
     meas.add_argument("--json", action="store_true", help="print the metrics as JSON")
     plot = sub.add_parser("plot", help="PNG frames at 2, 4, 6, 8 us and the centre-pressure history; "
                           "several run directories: the runs side by side (a 3D run: its cut through the "
-                          "impact axis, docs/GEOMETRY.md; an axisymmetric run: its (r, z) half-plane)")
+                          "impact axis, docs/GEOMETRY.md; an axisymmetric run: its (r, z) section mirrored about the axis)")
     plot.add_argument("outdir", nargs="+", help="run directory; more than one: compare_frames.png and "
                       "compare_pressure_center.png of them all")
     plot.add_argument("--times", type=float, nargs="+", default=None, metavar="US",

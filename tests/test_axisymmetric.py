@@ -133,8 +133,9 @@ def test_planar_shock_along_z_is_rankine_hugoniots(comm, mpi_tmp_path):
 
 @pytest.mark.slow
 def test_an_rz_frame_is_the_meridian_half_plane(comm, mpi_tmp_path):
-    # A frame of an RZ run draws every particle at its (r, z), r >= 0, its
-    # axes named r and z, and the axis r = 0 (the run's mirror) as a line.
+    # A frame of an RZ run draws every particle at its (r, z), r > 0, and
+    # its mirror image at (-r, z), its axes named r and z, and the axis
+    # r = 0 (the run's mirror) as a line.
     from sphpetsc.analysis import plot
     from sphpetsc.io.snapshots import list_snapshots, read_snapshot
 
@@ -146,7 +147,8 @@ def test_an_rz_frame_is_the_meridian_half_plane(comm, mpi_tmp_path):
         fig, _ = plot.frame_figure(snap)
         for ax in fig.axes[:2]:
             drawn = np.asarray(ax.collections[0].get_offsets())
-            assert np.array_equal(drawn[np.lexsort(drawn.T)], x[np.lexsort(x.T)]) and drawn[:, 0].min() > 0
+            both = np.concatenate([x, x * [-1.0, 1.0]])
+            assert np.array_equal(drawn[np.lexsort(drawn.T)], both[np.lexsort(both.T)]) and x[:, 0].min() > 0
             assert (ax.get_xlabel(), ax.get_ylabel()) == ("r (mm)", "z (mm)")
             assert any(np.all(np.asarray(line.get_xdata()) == 0.0) for line in ax.lines)
 

@@ -6,7 +6,7 @@
   pressure in GPa (MPa or kPa for softer bodies; diverging colormap centred
   at 0, symmetric limits at the 99.5th percentile of |p|). Equal aspect, axes in mm, marker diameter = dx.
   The plane drawn is the run's (sphpetsc.analysis.section): a 2D run's (x, y),
-  an axisymmetric run's (r, z) with its axis, a 3D run's cut through the
+  an axisymmetric run's (r, z) mirrored about its axis, a 3D run's cut through the
   impact axis (the particles within dx of it), the walls where they cross it.
 - ``pressure_center.png`` from ``probe.csv`` (step, time_s, p_center_Pa):
   pressure at the projectile centre (GPa) against time (us).
@@ -114,6 +114,9 @@ def _in_section(fields: dict, case: dict | None) -> tuple[Section, dict, float]:
     keep = section.select(x)
     shown = {k: np.asarray(v)[keep] for k, v in fields.items() if np.ndim(v) and len(v) == len(x)}
     shown["x"] = section.coordinates(x[keep])
+    if section.axis:  # RZ: the section and its mirror image across the axis, the body's whole meridian plane
+        shown = {k: np.concatenate([v, v]) for k, v in shown.items()}
+        shown["x"][len(shown["x"]) // 2:, 0] *= -1.0
     return section, shown, dx
 
 

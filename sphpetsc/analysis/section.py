@@ -2,8 +2,10 @@
 run's geometry mode (``numerics.geometry``, docs/GEOMETRY.md):
 
 - plane strain: the (x, y) plane, every particle;
-- axisymmetric: the meridian half-plane (r, z), r >= 0, every particle;
-  the axis r = 0 is drawn (a mirror of the run, not a wall of the case);
+- axisymmetric: the meridian plane (r, z): every particle at r >= 0 and
+  its mirror image at -r (the body's whole section, as a 3D run's cut
+  shows it); the axis r = 0 is drawn (a mirror of the run, not a wall of
+  the case);
 - 3D: a cut through the impact axis: the particles within one dx of the
   plane through the impact body's centre that contains its impact
   direction. The impact body is the case's ``measure.projectile``, else
