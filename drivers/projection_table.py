@@ -30,7 +30,7 @@ import sys
 from pathlib import Path
 
 from sphpetsc.analysis.shock import material_hugoniot
-from sphpetsc.analysis.tables import dt_study_table
+from sphpetsc.analysis.tables import dt_study_table, projection_label
 from sphpetsc.cli import driver_parser
 
 #: the planar runs (Al on Al, 1 km/s, 0.25 mm) under DATA/planar: incompressible, compressible
@@ -81,6 +81,11 @@ def _iterations(runs: list[Path]) -> str:
     return "-"
 
 
+def _relation(metrics: dict) -> str:
+    """The compressible run's relation and dissipation of a metrics.json (its stored case)."""
+    return projection_label(metrics["case"]["numerics"]).partition("(")[2].rstrip(")")
+
+
 def table(data: Path) -> str:
     """The side-by-side table of the data directory (see the module docstring)."""
     from sphpetsc.analysis.lengths import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE, share_note, share_of
@@ -104,16 +109,17 @@ def table(data: Path) -> str:
             out.append(f"| {label}: {quantity} | {cell(pair[0])} | {cell(pair[1])} | {reference} | {names} |")
     planar = [json.loads((data / "planar" / name / "metrics.json").read_text()) for name in PLANAR]
     p_h, speed_h = material_hugoniot(planar[1]["case"])
-    names = f"{', '.join(f'planar/{name}' for name in PLANAR)}: {planar[1]['case']['numerics']['pressure_density']}"
+    names = f"{', '.join(f'planar/{name}' for name in PLANAR)}: {_relation(planar[1])}"
     out.append(f"| planar Al-Al 1 km/s, 0.25 mm: plateau (GPa) | {planar[0]['p_plateau_GPa']:.3g} | "
                f"{planar[1]['p_plateau_GPa']:.4g} | Hugoniot {p_h / 1e9:.4g} | {names} |")
     out.append(f"| planar Al-Al 1 km/s, 0.25 mm: shock speed (m/s) | {planar[0]['shock_speed_m_s']:.0f} | "
                f"{planar[1]['shock_speed_m_s']:.0f} | Hugoniot {speed_h:.0f} | {names} |")
     studies = [sorted((data / study).glob("dt_*")) for study in ("dt_study", "dt_study_compressible")]
+    names = f"dt_study, dt_study_compressible: {_relation(json.loads((studies[1][0] / 'metrics.json').read_text()))}"
     out.append(f"| Al-Al 0.25 mm: largest dt within 0.05 cm of the smallest | {_largest_dt(studies[0])} | "
-               f"{_largest_dt(studies[1])} | - | dt_study, dt_study_compressible |")
+               f"{_largest_dt(studies[1])} | - | {names} |")
     out.append(f"| Al-Al 0.25 mm: CG iterations per step at 0.25 ns | {_iterations(studies[0])} | "
-               f"{_iterations(studies[1])} | - | dt_study, dt_study_compressible |")
+               f"{_iterations(studies[1])} | - | {names} |")
     notes = share_note(shares)
     return "\n".join(out + ([""] + notes if notes else []))
 

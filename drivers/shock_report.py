@@ -32,6 +32,7 @@ import sys
 from pathlib import Path
 
 from sphpetsc.analysis.shock import material_hugoniot
+from sphpetsc.analysis.tables import projection_label
 from sphpetsc.cli import driver_parser, print_markdown, run_then_tabulate
 from sphpetsc.errors import CaseError
 from sphpetsc.schemes import SCHEMES, ExplicitScheme
@@ -63,11 +64,7 @@ def scheme_label(case: dict) -> str:
     num = case["numerics"]
     scheme = num.get("scheme", SCHEMES.default)
     if scheme == "projection":
-        projection = num.get("projection", "incompressible")
-        viscosity = num.get("shock_viscosity", (0.0, 0.0))  # a record older than the setting: none
-        scheme = (f"projection ({projection}" +
-                  (f", {num['pressure_density']}, " + (f"Pi {viscosity[0]:g}/{viscosity[1]:g})" if any(viscosity)
-                                                        else "no Pi)") if projection == "compressible" else ")"))
+        scheme = f"projection, {projection_label(num)}"
     y0 = max(float(m["Y0"]) for m in case["materials"].values())
     return scheme if y0 <= STRENGTH_FREE else f"{scheme}, Y0 {y0 / 1e9:g} GPa"
 

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from sphpetsc.analysis.lengths import COVERAGE
+from sphpetsc.analysis.tables import projection_label
 from sphpetsc.cli import report_driver
 
 SUMMARY_KEYS = ("case", "geometry", "scheme", "projection", "h_over_dx", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
@@ -80,7 +81,7 @@ def report(run: Path) -> dict:
         "dt_from": case["numerics"].get("dt_from", []), "steps": metrics.get("steps"), "wall_s": metrics.get("wall_s"),
         "geometry": case["numerics"].get("geometry", "plane_strain"),
         "scheme": case["numerics"].get("scheme", "projection"), "h_over_dx": case["numerics"]["h_over_dx"],
-        "projection": projection_of(case["numerics"]),
+        "projection": projection_label(case["numerics"]),
         "t_s": t, "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],
         "p_center_1us_GPa": p1,
         "energy_end_over_start": metrics.get("energy_end_over_start"),
@@ -93,17 +94,6 @@ def report(run: Path) -> dict:
         **{k: m.get(k) for k in ("n_projectile", "n_target", *COVERAGE)},
         "n_faster_than_5x_impact": int(np.count_nonzero(speed > 5 * impact)), "max_speed_km_s": speed.max() / 1e3,
     }
-
-
-def projection_of(numerics: dict) -> str:
-    """The projection of a resolved case's numerics, with its relation and
-    its shock dissipation (Pi alpha/beta of E38, or "no Pi") when compressible."""
-    projection = numerics.get("projection", "incompressible")
-    if projection == "incompressible":
-        return projection
-    viscosity = numerics.get("shock_viscosity", (0.0, 0.0))  # a record older than the setting: none
-    pi = f"Pi {viscosity[0]:g}/{viscosity[1]:g}" if any(viscosity) else "no Pi"
-    return f"{projection} ({numerics['pressure_density']}, {pi})"
 
 
 def masses(fields: dict, case: dict, dx: float) -> np.ndarray:

@@ -407,7 +407,7 @@ def test_shock_report_tabulates_planar_runs_beside_the_material_hugoniot(tmp_pat
                           timeout=60)
     assert proc.returncode == 0, proc.stderr
     row = [line for line in proc.stdout.splitlines() if line.startswith("| Al on Al, 1 km/s |")]
-    assert row == ["| Al on Al, 1 km/s | projection (compressible, hugoniot, Pi 1/1.5) | 0.25 / 0.125 | 8.351 | +2.0 % / +1.0 % | "
+    assert row == ["| Al on Al, 1 km/s | projection, compressible (hugoniot, Pi 1/1.5) | 0.25 / 0.125 | 8.351 | +2.0 % / +1.0 % | "
                    "5997 | -1.0 % / +0.0 % | 10 / 10 | 0.950 / 0.950 | 5 / 5 |"]
     assert "abc1234" in proc.stdout and "`sphpetsc run x`" in proc.stdout
     # An impact's metrics (no shock figures) and a directory without metrics are refused in one line.

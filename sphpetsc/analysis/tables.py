@@ -1,7 +1,9 @@
 """Tables of benchmark results and finished runs that more than one driver
 prints: the benchmark's milliseconds per step by phase (drivers/bench_summary.py,
 drivers/bench_compare.py) and the time-step study's runs compared with the
-smallest fixed dt's (drivers/dt_study.py, drivers/projection_table.py).
+smallest fixed dt's (drivers/dt_study.py, drivers/projection_table.py);
+and the label of a run's projection (drivers/validation_report.py,
+drivers/shock_report.py, drivers/projection_table.py).
 
 Serial, on plain data: the JSON of drivers/bench_step.py, and the
 ``metrics.json`` of run directories.
@@ -14,6 +16,18 @@ from pathlib import Path
 
 from sphpetsc.analysis.casedict import CaseView
 from sphpetsc.analysis.lengths import LENGTHS
+
+
+def projection_label(numerics: dict) -> str:
+    """The projection of a resolved case's ``numerics``: "incompressible",
+    or "compressible (RELATION, Pi ALPHA/BETA)" with its shock dissipation
+    (E38; "no Pi" at [0, 0], and for a record older than the setting)."""
+    projection = numerics.get("projection", "incompressible")
+    if projection == "incompressible":
+        return projection
+    viscosity = numerics.get("shock_viscosity", (0.0, 0.0))
+    pi = f"Pi {viscosity[0]:g}/{viscosity[1]:g}" if any(viscosity) else "no Pi"
+    return f"{projection} ({numerics['pressure_density']}, {pi})"
 
 
 def median(rows: list[dict], key: str) -> float:
