@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sph_setup import REPO, mpi_env
@@ -374,6 +375,34 @@ def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference
     assert lines[2].startswith("| p_3d | sav1 | 0.5 |") and not any(line.startswith("| HB") for line in lines)
     twins = [line for line in lines if line.startswith("| sphere_p |")]
     assert twins == ["| sphere_p | 0.5 | 1.70 / 1.65 | 0.60 / 0.68 | 1.90 / 1.93 | 0.08 | 0.15 |"]
+
+
+def test_centre_pressure_report_finds_the_front_and_the_value_at_1_us(tmp_path):
+    # A synthetic probe: a front rising linearly from 0 at 0.6 us to 20 GPa
+    # at 0.8 us, then falling linearly to 0 at 1.8 us. Half the peak is first
+    # passed at 0.7 us; at 1 us the pressure is 16 GPa; the peak is at 0.8 us.
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "snap_00000.h5").write_bytes(b"")  # (a run directory; the driver reads only its probe)
+    t = np.arange(0, 2001) * 1e-9
+    p = np.interp(t, [0.0, 0.6e-6, 0.8e-6, 1.8e-6, 2.0e-6], [0.0, 0.0, 20e9, 0.0, 0.0])
+    head = {"case": {"numerics": {"dx": 1e-4, "projection": "compressible", "pressure_density": "hugoniot",
+                                  "shock_viscosity": [1.0, 1.5]}}, "ranks": 2, "git_revision": "abc1234",
+            "command": "sphpetsc run x"}
+    rows = "\n".join(f"{k},{tk!r},{pk!r}" for k, (tk, pk) in enumerate(zip(t, p)))
+    (run / "probe.csv").write_text(f"# {json.dumps(head)}\nstep,time_s,p_center_Pa\n{rows}\n")
+    driver = [sys.executable, str(REPO / "drivers" / "centre_pressure_report.py")]
+    proc = subprocess.run([*driver, str(run), "--until", "1.5e-6", "--every", "10", "--save", str(tmp_path / "kept")],
+                          env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    kept = json.loads((tmp_path / "kept" / "run.json").read_text())
+    assert kept["p_center_1us_GPa"] == pytest.approx(16.0, rel=1e-9)
+    assert kept["p_center_peak_GPa"] == pytest.approx(20.0) and kept["t_peak_us"] == pytest.approx(0.8)
+    assert kept["t_half_peak_us"] == pytest.approx(0.7, abs=1e-3)
+    assert kept["relation"] == "compressible (hugoniot, Pi 1/1.5)" and kept["command"] == "mpirun -n 2 sphpetsc run x"
+    assert kept["time_us"][-1] == pytest.approx(1.5) and len(kept["time_us"]) == 151  # to --until, every 10th step
+    again = subprocess.run([*driver, str(tmp_path / "kept")], env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert "| run | compressible (hugoniot, Pi 1/1.5) | 0.1 | 0.700 | 20.00 | 0.800 | 16.00 |" in again.stdout
 
 
 def _planar_metrics(dx: float, plateau: float, speed: float, scheme: str = "projection") -> dict:
