@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from mpi4py import MPI
 
 from sph_setup import gather_by_gid
 from sphpetsc.core import operators as op
@@ -92,9 +93,81 @@ def test_a_body_across_the_axis_or_off_centre_is_refused(tmp_path, body, says):
         _case(tmp_path, [body])
 
 
-def test_the_projection_is_refused(tmp_path):
-    with pytest.raises(CaseError, match=r"^numerics\.scheme: the projection's PPE is not available with geometry"):
-        _case(tmp_path, [ROD], scheme="projection")
+@pytest.mark.parametrize("setting", ["shifting", "density_invariance"])
+def test_the_projections_position_moves_are_refused(tmp_path, setting):
+    with pytest.raises(CaseError, match=rf"^numerics\.{setting}: is not available with the projection in geometry "
+                                        r"= 'axisymmetric' \(got 0\.1\); remove it or give 0$"):
+        _case(tmp_path, [ROD], scheme="projection", **{setting: 0.1})
+
+
+def _projection_stages(comm, outdir, last, u=None, dt=1e-9, **numerics):
+    """The projection's step on the rod, from u (a function of the positions,
+    None: at rest) up to the stage ``last``: the simulation and the step's state."""
+    from sphpetsc.schemes.projection import StepState
+
+    sim = Simulation(comm, _case(outdir, [ROD], scheme="projection", dt=dt, **numerics), outdir)
+    p, scheme = sim.particles, sim.scheme
+    if u is not None:
+        p.u[: p.n_owned] = u(p.x[: p.n_owned])
+        sim.manager.update_ghosts(p, ["u"])
+    section = scheme.geometry.planar(p)
+    s = StepState(p, dt, p.n_owned, u_n=p.u.copy(), vol=section.m / p.rho, section=section)
+    for stage in scheme.stages:
+        stage(scheme, s)
+        if stage.__name__ == last:
+            return sim, s
+    raise ValueError(last)
+
+
+def _rod_rows(p, h):
+    """The owned particles' radii, and which are 2 h from the rod's free
+    surfaces (the faces r = 6 mm, z = 0 and z = 8 mm; the axis rows included)."""
+    x, reach = p.x[: p.n_owned], 2.0 * h[: p.n_owned]
+    return x[:, 0], (x[:, 0] < 0.006 - reach) & (x[:, 1] > reach) & (x[:, 1] < 0.008 - reach)
+
+
+def test_rz_ppe_matrix_is_the_axisymmetric_laplacian(comm, mpi_tmp_path):
+    # The PPE's PETSc matrix (G10, assembled as a step does, the axis images'
+    # couplings folded) applied to P = r^2 and P = z^2: row a is -m_a L(P)_a
+    # with L = (1/rho) [(1/r) d/dr (r dP/dr) + d2P/dz2], exactly 4 / rho and
+    # 2 / rho. Away from the axis, E12's lattice constant (-0.48 % at h =
+    # 1.5 dx); the first two rows by the axis +4.2 % and +1.1 % (r^2), +2.2 %
+    # and -1.4 % (z^2), where the r-weighted operator has no images.
+    sim, s = _projection_stages(comm, mpi_tmp_path, "ppe_operator")
+    p, ppe, g = sim.particles, sim.scheme.ppe, s.at_tilde
+    n = p.n_owned
+    r, interior = _rod_rows(p, p.h)
+    rho0 = p.rho0[0]
+    ppe.assemble(sim.manager.fold_walls(s.w, g.pairs), np.zeros(len(p.rho), bool), np.zeros(n), np.zeros(n),
+                 g.pairs, g.full_index)
+    for field, exact in ((p.x[:, 0] ** 2, 4.0), (p.x[:, 1] ** 2, 2.0)):
+        v, out = ppe.x.duplicate(), ppe.x.duplicate()
+        v.array[:] = field[:n]
+        ppe.mat.mult(v, out)
+        lap = -out.array * rho0 / p.m[:n]  # L(P) rho0
+        away = interior & (r > 2.0 * DX)
+        assert comm.allreduce(int(np.sum(interior & ~away))) == 2 * 10  # the axis's two rows
+        assert np.allclose(lap[away], exact * (1.0 - 4.8e-3), rtol=2e-4)
+        assert np.allclose(lap[interior], exact, rtol=0.05)
+        print(f"L(P) {exact:g}: away from the axis {np.mean(lap[away]) / exact - 1:+.2%}, rows r = dx/2 and 3dx/2 "
+              + " ".join(f"{np.mean(lap[interior & np.isclose(r, k * DX)]) / exact - 1:+.2%}" for k in (0.5, 1.5)))
+
+
+def test_rz_projection_divergence_of_a_uniform_expansion(comm, mpi_tmp_path):
+    # u_r = a r, u_z = b z: the provisional density's rate (E14 at x~ with G1's
+    # hoop rate, G11) is -rho div u with div u = 2a + b: the difference form's
+    # A M (M the lattice's moment matrix, 1.0067 I where the support is full,
+    # the mirrored rows by the axis too) plus the exact hoop rate a.
+    a, b, dt = 1e3, -5e2, 1e-12
+    sim, s = _projection_stages(comm, mpi_tmp_path, "provisional_density",
+                                u=lambda x: np.column_stack([a * x[:, 0], b * x[:, 1]]), dt=dt)
+    p, n = sim.particles, sim.particles.n_owned
+    div = -(s.rho_tilde[:n] - p.rho[:n]) / (p.rho[:n] * dt)
+    moment = op.moment_matrix(s.at_tilde, s.vol_tilde)
+    assert np.allclose(div, a * moment[:, 0, 0] + b * moment[:, 1, 1] + a, rtol=1e-6)
+    _, interior = _rod_rows(p, p.h)
+    assert comm.allreduce(int(np.sum(interior & (p.x[:n, 0] < DX)))) == 10
+    assert np.allclose(div[interior], 2 * a + b, rtol=0.01)
 
 
 def test_a_sphere_is_a_half_disk_on_the_axis(tmp_path):
@@ -111,24 +184,48 @@ def test_a_sphere_is_a_half_disk_on_the_axis(tmp_path):
     assert 2 * math.pi * lat["m"].sum() == pytest.approx(rho0 * 4 / 3 * math.pi * 0.005 ** 3, rel=0.02)
 
 
+def _planar_shock(comm, outdir, settings):
+    """cases/planar_impact.toml in (r, z), plates r in [0, 12 mm], with
+    ``settings``: the run's shock metrics (analysis.shock.measure_shock_run)."""
+    from sph_setup import REPO
+    from sphpetsc.analysis.shock import measure_shock_run
+    from sphpetsc.setup.case import load_case
+
+    case = load_case(REPO / "cases" / "planar_impact.toml", [
+        "numerics.geometry=axisymmetric", "bodies.target.lower=[0.0, -0.010]", "bodies.flyer.lower=[0.0, 0.0]",
+        f"output.directory={outdir}", *settings])
+    Simulation(comm, case, outdir).run()
+    return measure_shock_run(outdir)
+
+
 @pytest.mark.skip_in_parallel  # (serial: a run's 1 and 2 ranks agree, test_physics)
 @pytest.mark.slow
 def test_planar_shock_along_z_is_rankine_hugoniots(comm, mpi_tmp_path):
     # cases/planar_impact.toml in (r, z): plates r in [0, 12 mm] hit along z at
     # 1 km/s (strength 1 kPa); on the axis the explicit scheme's shock is the
     # Hugoniot's, 8.35 GPa and 5997 m/s (aluminium on aluminium, u_p = 500 m/s).
-    from sph_setup import REPO
-    from sphpetsc.analysis.shock import measure_shock_run
-    from sphpetsc.setup.case import load_case
-
-    case = load_case(REPO / "cases" / "planar_impact.toml", [
-        "numerics.geometry=axisymmetric", "numerics.scheme=sav1", "numerics.projection=incompressible",
-        "bodies.target.lower=[0.0, -0.010]", "bodies.flyer.lower=[0.0, 0.0]", f"output.directory={mpi_tmp_path}"])
-    Simulation(comm, case, mpi_tmp_path).run()
-    m = measure_shock_run(mpi_tmp_path)
+    m = _planar_shock(comm, mpi_tmp_path, ["numerics.scheme=sav1", "numerics.projection=incompressible"])
     assert m["p_hugoniot_GPa"] == pytest.approx(8.3508, rel=1e-4)
     assert m["p_plateau_GPa"] == pytest.approx(m["p_hugoniot_GPa"], rel=0.05)
     assert m["shock_speed_m_s"] == pytest.approx(m["shock_speed_hugoniot_m_s"], rel=0.05)
+
+
+@pytest.mark.slow
+def test_planar_shock_along_z_with_the_compressible_projection(comm, mpi_tmp_path):
+    # The same plates with the compressible projection (the case's, E27 with the
+    # Hugoniot relation, G10's PPE): the plateau and the shock speed within 5 %
+    # of the material's Hugoniot state (U_s = c0 + s u_p and rho0 U_s u_p at
+    # u_p = 500 m/s, computed here; measured +2.96 % and -0.98 %, the 2D
+    # case's +2.7 % and -1.0 %).
+    m = _planar_shock(comm, mpi_tmp_path, [])
+    u_p, c0, s, rho0 = 500.0, 5328.0, 1.338, 2785.0
+    speed = c0 + s * u_p
+    assert m["shock_speed_hugoniot_m_s"] == pytest.approx(speed, rel=1e-12)
+    assert m["p_plateau_GPa"] == pytest.approx(rho0 * speed * u_p / 1e9, rel=0.05)
+    assert m["shock_speed_m_s"] == pytest.approx(speed, rel=0.05)
+    print(f"RZ planar shock, compressible projection: plateau {m['p_plateau_GPa']:.3f} GPa "
+          f"({m['p_plateau_GPa'] / (rho0 * speed * u_p / 1e9) - 1:+.2%}), speed {m['shock_speed_m_s']:.0f} m/s "
+          f"({m['shock_speed_m_s'] / speed - 1:+.2%})")
 
 
 #: beryllium: rho0 and Y0 of the issue's Verney shell; the shear modulus G0 =
@@ -137,6 +234,18 @@ def test_planar_shock_along_z_is_rankine_hugoniots(comm, mpi_tmp_path):
 #: 1.124, Grueneisen 1.11 of Steinberg's (1996, UCRL-MA-106439) Be table
 BERYLLIUM = {"rho0": 1845.0, "mu": 1.51e11, "Y0": 3.306e8, "c0": 7998.0, "s": 1.124, "gamma0": 1.11}
 SHELL = (0.08, 0.10)  # m: the inner and outer radius
+
+
+def _verney_shell(outdir, speed, **numerics):
+    """The Be shell (SHELL) given u_r = -speed (R0 / r)^2 at dx = 4 mm, SAV1 unless ``numerics`` say."""
+    inner0, outer0 = SHELL
+    shell = {"name": "shell", "shape": "half_annulus", "material": "beryllium", "centre": [0.0, 0.0],
+             "inner_radius": inner0, "outer_radius": outer0,
+             "radial": {"centre": [0.0, 0.0], "speed": speed, "radius": inner0}}
+    return case_from_dict({"numerics": {"geometry": "axisymmetric", "scheme": "sav1", "dx": 4e-3, "dt": 1e-6,
+                                        "t_end": 1e-3, **numerics},
+                           "materials": {"beryllium": BERYLLIUM}, "bodies": [shell],
+                           "output": {"directory": str(outdir)}})
 
 
 @pytest.mark.slow
@@ -150,14 +259,7 @@ def test_spherical_verney_shell_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_
     from sphpetsc.analysis import collapse
 
     inner0, outer0 = SHELL
-    shell = {"name": "shell", "shape": "half_annulus", "material": "beryllium", "centre": [0.0, 0.0],
-             "inner_radius": inner0, "outer_radius": outer0,
-             "radial": {"centre": [0.0, 0.0], "speed": speed, "radius": inner0}}
-    case = case_from_dict({"numerics": {"geometry": "axisymmetric", "scheme": "sav1", "dx": 4e-3, "dt": 1e-6,
-                                        "t_end": 1e-3},
-                           "materials": {"beryllium": BERYLLIUM}, "bodies": [shell],
-                           "output": {"directory": str(mpi_tmp_path)}})
-    sim = Simulation(comm, case, mpi_tmp_path)
+    sim = Simulation(comm, _verney_shell(mpi_tmp_path, speed), mpi_tmp_path)
     n_global = sim.manager.n_global
     first = lambda: gather_by_gid(comm, sim.particles, sim.particles.x[: sim.particles.n_owned], n_global)
     x0 = first()
@@ -180,6 +282,29 @@ def test_spherical_verney_shell_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_
     assert closed == pytest.approx({300.0: 0.07106, 500.0: 0.05503}[speed], abs=1e-5)
     print(f"inner radius {inner:.5f} m, closed form {closed:.5f} m, {inner / closed - 1:+.2%}")
     assert inner == pytest.approx(closed, rel=0.05)
+
+
+@pytest.mark.slow
+def test_incompressible_projection_collapses_the_verney_shell_without_gaining_energy(comm, mpi_tmp_path):
+    # The incompressible projection (E20 with G10-G13) on the shell at 300 m/s,
+    # 0.2 us steps (the shear wave's Courant number 0.45 at dx = 4 mm) until
+    # the kinetic energy is 5 % of its start: the total energy never rises above
+    # E0 and the fields stay finite. (The inner radius there, 6.75 cm against
+    # the closed form's 7.106, is not asserted: 4 of the wall's 5 layers are
+    # Dirichlet rows, not held incompressible; docs/GEOMETRY.md.)
+    sim = Simulation(comm, _verney_shell(mpi_tmp_path, 300.0, scheme="projection", dt=2e-7), mpi_tmp_path)
+    e0 = sim.total_energy()
+    ke0 = sim.energies()["kinetic_energy"]
+    energies = []
+    while sim.energies()["kinetic_energy"] > 0.05 * ke0:
+        assert sim.t < 2e-4
+        sim.advance(sim.next_dt())
+        energies.append(sim.total_energy())
+    p, n = sim.particles, sim.particles.n_owned
+    assert max(energies) <= e0
+    assert comm.allreduce(bool(np.all(np.isfinite(p.u[:n])) and np.all(np.isfinite(p.S[:n]))
+                               and np.all(np.isfinite(p.P[:n]))), op=MPI.LAND)
+    assert comm.allreduce(float(np.sum(p.m[:n] * p.eps_p[:n]))) > 0.0  # the plastic work took it
 
 
 @pytest.mark.slow
@@ -207,12 +332,16 @@ def test_elastic_sphere_on_a_plate_keeps_its_energy_to_the_discretisation(comm, 
 
 
 @pytest.mark.slow
-def test_rz_restart_same_ranks_is_bitwise(comm, mpi_tmp_path):
-    # An RZ impact (SAV1) restarted from its mid checkpoint ends bitwise as
-    # the run through: the four stress components and the axis images travel.
+@pytest.mark.parametrize("numerics", [{"scheme": "sav1", "dt": 1e-9},
+                                      {"scheme": "projection", "projection": "compressible", "dt": 1e-9},
+                                      {"scheme": "projection", "dt": 2.5e-10}])
+def test_rz_restart_same_ranks_is_bitwise(comm, mpi_tmp_path, numerics):
+    # An RZ impact (SAV1, the compressible and the incompressible projection)
+    # restarted from its mid checkpoint ends bitwise as the run through: the
+    # four stress components, the axis images and the PPE's pressure travel.
     from test_restart import FIELDS, final, interrupted_copy
 
-    steps = 40
+    steps, dt = 40, numerics["dt"]
     full, part = mpi_tmp_path / "full", mpi_tmp_path / "part"
 
     def run(outdir, restart=None):
@@ -220,10 +349,10 @@ def test_rz_restart_same_ranks_is_bitwise(comm, mpi_tmp_path):
                 "radius": 0.004, "velocity": [0.0, -3100.0]}
         plate = {"name": "plate", "shape": "rectangle", "material": "aluminium", "lower": [0.0, -0.002],
                  "upper": [0.01, 0.0]}
-        case = case_from_dict({"numerics": {"geometry": "axisymmetric", "scheme": "sav1", "dx": DX, "dt": 1e-9,
-                                            "t_end": steps * 1e-9, "skin_over_dx": 0.05},
+        case = case_from_dict({"numerics": {"geometry": "axisymmetric", "dx": DX, "t_end": steps * dt,
+                                            "skin_over_dx": 0.05, **numerics},
                                "bodies": [plate, ball],
-                               "output": {"directory": str(outdir), "times": [steps * 0.5e-9, steps * 1e-9],
+                               "output": {"directory": str(outdir), "times": [steps * 0.5 * dt, steps * dt],
                                           "checkpoint_every": steps // 2}})
         Simulation(comm, case, outdir, restart=restart).run()
 

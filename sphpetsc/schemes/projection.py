@@ -210,10 +210,11 @@ class ProjectionScheme(Scheme):
     def check_materials(cls, numerics, materials_by_body: Mapping[str, Any]) -> None:
         """The compressible projection's relation needs every material's
         sound speed c0 > 0; the incompressible projection needs nothing.
-        A geometry mode without the projection's PPE refuses it."""
-        if not numerics.mode.projection:
-            raise fail("numerics.scheme", f"the projection's PPE is not available with geometry = "
-                       f"{numerics.mode.name!r}; use an explicit scheme (sav1, sav2, bal, mon, con)")
+        An optional setting the geometry mode does not provide is refused."""
+        for name in numerics.mode.projection_refuses:
+            if getattr(numerics, name):
+                raise fail(f"numerics.{name}", f"is not available with the projection in geometry = "
+                           f"{numerics.mode.name!r} (got {getattr(numerics, name)!r}); remove it or give 0")
         if numerics.projection == "incompressible":
             return
         relation = RELATIONS.get(numerics.pressure_density)
@@ -368,7 +369,8 @@ class ProjectionScheme(Scheme):
         """Advance ``p`` in place from t - dt to t: the stages of
         :meth:`stage_sequence` in turn, on one :class:`StepState` (the
         step's fields, with their equations). Collective."""
-        s = StepState(p, dt, p.n_owned, u_n=p.u.copy(), vol=p.m / p.rho)
+        section = self.geometry.planar(p)  # axisymmetric: the section's masses m / r at x^n (G1-G4)
+        s = StepState(p, dt, p.n_owned, u_n=p.u.copy(), vol=section.m / p.rho, section=section)
         for stage in self.stages:
             stage(self, s)
         return self.step_info(s)
@@ -393,13 +395,18 @@ class ProjectionScheme(Scheme):
     def stress_update(self, s: StepState) -> None:
         """E4-E6 over dt with the velocity gradient of u~ at x^n (corrected with
         ``gradient_correction``: Scheme.update_stress); S's ghosts updated."""
-        s.rate, s.correction, _ = self.update_stress(s.p, s.at_n, s.u_tilde, s.vol, s.dt)
+        s.rate, s.correction, _ = self.update_stress(s.section, s.at_n, s.u_tilde, s.vol, s.dt)
 
     def stress_acceleration(self, s: StepState) -> None:
-        """E17: T = (1/rho) div S at x^n with rho^n (owned)."""
-        p = s.p
+        """E17: T = (1/rho) div S at x^n with rho^n (owned), over the section
+        with G2's hoop terms (axisymmetric)."""
+        p, mode, q = s.p, self.geometry, s.section
         with event("SPH stress divergence"):
-            s.accel = op.stress_divergence(s.at_n, self.damaged_stress(p, p.S), p.rho, p.m, s.correction)
+            carried = self.damaged_stress(p, p.S)
+            s.accel = op.stress_divergence(s.at_n, mode.section_stress(carried), p.rho, q.m, s.correction)
+            hoop = mode.hoop_acceleration(q, carried)  # G2 (None but axisymmetric)
+            if hoop is not None:
+                s.accel += hoop
 
     def add_artificial_stress(self, s: StepState) -> None:
         """E31 added to T: Monaghan's artificial stress of the total stress
@@ -407,8 +414,8 @@ class ProjectionScheme(Scheme):
         p, prm = s.p, self.params
         with event("SPH stress divergence"):
             self.manager.update_ghosts(p, ["P"])
-            tension = stress.artificial_stress(p.S, p.P, prm.artificial_stress)
-            s.accel += op.artificial_stress_acceleration(s.at_n, tension, p.rho, p.m, prm.dx)
+            tension = self.geometry.section_stress(stress.artificial_stress(p.S, p.P, prm.artificial_stress))
+            s.accel += op.artificial_stress_acceleration(s.at_n, tension, p.rho, s.section.m, prm.dx)
 
     def add_shock_viscosity(self, s: StepState) -> None:
         """E38 added to T (docs/METHOD.md 5.5): -sum_b m_b Pi_ab grad_a W_ab
@@ -420,7 +427,7 @@ class ProjectionScheme(Scheme):
         with event("SPH stress divergence"):
             sound = np.sqrt(self.relation.bulk[p.mat] / p.rho0)
             pi = monaghan_pi(g, g.differences(s.u_tilde), sound, p.rho, alpha, beta)
-            s.accel += op.antisymmetric_sum(g, [-pi * c for c in g.gc], p.m)
+            s.accel += op.antisymmetric_sum(g, [-pi * c for c in g.gc], s.section.m)
 
     def velocity_update(self, s: StepState) -> None:
         """E18: u~~ = u~ + T dt; ghosts updated (wall images: E45)."""
@@ -444,20 +451,28 @@ class ProjectionScheme(Scheme):
                 s.at_n = op.PairGeometry(mgr.pairs, p.x, p.h, prm.dim, 1.01 * reach, self.cut, self.smoothing)
             s.du_tilde2 = s.at_n.differences(s.u_tilde2)
             s.at_tilde = s.at_n.moved(s.du_tilde2, s.dt)
+            # the section at x~ (axisymmetric: its masses m / r~; the particles themselves elsewhere)
+            s.section_tilde = self.geometry.planar(p, s.u_tilde2, s.dt)
+            s.vol_tilde = s.section_tilde.m / p.rho
 
     def provisional_density(self, s: StepState) -> None:
         """E14 with u~~ at x~: rho~ = rho^n + dt drho/dt (owned; ghosts in
-        :meth:`exchange_rows`)."""
-        p = s.p
+        :meth:`exchange_rows`), with G1's hoop rate -rho u_r / r at x~
+        (axisymmetric: G11)."""
+        p, q, n = s.p, s.section_tilde, s.n
         with event("SPH continuity"):
+            rate = op.continuity(s.at_tilde, s.u_tilde2, p.rho, s.vol_tilde, s.du_tilde2)
+            hoop = self.geometry.hoop_strain_rate(q.x[:n], s.u_tilde2, q.h)  # None but axisymmetric
+            if hoop is not None:
+                rate -= p.rho[:n] * hoop
             s.rho_tilde = p.rho.copy()
-            s.rho_tilde[: s.n] += s.dt * op.continuity(s.at_tilde, s.u_tilde2, p.rho, s.vol, s.du_tilde2)
+            s.rho_tilde[:n] += s.dt * rate
 
     def kernel_sums_at_x_tilde(self, s: StepState) -> None:
         """Gamma_a at x~ (operators.kernel_sum): the truncated-support test's
         (6.5) and E32's depths (6.9)."""
         with event("SPH continuity"):
-            s.kernel_sums = op.kernel_sum(s.at_tilde, s.vol, s.p.h)
+            s.kernel_sums = op.kernel_sum(s.at_tilde, s.vol_tilde, s.p.h)
 
     def surface_by_divergence(self, s: StepState) -> None:
         """4.3: the free-surface rows at x~ by the position divergence
@@ -474,9 +489,9 @@ class ProjectionScheme(Scheme):
         with ``kernel_sums`` (None: the divergence test)."""
         p, prm = s.p, self.params
         with event("SPH continuity"):
-            s.divr = op.position_divergence(s.at_tilde, s.vol)
+            s.divr = op.position_divergence(s.at_tilde, s.vol_tilde)
             s.free = np.zeros(len(p.rho), dtype=float)
-            s.free[: s.n] = free_surface(s.at_tilde, s.vol, s.rho_tilde, p.rho0, prm.free_surface_threshold,
+            s.free[: s.n] = free_surface(s.at_tilde, s.vol_tilde, s.rho_tilde, p.rho0, prm.free_surface_threshold,
                                          prm.dim, kernel_sums, s.divr)
 
     def flag_sparse_support(self, s: StepState) -> None:
@@ -501,11 +516,15 @@ class ProjectionScheme(Scheme):
         s.dirichlet = s.free > 1.5
 
     def ppe_operator(self, s: StepState) -> None:
-        """E12 with rho~ in the weights: w_ab (4.4), and rho~_a + rho~_b (E12's
-        density average, and E21's)."""
+        """E12 with rho~ in the weights: w_ab (4.4; axisymmetric: of the
+        section's masses at x~, times the pair's mean radius, G10), and
+        rho~_a + rho~_b (E12's density average, and E21's). Row a's mass is
+        the particle's own m (per radian when axisymmetric)."""
+        q = s.section_tilde
         with event("PPE assemble"):
             s.rho_sum = s.at_tilde.sum_ends(s.rho_tilde)
-            s.w = op.laplacian_weights(s.at_tilde, s.p.m, s.rho_tilde, rho_sum=s.rho_sum)
+            w = op.laplacian_weights(s.at_tilde, q.m, s.rho_tilde, rho_sum=s.rho_sum)
+            s.w = self.geometry.ppe_weights(w, s.at_tilde, q)
 
     def incompressible_source(self, s: StepState) -> None:
         """The PPE's right-hand side for rho^{n+1} = rho0: E20's, row a times
@@ -526,7 +545,7 @@ class ProjectionScheme(Scheme):
         pressure P_s = S_nn (:func:`surface_pressure`), ghosts included."""
         p = s.p
         s.boundary = np.zeros(len(p.rho), dtype=float)
-        s.boundary[: s.n] = surface_pressure(s.at_tilde, s.vol, p.S)
+        s.boundary[: s.n] = surface_pressure(s.at_tilde, s.vol_tilde, p.S)
         self.manager.update_arrays([s.boundary], s.n)
 
     def extrapolated_surface_rows(self, s: StepState) -> None:
@@ -560,12 +579,13 @@ class ProjectionScheme(Scheme):
         s.p.P[:] = self.damaged_pressure(s.p, s.p.P)
 
     def project(self, s: StepState) -> None:
-        """E21: u^; the density after the step (4.7); E22: u = u~~ + u^; ghosts
-        of u and rho updated."""
+        """E21: u^ (over the section at x~, axisymmetric: G12); the density
+        after the step (4.7, with the PPE's operator: G13); E22: u = u~~ + u^;
+        ghosts of u and rho updated."""
         p, n, dt, g, dirichlet = s.p, s.n, s.dt, s.at_tilde, s.dirichlet
         with event("SPH pressure velocity"):
             p_ends = g.ends(p.P)  # for E21 and the density update
-            s.u_hat = op.pressure_velocity(g, p.P, s.rho_tilde, p.m, dt, self.params.pressure_gradient,
+            s.u_hat = op.pressure_velocity(g, p.P, s.rho_tilde, s.section_tilde.m, dt, self.params.pressure_gradient,
                                            rho_sum=s.rho_sum, p_ends=p_ends)  # E21
             # Density after the step: rho~ with the divergence the projection made,
             # dt div(u^) = -dt^2 div((1/rho~) grad P) with the PPE's E12 operator, as
@@ -599,9 +619,10 @@ class ProjectionScheme(Scheme):
             self.shift(s.p, s.at_tilde, s.surface[: s.n], s.dt)
 
     def smoothing_lengths(self, s: StepState) -> None:
-        """E13: h = h0 (rho0 / rho)^(1/dim), on owned particles and ghosts alike."""
+        """E13: h = h0 (rho0 / rho)^(1/dim) (axisymmetric: of the section's
+        area), on owned particles and ghosts alike."""
         p = s.p
-        p.h[:] = p.h0 * (p.rho0 / p.rho) ** (1.0 / self.params.dim)
+        p.h[:] = self.geometry.smoothing_length(p, self.params.dx, len(p.h))
 
     def step_info(self, s: StepState) -> StepInfo:
         """What the step reports (the free-surface rows counted over the
@@ -625,7 +646,10 @@ class StepState:
     - ``p``, ``dt``, ``n``: the particles (changed in place), the step [s],
       the owned count.
     - ``u_n``: u^n [m/s], the velocity at the start of the step (E23).
-    - ``vol``: V = m / rho^n [m^2], the volumes at x^n.
+    - ``section``: the particles as the pair sums at x^n see them (the
+      geometry mode's ``planar``: ``p`` itself but axisymmetric, where the
+      masses are m / r); ``vol``: V = m / rho^n [m^2] of its masses, the
+      volumes at x^n.
     - ``u_tilde``: u~ = u^n + g dt (E16).
     - ``margin``: how far [m] the pairs of ``at_n`` reach beyond the support
       (step_reach of u~).
@@ -639,7 +663,8 @@ class StepState:
     - ``u_tilde2``: u~~ = u~ + T dt (E18).
     - ``short``: whether the pair list may miss pairs at x~ (the step stops).
     - ``du_tilde2``: u~~_a - u~~_b per pair of ``at_n``; ``at_tilde``: the
-      pair geometry at x~ = x^n + u~~ dt (E19), h unchanged.
+      pair geometry at x~ = x^n + u~~ dt (E19), h unchanged;
+      ``section_tilde`` and ``vol_tilde``: ``section`` and ``vol`` at x~.
     - ``rho_tilde``: rho~ = rho^n + dt drho/dt with u~~ at x~ (E14).
     - ``kernel_sums``: Gamma at x~ (owned; operators.kernel_sum), for 6.5 and
       E32 (None when neither is on); ``divr``: div r at x~ (owned; 4.3).
@@ -660,6 +685,7 @@ class StepState:
     n: int
     u_n: np.ndarray
     vol: np.ndarray
+    section: Particles
     u_tilde: np.ndarray | None = None
     margin: float = 0.0
     at_n: op.PairGeometry | None = None
@@ -670,6 +696,8 @@ class StepState:
     short: bool = False
     du_tilde2: list[np.ndarray] | None = None
     at_tilde: op.PairGeometry | None = None
+    section_tilde: Particles | None = None
+    vol_tilde: np.ndarray | None = None
     rho_tilde: np.ndarray | None = None
     kernel_sums: np.ndarray | None = None
     divr: np.ndarray | None = None

@@ -46,9 +46,14 @@ from sphpetsc.core.geometry.base import GEOMETRY_MODES, GeometryMode, geometry_m
 R_FLOOR = 0.25
 
 
+def floored_radius(r: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """max(|r|, R_FLOOR h) [m] of radii ``r`` [m] (images have r < 0)."""
+    return np.maximum(np.abs(r), R_FLOOR * h)
+
+
 def inverse_radius(r: np.ndarray, h: np.ndarray) -> np.ndarray:
     """1 / max(|r|, R_FLOOR h) [1/m] of radii ``r`` [m] (images have r < 0)."""
-    return 1.0 / np.maximum(np.abs(r), R_FLOOR * h)
+    return 1.0 / floored_radius(r, h)
 
 
 @GEOMETRY_MODES.register
@@ -62,7 +67,9 @@ class Axisymmetric(GeometryMode):
     lattice = "square"
     mass_unit = "kg/rad"
     radial_power = 2  # a body's radial field is a sphere's, about a centre on the axis
-    projection = False  # the PPE with the hoop terms is not assembled: the projection is refused
+    # the projection's position moves (their carry of the fields would keep the
+    # section's sums of m / r, not the rings' masses)
+    projection_refuses = ("shifting", "density_invariance")
 
     def particle_mass(self, rho0: np.ndarray, dx: float, x: np.ndarray | None = None) -> np.ndarray:
         """m = rho0 r dx^2 [kg/rad] at the lattice points ``x`` (N, 2) [m]."""
@@ -98,12 +105,21 @@ class Axisymmetric(GeometryMode):
         measured as in plane strain."""
         return np.concatenate([x, x * np.array([-1.0, 1.0])]), 2
 
-    def planar(self, p):
+    def planar(self, p, u: np.ndarray | None = None, dt: float = 0.0):
         """The particles as the section's pair sums see them: each mass m / r
-        [kg/m] (G1-G4's area weighting), the other fields shared."""
+        [kg/m] (G1-G4's area weighting), the other fields shared; with ``u``
+        [m/s] at the positions x + dt u (the projection's x~, E19: the view's
+        x is those positions, a new array)."""
         arrays = dict(p.arrays)
-        arrays["m"] = p.m * inverse_radius(p.x[:, 0], p.h)
+        if u is not None:
+            arrays["x"] = p.x + dt * u
+        arrays["m"] = p.m * inverse_radius(arrays["x"][:, 0], p.h)
         return type(p)(arrays, p.n_owned)
+
+    def hoop_strain_rate(self, x: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """u_r / r [1/s] (the hoop strain rate, G1 and G4's) of the first len(x) particles."""
+        n = len(x)
+        return u[:n, 0] * inverse_radius(x[:, 0], h[:n])
 
     def kinematic_gradient(self, grad_u: np.ndarray, x: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray:
         """The (n, 3, 3) velocity gradient in (r, z, theta): the section's
@@ -111,7 +127,7 @@ class Axisymmetric(GeometryMode):
         n = len(grad_u)
         full = np.zeros((n, 3, 3))
         full[:, :2, :2] = grad_u
-        full[:, 2, 2] = u[:n, 0] * inverse_radius(x[:n, 0], h[:n])
+        full[:, 2, 2] = self.hoop_strain_rate(x[:n], u, h)
         return full
 
     def section_stress(self, s: np.ndarray) -> np.ndarray:
@@ -124,16 +140,35 @@ class Axisymmetric(GeometryMode):
         (n, 2) [m/s^2], the density rate [kg/m^3/s], the energy rate [J/kg/s])."""
         n = p.n_owned
         rho = p.rho[:n]
-        over_rho_r = inverse_radius(p.x[:n, 0], p.h[:n]) / rho
-        srr, srz, stt = s[:n, 0], s[:n, 2], s[:n, 3]
-        accel = np.stack([(srr - stt) * over_rho_r, srz * over_rho_r], axis=1)  # G2
         hoop = grad_u[:, 2, 2]  # u_r / r
-        return accel, -rho * hoop, (stt - pressure[:n]) * hoop / rho  # G1, G3
+        return self.hoop_acceleration(p, s), -rho * hoop, (s[:n, 3] - pressure[:n]) * hoop / rho  # G2, G1, G3
 
-    def smoothing_length(self, p, dx: float) -> np.ndarray:
-        """E13 on the section: h = h0 sqrt(dA / dx^2) of the owned particles,
-        dA = m / (rho r) the section's area (rho0 r0 dx^2 / (rho r))."""
+    def hoop_acceleration(self, p, s: np.ndarray) -> np.ndarray:
+        """G2's a_r = (S_rr - S_tt) / (rho r), a_z = S_rz / (rho r) [m/s^2]
+        (n_owned, 2) of the owned particles of ``p`` at stress ``s`` (n, 4) [Pa]."""
         n = p.n_owned
+        over_rho_r = inverse_radius(p.x[:n, 0], p.h[:n]) / p.rho[:n]
+        srr, srz, stt = s[:n, 0], s[:n, 2], s[:n, 3]
+        return np.stack([(srr - stt) * over_rho_r, srz * over_rho_r], axis=1)
+
+    def ppe_weights(self, w: np.ndarray, g, p) -> np.ndarray:
+        """G10: E12's section weights ``w`` (of the masses m / r) times the
+        pair's mean radius (r_a + r_b) / 2 (each floored at R_FLOOR h) over
+        the pair geometry ``g`` of the particles ``p`` (:meth:`planar`'s at
+        the PPE's positions), and zero for a pair with an axis image (r < 0):
+        row a of the PPE, with the per-radian mass m_a = (m_a / r_a) r_a, is
+        the axisymmetric Laplacian's (docs/GEOMETRY.md), symmetric as E12's,
+        whose coefficient r vanishes on the axis (no flux through it)."""
+        r = p.x[:, 0]
+        ri, rj = g.ends(r)
+        mean = 0.5 * g.sum_ends(floored_radius(r, p.h))
+        return w * np.where((ri < 0.0) | (rj < 0.0), 0.0, mean)
+
+    def smoothing_length(self, p, dx: float, count: int | None = None) -> np.ndarray:
+        """E13 on the section: h = h0 sqrt(dA / dx^2) of the first ``count``
+        particles (None: the owned ones), dA = m / (rho r) the section's area
+        (rho0 r0 dx^2 / (rho r))."""
+        n = p.n_owned if count is None else count
         return p.h0[:n] * np.sqrt(p.m[:n] * inverse_radius(p.x[:n, 0], p.h[:n]) / (p.rho[:n] * dx * dx))
 
     # -- stress kinematics -------------------------------------------------------------

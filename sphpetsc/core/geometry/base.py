@@ -53,9 +53,9 @@ class GeometryMode:
         mode's is a sphere's, about a point of the axis)."""
         return self.dim - 1
 
-    #: whether the projection's PPE is assembled in this geometry (a mode
-    #: without it refuses the projection schemes)
-    projection: ClassVar[bool] = True
+    #: the projection's optional settings (``numerics`` names, off at 0) that
+    #: this mode does not provide: a case turning one on is refused
+    projection_refuses: ClassVar[tuple[str, ...]] = ()
 
     def particle_mass(self, rho0: np.ndarray, dx: float, x: np.ndarray | None = None) -> np.ndarray:
         """A lattice particle's mass rho0 dx^dim [the mode's ``mass_unit``]
@@ -89,9 +89,27 @@ class GeometryMode:
         ``x`` itself, once, here."""
         return x, 1
 
-    def planar(self, p):
-        """The particles as the pair sums see them (the same here)."""
+    def planar(self, p, u: np.ndarray | None = None, dt: float = 0.0):
+        """The particles as the pair sums see them at the positions x + dt u
+        (``u`` [m/s], (n_total, dim); None: at x): the same here (no sum reads
+        more of the positions than its pair geometry carries)."""
         return p
+
+    def hoop_strain_rate(self, x: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+        """The divergence's part beyond the pair sums' [1/s] at positions ``x``,
+        velocities ``u`` and smoothing lengths ``h`` (None: none here)."""
+        return None
+
+    def hoop_acceleration(self, p, s: np.ndarray) -> np.ndarray | None:
+        """The deviatoric stress's acceleration beyond the pair sums' [m/s^2]
+        of the owned particles of ``p`` at stress ``s`` (None: none here)."""
+        return None
+
+    def ppe_weights(self, w: np.ndarray, g, p) -> np.ndarray:
+        """The PPE's pair weights from E12's ``w`` over the pair geometry ``g``
+        of the particles ``p`` (:meth:`planar`'s at the PPE's positions): ``w``
+        itself here."""
+        return w
 
     def kinematic_gradient(self, grad_u: np.ndarray, x: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray:
         """The velocity gradient the stress rate takes, from the pair sums'
@@ -108,10 +126,10 @@ class GeometryMode:
         the pair sums leave out, of the owned particles (None: none here)."""
         return None
 
-    def smoothing_length(self, p, dx: float) -> np.ndarray:
-        """E13: h = h0 (rho0 / rho)^(1/dim) of the owned particles of ``p``
-        (``dx`` the lattice spacing [m])."""
-        n = p.n_owned
+    def smoothing_length(self, p, dx: float, count: int | None = None) -> np.ndarray:
+        """E13: h = h0 (rho0 / rho)^(1/dim) of the first ``count`` particles of
+        ``p`` (None: the owned ones; ``dx`` the lattice spacing [m])."""
+        n = p.n_owned if count is None else count
         return p.h0[:n] * (p.rho0[:n] / p.rho[:n]) ** (1.0 / self.dim)
 
     def field_shapes(self) -> dict[str, tuple[int, ...]]:
