@@ -1,9 +1,11 @@
 """The axisymmetric (r, z) mode (sphpetsc/core/geometry/axisymmetric.py,
 docs/GEOMETRY.md G1-G6): its stress kinematics, the velocity field's
 divergence with the hoop rate at every particle (the rows by the axis
-included), bodies across the axis and the projection refused, the planar
-shock along z against Rankine-Hugoniot and the spherical Verney collapse
-against its rigid-plastic closed form."""
+included), bodies across the axis refused, the planar shock along z
+against Rankine-Hugoniot and the spherical Verney collapse against its
+rigid-plastic closed form; the projection's (G10-G14): its PPE matrix's
+Laplacian of r^2 and z^2, its divergence of a uniform expansion, its
+planar shock (compressible), its Verney shell (incompressible), restart."""
 import math
 
 import numpy as np
@@ -127,7 +129,7 @@ def _rod_rows(p, h):
 
 
 def test_rz_ppe_matrix_is_the_axisymmetric_laplacian(comm, mpi_tmp_path):
-    # The PPE's PETSc matrix (G10, assembled as a step does, the axis images'
+    # The PPE's PETSc matrix (G12, assembled as a step does, the axis images'
     # couplings folded) applied to P = r^2 and P = z^2: row a is -m_a L(P)_a
     # with L = (1/rho) [(1/r) d/dr (r dP/dr) + d2P/dz2], exactly 4 / rho and
     # 2 / rho. Away from the axis, E12's lattice constant (-0.48 % at h =
@@ -213,7 +215,7 @@ def test_planar_shock_along_z_is_rankine_hugoniots(comm, mpi_tmp_path):
 @pytest.mark.slow
 def test_planar_shock_along_z_with_the_compressible_projection(comm, mpi_tmp_path):
     # The same plates with the compressible projection (the case's, E27 with the
-    # Hugoniot relation, G10's PPE): the plateau and the shock speed within 5 %
+    # Hugoniot relation, G12's PPE): the plateau and the shock speed within 5 %
     # of the material's Hugoniot state (U_s = c0 + s u_p and rho0 U_s u_p at
     # u_p = 500 m/s, computed here; measured +2.96 % and -0.98 %, the 2D
     # case's +2.7 % and -1.0 %).
@@ -226,6 +228,33 @@ def test_planar_shock_along_z_with_the_compressible_projection(comm, mpi_tmp_pat
     print(f"RZ planar shock, compressible projection: plateau {m['p_plateau_GPa']:.3f} GPa "
           f"({m['p_plateau_GPa'] / (rho0 * speed * u_p / 1e9) - 1:+.2%}), speed {m['shock_speed_m_s']:.0f} m/s "
           f"({m['shock_speed_m_s'] / speed - 1:+.2%})")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("settings", [
+    ["numerics.projection=incompressible", "numerics.dt=2.5e-10"],
+    ["numerics.shock_viscosity=[1.0, 1.5]", "numerics.artificial_stress=0.3"],
+    ["numerics.projection=incompressible", "numerics.dt=2.5e-10", "numerics.free_surface_condition=extrapolated",
+     "numerics.surface_pressure=traction_free", "numerics.gradient_correction=true"]])
+def test_rz_projection_options_run_a_few_steps(comm, mpi_tmp_path, settings):
+    # The planar impact's plates for 3 steps with the projection's options in
+    # (r, z) (E38 and E31 over the section's masses, E32's rows with G14, the
+    # traction-free surface with S's four components): the PPE iterates, the
+    # fields stay finite and the flyer's momentum goes into the target.
+    from sph_setup import REPO
+    from sphpetsc.setup.case import load_case
+
+    case = load_case(REPO / "cases" / "planar_impact.toml", [
+        "numerics.geometry=axisymmetric", "bodies.target.lower=[0.0, -0.010]", "bodies.flyer.lower=[0.0, 0.0]",
+        f"output.directory={mpi_tmp_path}", *settings])
+    sim = Simulation(comm, case, mpi_tmp_path)
+    for _ in range(3):
+        info = sim.advance(case.numerics.dt)
+    p, n = sim.particles, sim.particles.n_owned
+    target = p.body[:n] == 0
+    assert info.ppe_iterations > 0
+    assert comm.allreduce(bool(np.all(np.isfinite(p.u[:n])) and np.all(np.isfinite(p.P[:n]))), op=MPI.LAND)
+    assert comm.allreduce(float(np.sum(p.m[:n][target] * p.u[:n, 1][target]))) < 0.0
 
 
 #: beryllium: rho0 and Y0 of the issue's Verney shell; the shear modulus G0 =

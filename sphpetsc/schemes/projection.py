@@ -34,6 +34,8 @@ Choices the method leaves open (see docs/METHOD.md):
 - projection relaxation: the PPE removes the share ``relaxation`` (default 0.5)
   of the density error per step (E20's right-hand side times it); 1 is E20 as
   written, which let a local overshoot grow step by step into a kick;
+- the geometry (``geometry``, docs/GEOMETRY.md): axisymmetric, the sums
+  over the section with the masses m / r and the hoop terms G10-G14;
 - the constraint: rho^{n+1} = rho0 (E20, ``projection = "incompressible"``)
   or, with a :class:`~sphpetsc.materials.pressure_density.PressureDensity` relation
   (``"compressible"``), the materials' P(rho) linearised in eta = 1 - rho0/rho
@@ -394,17 +396,18 @@ class ProjectionScheme(Scheme):
 
     def stress_update(self, s: StepState) -> None:
         """E4-E6 over dt with the velocity gradient of u~ at x^n (corrected with
-        ``gradient_correction``: Scheme.update_stress); S's ghosts updated."""
+        ``gradient_correction``: Scheme.update_stress; axisymmetric: over the
+        section, S_tt by G4 with the hoop rate u~_r / r); S's ghosts updated."""
         s.rate, s.correction, _ = self.update_stress(s.section, s.at_n, s.u_tilde, s.vol, s.dt)
 
     def stress_acceleration(self, s: StepState) -> None:
-        """E17: T = (1/rho) div S at x^n with rho^n (owned), over the section
-        with G2's hoop terms (axisymmetric)."""
+        """E17: T = (1/rho) div S at x^n with rho^n (owned); axisymmetric:
+        over the section with G2's hoop terms (G10)."""
         p, mode, q = s.p, self.geometry, s.section
         with event("SPH stress divergence"):
             carried = self.damaged_stress(p, p.S)
             s.accel = op.stress_divergence(s.at_n, mode.section_stress(carried), p.rho, q.m, s.correction)
-            hoop = mode.hoop_acceleration(q, carried)  # G2 (None but axisymmetric)
+            hoop = mode.hoop_acceleration(q, carried)  # G2 (None but axisymmetric: G10)
             if hoop is not None:
                 s.accel += hoop
 
@@ -517,14 +520,14 @@ class ProjectionScheme(Scheme):
 
     def ppe_operator(self, s: StepState) -> None:
         """E12 with rho~ in the weights: w_ab (4.4; axisymmetric: of the
-        section's masses at x~, times the pair's mean radius, G10), and
+        section's masses at x~, times the pair's mean radius, G12), and
         rho~_a + rho~_b (E12's density average, and E21's). Row a's mass is
         the particle's own m (per radian when axisymmetric)."""
         q = s.section_tilde
         with event("PPE assemble"):
             s.rho_sum = s.at_tilde.sum_ends(s.rho_tilde)
-            w = op.laplacian_weights(s.at_tilde, q.m, s.rho_tilde, rho_sum=s.rho_sum)
-            s.w = self.geometry.ppe_weights(w, s.at_tilde, q)
+            s.w_section = op.laplacian_weights(s.at_tilde, q.m, s.rho_tilde, rho_sum=s.rho_sum)
+            s.w = self.geometry.ppe_weights(s.w_section, s.at_tilde, q)
 
     def incompressible_source(self, s: StepState) -> None:
         """The PPE's right-hand side for rho^{n+1} = rho0: E20's, row a times
@@ -550,10 +553,14 @@ class ProjectionScheme(Scheme):
 
     def extrapolated_surface_rows(self, s: StepState) -> None:
         """E32 on the free-surface rows that are not Dirichlet rows: D_a on the
-        diagonal, D_a P_s on the right-hand side (P = P_s on the Dirichlet rows)."""
+        diagonal, D_a P_s on the right-hand side (P = P_s on the Dirichlet rows);
+        D_a of the section's weights, times the row's radius (axisymmetric: G14)."""
         n = s.n
         with event("PPE assemble"):
-            term = surface_extrapolation(s.at_tilde, s.w, s.kernel_sums / self.lattice_sum, s.p.h)
+            term = surface_extrapolation(s.at_tilde, s.w_section, s.kernel_sums / self.lattice_sum, s.p.h)
+            radius = self.geometry.ppe_row_radius(s.section_tilde)  # None but axisymmetric
+            if radius is not None:
+                term *= radius
             term[~s.surface[:n] | s.dirichlet[:n]] = 0.0
             s.diagonal = term if s.diagonal is None else s.diagonal + term
             if s.boundary is not None:
@@ -579,9 +586,9 @@ class ProjectionScheme(Scheme):
         s.p.P[:] = self.damaged_pressure(s.p, s.p.P)
 
     def project(self, s: StepState) -> None:
-        """E21: u^ (over the section at x~, axisymmetric: G12); the density
-        after the step (4.7, with the PPE's operator: G13); E22: u = u~~ + u^;
-        ghosts of u and rho updated."""
+        """E21: u^ (axisymmetric: over the section at x~, G13); the density
+        after the step (4.7, with the PPE's operator; axisymmetric: G13's);
+        E22: u = u~~ + u^; ghosts of u and rho updated."""
         p, n, dt, g, dirichlet = s.p, s.n, s.dt, s.at_tilde, s.dirichlet
         with event("SPH pressure velocity"):
             p_ends = g.ends(p.P)  # for E21 and the density update
@@ -672,7 +679,8 @@ class StepState:
       support (extrapolated surface rows only); ``surface`` and ``dirichlet``:
       the free-surface rows and the PPE's Dirichlet rows (bool).
     - ``rho_sum``: rho~_a + rho~_b per pair of ``at_tilde``; ``w``: the PPE's
-      pair weights w_ab (E12 with rho~, 4.4).
+      pair weights w_ab (E12 with rho~, 4.4; axisymmetric: G12 of
+      ``w_section``, E12's of the section's masses; the same array otherwise).
     - ``rhs``, ``diagonal``: the PPE's right-hand side [Pa] (owned; E20 with
       the relaxation, or E27, and E32's D_a P_s) and diagonal term [-] (E27,
       E32; None: none); ``boundary``: P_s [Pa] on the Dirichlet rows (None:
@@ -705,6 +713,7 @@ class StepState:
     surface: np.ndarray | None = None
     dirichlet: np.ndarray | None = None
     rho_sum: np.ndarray | None = None
+    w_section: np.ndarray | None = None
     w: np.ndarray | None = None
     rhs: np.ndarray | None = None
     diagonal: np.ndarray | None = None

@@ -31,6 +31,13 @@ odd, u_z even, rho, P and every S component even but S_rz, which is odd,
 so that the fields are even or odd about the axis as regularity asks
 (u_r = S_rz = 0 there) and a linear field continues linearly across it.
 1 / r is taken at r >= R_FLOOR h (:func:`inverse_radius`).
+
+The projection (docs/GEOMETRY.md, G10-G14) takes the same view of the
+section (:meth:`planar`, at x^n and at its x~), G2 in its stress
+acceleration, G1's hoop rate in its provisional density, and a PPE whose
+row a, with the per-radian mass m_a, is the axisymmetric Laplacian's
+(1/r) d/dr (r dP/dr) + d2P/dz2: E12's section weights times the pair's
+mean radius (:meth:`ppe_weights`), symmetric positive definite as E12's.
 """
 from __future__ import annotations
 
@@ -152,7 +159,7 @@ class Axisymmetric(GeometryMode):
         return np.stack([(srr - stt) * over_rho_r, srz * over_rho_r], axis=1)
 
     def ppe_weights(self, w: np.ndarray, g, p) -> np.ndarray:
-        """G10: E12's section weights ``w`` (of the masses m / r) times the
+        """G12: E12's section weights ``w`` (of the masses m / r) times the
         pair's mean radius (r_a + r_b) / 2 (each floored at R_FLOOR h) over
         the pair geometry ``g`` of the particles ``p`` (:meth:`planar`'s at
         the PPE's positions), and zero for a pair with an axis image (r < 0):
@@ -163,6 +170,12 @@ class Axisymmetric(GeometryMode):
         ri, rj = g.ends(r)
         mean = 0.5 * g.sum_ends(floored_radius(r, p.h))
         return w * np.where((ri < 0.0) | (rj < 0.0), 0.0, mean)
+
+    def ppe_row_radius(self, p) -> np.ndarray:
+        """r_a (floored at R_FLOOR h) [m] of the owned particles of ``p``: a PPE
+        row is the section's times its radius (G12), and so is E32's term (G14)."""
+        n = p.n_owned
+        return floored_radius(p.x[:n, 0], p.h[:n])
 
     def smoothing_length(self, p, dx: float, count: int | None = None) -> np.ndarray:
         """E13 on the section: h = h0 sqrt(dA / dx^2) of the first ``count``

@@ -111,6 +111,11 @@ class GeometryMode:
         itself here."""
         return w
 
+    def ppe_row_radius(self, p) -> np.ndarray | None:
+        """The factor [m] a PPE row of the owned particles of ``p`` carries
+        beyond the section's (None: none here)."""
+        return None
+
     def kinematic_gradient(self, grad_u: np.ndarray, x: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray:
         """The velocity gradient the stress rate takes, from the pair sums'
         ``grad_u`` (n, dim, dim) at positions ``x``, velocities ``u`` and
