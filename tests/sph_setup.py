@@ -18,6 +18,26 @@ from sphpetsc.core.particles import Particles
 REPO = Path(__file__).resolve().parents[1]
 
 
+def assert_aluminium_shock(metrics: dict, what: str) -> None:
+    """A planar impact of aluminium on aluminium at 1 km/s (u_p = 500 m/s):
+    the run's ``metrics`` (analysis.shock) take the Howell-Ball aluminium's
+    Hugoniot, U_s = c0 + s u_p and P = rho0 U_s u_p (computed here), as
+    their reference, and the plateau and the shock speed are within 5 % of
+    it; prints them with ``what`` the run."""
+    import pytest
+
+    u_p, c0, s, rho0 = 500.0, 5328.0, 1.338, 2785.0
+    speed = c0 + s * u_p
+    pressure = rho0 * speed * u_p / 1e9
+    assert metrics["shock_speed_hugoniot_m_s"] == pytest.approx(speed, rel=1e-12)
+    assert metrics["p_hugoniot_GPa"] == pytest.approx(pressure, rel=1e-12)
+    assert metrics["p_plateau_GPa"] == pytest.approx(pressure, rel=0.05)
+    assert metrics["shock_speed_m_s"] == pytest.approx(speed, rel=0.05)
+    print(f"{what}: plateau {metrics['p_plateau_GPa']:.3f} GPa (Hugoniot {pressure:.3f}, "
+          f"{metrics['p_plateau_GPa'] / pressure - 1:+.2%}), speed {metrics['shock_speed_m_s']:.0f} m/s "
+          f"(Hugoniot {speed:.0f}, {metrics['shock_speed_m_s'] / speed - 1:+.2%})")
+
+
 def on_full_list(g, values: np.ndarray, n_full: int) -> np.ndarray:
     """Per-pair ``values`` of a PairGeometry ``g`` as values on the full pair
     list (``n_full`` pairs) it was cut from (zeros on the pairs its margin left out)."""

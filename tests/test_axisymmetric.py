@@ -219,15 +219,9 @@ def test_planar_shock_along_z_with_the_compressible_projection(comm, mpi_tmp_pat
     # of the material's Hugoniot state (U_s = c0 + s u_p and rho0 U_s u_p at
     # u_p = 500 m/s, computed here; measured +2.96 % and -0.98 %, the 2D
     # case's +2.7 % and -1.0 %).
-    m = _planar_shock(comm, mpi_tmp_path, [])
-    u_p, c0, s, rho0 = 500.0, 5328.0, 1.338, 2785.0
-    speed = c0 + s * u_p
-    assert m["shock_speed_hugoniot_m_s"] == pytest.approx(speed, rel=1e-12)
-    assert m["p_plateau_GPa"] == pytest.approx(rho0 * speed * u_p / 1e9, rel=0.05)
-    assert m["shock_speed_m_s"] == pytest.approx(speed, rel=0.05)
-    print(f"RZ planar shock, compressible projection: plateau {m['p_plateau_GPa']:.3f} GPa "
-          f"({m['p_plateau_GPa'] / (rho0 * speed * u_p / 1e9) - 1:+.2%}), speed {m['shock_speed_m_s']:.0f} m/s "
-          f"({m['shock_speed_m_s'] / speed - 1:+.2%})")
+    from sph_setup import assert_aluminium_shock
+
+    assert_aluminium_shock(_planar_shock(comm, mpi_tmp_path, []), "RZ planar shock, compressible projection")
 
 
 @pytest.mark.slow

@@ -24,7 +24,7 @@ from sphpetsc.petsc_setup import ensure_petsc_dir
 
 ensure_petsc_dir()  # as the 4-rank job's script: before the package imports petsc4py
 
-from sph_setup import REPO, mpi_env, ppe_options  # noqa: E402
+from sph_setup import REPO, assert_aluminium_shock, mpi_env, ppe_options  # noqa: E402
 from sphpetsc.core import operators as op  # noqa: E402
 from sphpetsc.core.geometry import geometry_mode  # noqa: E402
 from sphpetsc.errors import CaseError  # noqa: E402
@@ -155,14 +155,7 @@ def test_3d_planar_shock_along_z_has_the_rankine_hugoniot_plateau_and_speed(comm
     # 5 % of the material's Hugoniot state at u_p = 500 m/s (from 0.3
     # and 0.6 us: the front 3.6 mm, 9.6 h0, deep).
     metrics = Simulation(comm, shock_case(mpi_tmp_path, end=6e-7), mpi_tmp_path).run()
-    u_p, c0, s, rho0 = 500.0, 5328.0, 1.338, 2785.0
-    speed = c0 + s * u_p
-    assert metrics["shock_speed_hugoniot_m_s"] == pytest.approx(speed, rel=1e-12)
-    assert metrics["p_hugoniot_GPa"] == pytest.approx(rho0 * speed * u_p / 1e9, rel=1e-12)
-    assert metrics["p_plateau_GPa"] == pytest.approx(rho0 * speed * u_p / 1e9, rel=0.05)
-    assert metrics["shock_speed_m_s"] == pytest.approx(speed, rel=0.05)
-    print(f"3D planar shock, sav1: plateau {metrics['p_plateau_GPa']:.3f} GPa "
-          f"(Hugoniot {metrics['p_hugoniot_GPa']:.3f}), speed {metrics['shock_speed_m_s']:.0f} m/s (RH {speed:.0f})")
+    assert_aluminium_shock(metrics, "3D planar shock, sav1")
 
 
 @pytest.mark.slow
@@ -177,13 +170,7 @@ def test_3d_planar_shock_with_the_compressible_projection(comm, mpi_tmp_path, re
     case = shock_case(mpi_tmp_path, "projection", projection="compressible", pressure_density=relation)
     with ppe_options([("ppe_ksp_rtol", "1e-8")]):
         metrics = Simulation(comm, case, mpi_tmp_path).run()
-    u_p, c0, s, rho0 = 500.0, 5328.0, 1.338, 2785.0
-    speed = c0 + s * u_p
-    assert metrics["shock_speed_hugoniot_m_s"] == pytest.approx(speed, rel=1e-12)
-    assert metrics["p_plateau_GPa"] == pytest.approx(rho0 * speed * u_p / 1e9, rel=0.05)
-    assert metrics["shock_speed_m_s"] == pytest.approx(speed, rel=0.05)
-    print(f"3D planar shock, compressible projection ({relation}): plateau {metrics['p_plateau_GPa']:.3f} GPa "
-          f"(Hugoniot {rho0 * speed * u_p / 1e9:.3f}), speed {metrics['shock_speed_m_s']:.0f} m/s (Hugoniot {speed:.0f})")
+    assert_aluminium_shock(metrics, f"3D planar shock, compressible projection ({relation})")
 
 
 @pytest.mark.parametrize("scheme", ["sav1", "sav2", "bal", "mon", "con"])
