@@ -64,8 +64,8 @@ def report(run: Path) -> dict:
         datetime.timezone.utc).strftime("%Y-%m-%d %H:%M")  # (runs of earlier versions: the file's time)
     rho0 = np.array([mat["rho0"] for mat in case["materials"].values()])[last["mat"]]  # id order
     dev = np.abs(last["rho"] / rho0 - 1.0)
-    mass = rho0 * dx * dx  # per particle, 2D, as in geometry.lattice
-    mom0 = (mass[:, None] * first["u"]).sum(0) if len(first["u"]) == len(mass) else None
+    mass = particle_mass(last, case, dx)
+    mom0 = (particle_mass(first, case, dx)[:, None] * first["u"]).sum(0) if len(first["u"]) == len(mass) else None
     mom = (mass[:, None] * last["u"]).sum(0)
     ke = [kinetic_energy(io.read_snapshot(f)[1], case, dx) for f in snaps]
     impact = max(float(np.hypot(*b["velocity"])) for b in case["bodies"])
@@ -100,10 +100,18 @@ def projection_of(numerics: dict) -> str:
     return projection if projection == "incompressible" else f"{projection} ({numerics['pressure_density']})"
 
 
+def particle_mass(fields: dict, case: dict, dx: float) -> np.ndarray:
+    """Each particle's mass of a snapshot: its ``m`` (per radian in the
+    axisymmetric mode), or rho0 dx^2 (2D, as in geometry.lattice) for a
+    snapshot without it."""
+    if "m" in fields:
+        return fields["m"]
+    return np.array([mat["rho0"] for mat in case["materials"].values()])[fields["mat"]] * dx * dx
+
+
 def kinetic_energy(fields: dict, case: dict, dx: float) -> float:
-    """Kinetic energy [J/m] of a snapshot (particle mass rho0 dx^2, as in geometry.lattice)."""
-    rho0 = np.array([mat["rho0"] for mat in case["materials"].values()])[fields["mat"]]
-    return float(0.5 * np.sum(rho0 * dx * dx * np.einsum("ij,ij->i", fields["u"], fields["u"])))
+    """Kinetic energy [J/m; J/rad axisymmetric] of a snapshot (:func:`particle_mass`)."""
+    return float(0.5 * np.sum(particle_mass(fields, case, dx) * np.einsum("ij,ij->i", fields["u"], fields["u"])))
 
 
 def _dt(r: dict) -> str:
