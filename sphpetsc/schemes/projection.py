@@ -531,15 +531,16 @@ class ProjectionScheme(Scheme):
 
     def incompressible_source(self, s: StepState) -> None:
         """The PPE's right-hand side for rho^{n+1} = rho0: E20's, row a times
-        -m_a, with the relaxation (4.6; :func:`relaxed_source`); no diagonal
-        term."""
+        -m_a (per radian when axisymmetric, G12), with the relaxation (4.6;
+        :func:`relaxed_source`); no diagonal term."""
         p, n = s.p, s.n
         s.rhs, s.diagonal = relaxed_source(self.params.relaxation, p.m[:n], s.rho_tilde[:n], p.rho0[:n], s.dt), None
 
     def compressible_source(self, s: StepState) -> None:
         """The compressible projection's (``projection = "compressible"``, 5):
         the relation's E27 right-hand side and diagonal term at rho~
-        (PressureDensity.ppe_terms)."""
+        (PressureDensity.ppe_terms) of row a's mass m_a (per radian when
+        axisymmetric, G12)."""
         p, n = s.p, s.n
         s.rhs, s.diagonal = self.relation.ppe_terms(p.m[:n], s.rho_tilde[:n], p.rho0[:n], p.mat[:n], s.dt)
 
