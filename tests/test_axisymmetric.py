@@ -235,11 +235,11 @@ def test_an_rz_frame_is_the_meridian_half_plane(comm, mpi_tmp_path):
 
 
 def test_planar_shock_along_z_with_the_compressible_projection(comm, mpi_tmp_path):
-    # The same plates with the compressible projection (the case's, E27 with the
-    # Hugoniot relation, G12's PPE): the plateau and the shock speed within 5 %
-    # of the material's Hugoniot state (U_s = c0 + s u_p and rho0 U_s u_p at
-    # u_p = 500 m/s, computed here; measured +2.96 % and -0.98 %, the 2D
-    # case's +2.7 % and -1.0 %).
+    # The same plates with the compressible projection (the case's defaults, E27
+    # with the Hugoniot relation and the shock dissipation, G12's PPE): the
+    # plateau and the shock speed within 5 % of the material's Hugoniot state
+    # (U_s = c0 + s u_p and rho0 U_s u_p at u_p = 500 m/s, computed here;
+    # measured -0.90 % and -0.41 %, the 2D case's -0.8 % and -0.4 %).
     from sph_setup import assert_aluminium_shock
 
     assert_aluminium_shock(_planar_shock(comm, mpi_tmp_path, []), "RZ planar shock, compressible projection")
