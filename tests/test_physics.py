@@ -351,7 +351,8 @@ def test_case_file_smoke(comm, mpi_tmp_path, path):
 
     case = load_case(path)
     sim = Simulation(comm, case, mpi_tmp_path)
-    advance(sim, 3)
+    for _ in range(3):  # the steps a run takes (E37's for an explicit scheme, numerics.dt its cap)
+        sim.advance(sim.next_dt())
     assert comm.allreduce(sim.particles.n_owned, op=MPI.SUM) == sim.manager.n_global
 
 

@@ -46,6 +46,9 @@ ALLOWED: dict[str, tuple[int, str]] = {
                  "corners (setup/case.py, setup/shapes.py, setup/solids.py) that read them from the section's values"),
     "centre": (6, "two settings (bodies.rotation.centre, bodies.radial.centre) and setup/bodies.py's to_dict and "
                   "read of those tables"),
+    "projection": (3, "the projection scheme's check of the constraint (schemes/projection.py, twice) and the "
+                      "label of a kept run's projection (analysis/tables.py), which reads a stored case that may "
+                      "predate the setting"),
     # -- cross-field checks: settings.Check reads the section's values by name ----------------
     "geometry": (3, "also a body's shape record (setup/bodies.py) beside numerics.geometry, whose mode the dim "
                     "check and default read from the section's values (core/geometry/__init__.py)"),
