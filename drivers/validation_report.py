@@ -119,7 +119,10 @@ def kinetic_energy(fields: dict, case: dict, dx: float) -> float:
 
 
 def _dt(r: dict) -> str:
-    """The time step in ns, with its changes (``numerics.dt_from``)."""
+    """The time step in ns, with its changes (``numerics.dt_from``); an
+    explicit scheme's mean step (E37's, numerics.dt its cap)."""
+    if r.get("scheme", "projection") != "projection" and r.get("steps"):
+        return f"{r['t_s'] / r['steps'] * 1e9:.3g} (E37, mean)"
     text = f"{r['dt_s'] * 1e9:g}"
     return text + "".join(f"; {dt * 1e9:g} from {t * 1e6:g} us" for t, dt in r["dt_from"])
 
