@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from sphpetsc.analysis.tables import projection_label
-from sphpetsc.cli import driver_parser, load_kept, print_markdown, save_kept
+from sphpetsc.cli import report_driver
 
 #: [s] the instant of HB's reported centre pressure
 AT = 1e-6
@@ -48,8 +48,9 @@ def front(time: np.ndarray, pressure: np.ndarray) -> dict:
             "t_half_peak_us": float(time[half]) * 1e6}
 
 
-def summary(run: Path, until: float, every: int) -> dict:
-    """The kept summary of one run directory (module docstring). Serial."""
+def summary(run: Path, args) -> dict:
+    """The kept summary of one run directory (module docstring) to
+    ``args.until`` [s], every ``args.every``-th step. Serial."""
     from sphpetsc.errors import CaseError
     from sphpetsc.io.snapshots import read_csv
 
@@ -57,6 +58,7 @@ def summary(run: Path, until: float, every: int) -> dict:
     if not path.is_file():
         raise CaseError(f"{run}: no probe.csv (a finished run of an impact case)")
     head, probe = probe_header(path), read_csv(path)
+    until, every = args.until, args.every
     keep = probe["time_s"] <= until
     time, pressure = probe["time_s"][keep], probe["p_center_Pa"][keep]
     ranks = head.get("ranks", 1)
@@ -69,32 +71,26 @@ def summary(run: Path, until: float, every: int) -> dict:
             "p_center_GPa": [round(p / 1e9, 4) for p in pressure[::every]]}
 
 
-def print_table(rows: list[tuple[str, dict]]) -> None:
+def table(rows: list[tuple[str, dict]]) -> str:
     """One row per run: its projection, dx, the front and the value at 1 us; then the commands."""
-    cells = [[name, r["relation"], f"{r['dx_m'] * 1e3:g}" if "dx_m" in r else "-", f"{r['t_half_peak_us']:.3f}",
-              f"{r['p_center_peak_GPa']:.2f}", f"{r['t_peak_us']:.3f}",
-              "-" if r["p_center_1us_GPa"] is None else f"{r['p_center_1us_GPa']:.2f}"] for name, r in rows]
-    print_markdown(["run", "projection", "dx (mm)", "front at half its peak (us)", "peak (GPa)", "peak at (us)",
-                    "at 1 us (GPa)"], cells,
-                   "\n".join(["Commands:", "", *(f"- {name}: `{r['command']}`" for name, r in rows)]))
+    out = ["| run | projection | dx (mm) | front at half its peak (us) | peak (GPa) | peak at (us) | at 1 us (GPa) |",
+           "|---" * 7 + "|"]
+    for name, r in rows:
+        at = "-" if r["p_center_1us_GPa"] is None else f"{r['p_center_1us_GPa']:.2f}"
+        dx = f"{r['dx_m'] * 1e3:g}" if "dx_m" in r else "-"
+        out.append(f"| {name} | {r['relation']} | {dx} | {r['t_half_peak_us']:.3f} | {r['p_center_peak_GPa']:.2f} | "
+                   f"{r['t_peak_us']:.3f} | {at} |")
+    return "\n".join(out + ["", "Commands:", "", *(f"- {name}: `{r['command']}`" for name, r in rows)])
+
+
+def options(ap) -> None:
+    """The history's extent and sampling (module docstring)."""
+    ap.add_argument("--until", type=float, default=2e-6, help="[s] the end of the history kept (2e-6)")
+    ap.add_argument("--every", type=int, default=4, help="keep every N-th step of the history (4)")
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = driver_parser(__doc__)
-    ap.add_argument("runs", nargs="+", type=Path, help="run directories, kept summaries or directories of them")
-    ap.add_argument("--until", type=float, default=2e-6, help="[s] the end of the history kept (2e-6)")
-    ap.add_argument("--every", type=int, default=4, help="keep every N-th step of the history (4)")
-    ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's summary as DIR/<name>.json")
-    ap.add_argument("--json", action="store_true", help="print the summaries as JSON")
-    args = ap.parse_args(argv)
-    rows = load_kept(args.runs, lambda run: summary(run, args.until, args.every))
-    if args.save:
-        save_kept(rows, args.save)
-    if args.json:
-        print(json.dumps(dict(rows), indent=2))
-    else:
-        print_table(rows)
-    return 0
+    return report_driver(__doc__, summary, table, argv, options=options)
 
 
 if __name__ == "__main__":

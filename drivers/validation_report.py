@@ -188,7 +188,7 @@ def twins(rows: list[tuple[str, dict]]) -> list[tuple[str, dict, dict]]:
     at the same dx and the same scheme."""
     found: dict[tuple, dict[str, dict]] = {}
     for _, r in rows:
-        for k, suffix in enumerate(TWIN_SUFFIXES):
+        for suffix in TWIN_SUFFIXES:
             if r.get("case", "").endswith(suffix):
                 found.setdefault((r["case"][:-len(suffix)], r["dx_m"], method_of(r)), {})[suffix] = r
     return [(stem, pair[TWIN_SUFFIXES[0]], pair[TWIN_SUFFIXES[1]]) for (stem, _, _), pair in sorted(found.items())

@@ -94,18 +94,22 @@ def save_kept(rows: Sequence[tuple[str, dict]], directory: Path, keys: Sequence[
         (directory / f"{name}.json").write_text(json.dumps(kept, indent=1) + "\n")
 
 
-def report_driver(doc: str, report: Callable[[Path], dict], table: Callable[[list], str],
-                  argv: Sequence[str] | None = None, keys: Sequence[str] | None = None) -> int:
+def report_driver(doc: str, report: Callable[..., dict], table: Callable[[list], str],
+                  argv: Sequence[str] | None = None, keys: Sequence[str] | None = None,
+                  options: Callable[[argparse.ArgumentParser], None] | None = None) -> int:
     """The main of a report driver (validation_report.py, collapse_report.py):
     RUN... (run directories, kept summaries or directories of them:
     :func:`load_kept`), ``--save DIR`` (:func:`save_kept` of ``keys``) and
-    ``--json``; prints ``table(rows)`` or the summaries as JSON."""
+    ``--json``; prints ``table(rows)`` or the summaries as JSON. ``options``
+    adds the driver's own arguments; ``report`` is then ``report(run, args)``."""
     ap = driver_parser(doc)
     ap.add_argument("runs", nargs="+", type=Path, help="run directories, summary files or directories of them")
     ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's summary as DIR/<name>.json")
     ap.add_argument("--json", action="store_true", help="print the summaries as JSON instead of the table")
+    if options is not None:
+        options(ap)
     args = ap.parse_args(argv)
-    rows = load_kept(args.runs, report)
+    rows = load_kept(args.runs, report if options is None else lambda run: report(run, args))
     if args.save:
         save_kept(rows, args.save, keys)
     print(json.dumps(dict(rows), indent=2) if args.json else table(rows))
