@@ -349,11 +349,13 @@ def test_incompressible_projection_collapses_the_verney_shell_without_gaining_en
 
 @pytest.mark.slow
 @pytest.mark.parametrize("scheme", ["sav1", "mon", "con"])
-def test_elastic_sphere_on_a_plate_keeps_its_energy_to_the_discretisation(comm, mpi_tmp_path, scheme):
-    # Without plasticity the total energy per radian (kinetic + internal) of an
-    # RZ impact is kept to the area-weighted form's order (its pair forces are
-    # equal and opposite in the section, not per radian): 2 %, where plane
-    # strain keeps 1e-3 (measured E/E0 0.9864 SAV1, 0.9882 MON, 0.9958 CON).
+def test_elastic_sphere_on_a_plate_keeps_its_energy_and_axial_momentum(comm, mpi_tmp_path, scheme):
+    # G15's pair forces are equal and opposite per radian (an axis image's
+    # z-force comes back from the mirrored pair) and G16's hoop force does the
+    # work G3 takes: without plasticity the total energy per radian (kinetic +
+    # internal) is kept to the midpoint rule's error and the axial momentum
+    # to round-off (measured over 60 steps: E/E0 0.999997 SAV1, 1.000026 MON,
+    # 1.000004 CON; the axial momentum to 1e-16).
     ball = {"name": "ball", "shape": "half_disk", "material": "aluminium", "centre": [0.0, 0.003],
             "radius": 0.003, "velocity": [0.0, -1000.0]}
     plate = {"name": "plate", "shape": "rectangle", "material": "aluminium", "lower": [0.0, -0.002],
@@ -363,12 +365,43 @@ def test_elastic_sphere_on_a_plate_keeps_its_energy_to_the_discretisation(comm, 
                            "materials": {"aluminium": {"Y0": 1e12}}, "bodies": [ball, plate],
                            "output": {"directory": str(mpi_tmp_path)}})
     sim = Simulation(comm, case, mpi_tmp_path)
-    e0 = sim.total_energy()
+
+    def axial_momentum():
+        p, n = sim.particles, sim.particles.n_owned
+        return comm.allreduce(float(np.sum(p.m[:n] * p.u[:n, 1])))
+
+    e0, pz0 = sim.total_energy(), axial_momentum()
     for _ in range(60):
         sim.advance(sim.next_dt())
     e = sim.energies()
     assert e["plastic_work"] == 0.0 and e["kinetic_energy"] < 0.9 * e0
-    assert sim.total_energy() == pytest.approx(e0, rel=0.02)
+    assert sim.total_energy() == pytest.approx(e0, rel=1e-4)
+    assert abs(axial_momentum() - pz0) < 1e-12 * abs(pz0)
+
+
+def test_a_uniform_pressure_is_balanced_beyond_the_two_rows_by_the_axis(comm, mpi_tmp_path):
+    # A rod at rest compressed to 1.01 rho0 (a uniform pressure P): G15's pair
+    # sums give -P / (rho r) e_r, which G16's hoop force cancels, to the
+    # lattice's 0.7 % wherever the support is full (r >= 2 dx here). On the
+    # two rows by the axis the images, of positive mass, push outwards:
+    # less than 0.6 and 0.1 of P / (rho r) (docs/GEOMETRY.md, "The axis").
+    rod = dict(ROD, upper=[0.006, 0.016])
+    sim = Simulation(comm, _case(mpi_tmp_path, [rod]), mpi_tmp_path)
+    p, n = sim.particles, sim.particles.n_owned
+    p.rho[:n] = 1.01 * p.rho0[:n]
+    sim.manager.update_ghosts(p, ["rho"])
+    accel, _, _, _ = sim.scheme.rates(p, 0.0, None)
+    pressure = sim.scheme.eos.pressure(p.rho[:n], p.e[:n], p.mat[:n])[0]
+    x = p.x[:n]
+    residual = accel[:, 0] * p.rho[:n] * x[:, 0] / pressure  # the net radial force over P / (rho r)
+    away = (x[:, 0] < 0.006 - 2.0 * p.h[:n]) & (x[:, 1] > 2.0 * p.h[:n]) & (x[:, 1] < 0.016 - 2.0 * p.h[:n])
+    row = np.rint(x[:, 0] / DX - 0.5).astype(int)
+    worst = {k: comm.allreduce(float(np.max(np.abs(residual[away & (row == k)]), initial=0.0)), op=MPI.MAX)
+             for k in range(4)}
+    least = {k: comm.allreduce(float(np.min(residual[away & (row == k)], initial=np.inf)), op=MPI.MIN)
+             for k in (0, 1)}
+    assert worst[2] < 0.01 and worst[3] < 0.01
+    assert 0.0 < least[0] <= worst[0] < 0.6 and 0.0 < least[1] <= worst[1] < 0.1
 
 
 @pytest.mark.slow

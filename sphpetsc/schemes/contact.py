@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from sphpetsc.core import operators as op
+from sphpetsc.core.geometry.base import PairSums
 from sphpetsc.core.neighbours import columns, dot
 from sphpetsc.core.particles import Particles
 from sphpetsc.schemes.base import SCHEMES
@@ -42,7 +43,7 @@ class ContactScheme(ExplicitScheme):
     name = "con"
 
     def pressure_pairs(self, p: Particles, g: op.PairGeometry, du: list[np.ndarray], pressure: np.ndarray,
-                       sound: np.ndarray, grad_u: np.ndarray) -> PairForces:
+                       sound: np.ndarray, grad_u: np.ndarray, sums: PairSums) -> PairForces:
         """E41's contact state per pair: E42's pair vector, continuity rate and
         the share of the pressure's work."""
         n = p.n_owned
@@ -55,13 +56,16 @@ class ContactScheme(ExplicitScheme):
         pa, pb = g.ends(pressure)
         za, zb = g.ends(rho * sound)
         z = za + zb
-        p_star = (pa * zb + pb * za + za * zb * closing) / z  # E41
+        # E41's P* with the geometry's weights: each side's pressure scaled as
+        # its own, the impedance term as the pair (axisymmetric: G15)
+        qa, qb = g.ends(sums.scaled(pressure))
+        p_star = (qa * zb + qb * za + sums.pair_scaled(g, za * zb * closing)) / z  # E41
         u_star = (u_left * za + u_right * zb + pa - pb) / z
         ra, rb = g.ends(rho)
         gradw = np.where(g.r > 0.0, -g.rdotg / r, 0.0)  # |grad_a W_ab|
         coefficient = -2.0 * p_star / (ra * rb)  # E42's pair vector over grad_a W_ab
         x_side = u_left - u_star
-        vol = p.m / rho
+        vol = sums.vol
         k = 2.0 * gradw
         drho = rho[:n] * (g.weighted_sum(0.5 * k * closing, vol) + g.weighted_sum(k * (x_side - 0.5 * closing),
                                                                                     vol, -1.0))  # E42

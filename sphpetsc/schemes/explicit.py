@@ -51,6 +51,7 @@ from mpi4py import MPI
 from sphpetsc.core import budget
 from sphpetsc.core import operators as op
 from sphpetsc.core import stress
+from sphpetsc.core.geometry.base import PairSums
 from sphpetsc.materials.damage import DAMAGE_FIELDS, ByMaterial
 from sphpetsc.materials.eos import EQUATIONS_OF_STATE, EquationOfState, equation_of_state
 from sphpetsc.materials.strength import StrengthModel
@@ -164,11 +165,12 @@ class ExplicitScheme(Scheme):
 
     # -- the scheme's own terms ------------------------------------------------
     def pressure_pairs(self, p: Particles, g: op.PairGeometry, du: list[np.ndarray], pressure: np.ndarray,
-                       sound: np.ndarray, grad_u: np.ndarray) -> PairForces:
+                       sound: np.ndarray, grad_u: np.ndarray, sums: PairSums) -> PairForces:
         """The pressure's and the shock treatment's pair vectors at the state
         ``p`` (pair geometry ``g``, the pairs' velocity differences ``du``, the
         EOS pressure [Pa] and sound speed [m/s] of every particle, ghosts
-        included; the owned velocity gradient [1/s])."""
+        included; the owned velocity gradient [1/s]; the geometry mode's
+        weights ``sums``: the pressure enters scaled, a pair term pair-scaled)."""
         raise NotImplementedError
 
     def switch_rate(self, p: Particles, sound: np.ndarray, grad_u: np.ndarray) -> np.ndarray | None:
@@ -182,9 +184,9 @@ class ExplicitScheme(Scheme):
         state ``p`` (ghosts current), and the stress step over ``dt`` [s]
         from ``start`` (Scheme.update_stress) into p.S. Collective."""
         mgr, prm, mode = self.manager, self.params, self.geometry
-        p = mode.planar(p)  # axisymmetric: the section's masses m / r (G1-G4)
-        m, rho = p.m, p.rho
-        vol = m / rho
+        sums = mode.pair_sums(p)  # axisymmetric: G15's per-radian masses and 1 / r
+        p = mode.planar(p)  # axisymmetric: the section's masses m / r (the damage's areas)
+        m, rho, vol = sums.m, p.rho, sums.vol
         pressure, sound = self.eos.pressure(rho, p.e, p.mat)  # ghosts too: rho and e are current there
         with event("SPH pair geometry"):
             g = op.PairGeometry(mgr.pairs, p.x, p.h, prm.dim, 0.0, self.cut, self.smoothing)
@@ -194,12 +196,12 @@ class ExplicitScheme(Scheme):
         s_now, pressure = self.damaged_stress(p, s_now), self.damaged_pressure(p, pressure)
         with event("SPH stress divergence"):
             du = g.differences(p.u)
-            forces = self.pressure_pairs(p, g, du, pressure, sound, grad_u)
-            t = add(forces.t, op.stress_pair_terms(g, mode.section_stress(s_now), rho, correction))
+            forces = self.pressure_pairs(p, g, du, pressure, sound, grad_u, sums)
+            t = add(forces.t, op.stress_pair_terms(g, sums.scaled(mode.section_stress(s_now)), rho, correction))
             if prm.artificial_stress > 0.0:  # E31
                 tension = stress.artificial_stress(s_now, pressure, prm.artificial_stress)
                 weight = op.closeness(g, prm.dx) ** op.ARTIFICIAL_STRESS_EXPONENT
-                t = add(t, op.symmetric_pair_terms(g, mode.section_stress(tension), rho, weight))
+                t = add(t, op.symmetric_pair_terms(g, sums.scaled(mode.section_stress(tension)), rho, weight))
             de = -0.5 * g.weighted_sum(dot(du, t), m)  # E36 at the pair's mean velocity
             if forces.contact is not None:  # E36 at the contact velocity
                 c, f, x_side, d = forces.contact
@@ -208,7 +210,7 @@ class ExplicitScheme(Scheme):
             accel = op.antisymmetric_sum(g, t, m)
         with event("SPH continuity"):
             drho = op.continuity(g, p.u, rho, vol, du) if forces.drho is None else forces.drho
-        hoop = mode.hoop_rates(p, pressure, s_now, grad_u)  # None but axisymmetric: G1-G3
+        hoop = mode.hoop_rates(p, pressure, s_now, grad_u)  # None but axisymmetric: G1, G16, G3
         if hoop is not None:
             accel, drho, de = accel + hoop[0], drho + hoop[1], de + hoop[2]
         return accel, drho, de, self.switch_rate(p, sound, grad_u)

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sphpetsc.core import operators as op
+from sphpetsc.core.geometry.base import PairSums
 from sphpetsc.core.neighbours import dot
 from sphpetsc.core.particles import Particles
 from sphpetsc.schemes.base import SCHEMES
@@ -91,12 +92,12 @@ class ViscosityScheme(ExplicitScheme):
         return self.viscosity.alpha, self.viscosity.beta
 
     def pressure_pairs(self, p: Particles, g: op.PairGeometry, du: list[np.ndarray], pressure: np.ndarray,
-                       sound: np.ndarray, grad_u: np.ndarray) -> PairForces:
+                       sound: np.ndarray, grad_u: np.ndarray, sums: PairSums) -> PairForces:
         """E38's pair vector: the pressure's symmetric form and the viscosity."""
         alpha, beta = self.pair_coefficients(p, g, sound, grad_u)
-        viscous = monaghan_pi(g, du, sound, p.rho, alpha, beta)
+        viscous = sums.pair_scaled(g, monaghan_pi(g, du, sound, p.rho, alpha, beta))
         rho2 = p.rho * p.rho
-        q = g.sum_ends(pressure / rho2) + viscous
+        q = g.sum_ends(sums.scaled(pressure) / rho2) + viscous
         return PairForces([-q * c for c in g.gc])
 
 

@@ -45,7 +45,7 @@ from typing import Sequence
 
 import numpy as np
 
-from sphpetsc.core.geometry.base import GEOMETRY_MODES, GeometryMode, geometry_mode
+from sphpetsc.core.geometry.base import GEOMETRY_MODES, GeometryMode, PairSums, geometry_mode
 
 #: 1 / r is taken at max(|r|, R_FLOOR h) (Spheral's RZ hydro bounds 1/r at a
 #: quarter of the smoothing length the same way); the lattice's first row
@@ -141,17 +141,31 @@ class Axisymmetric(GeometryMode):
         """(rr, zz, rz): the components the section's pair sums take (S_tt acts through G2)."""
         return s[:, :3]
 
+    def pair_sums(self, p) -> PairSums:
+        """G15's weights of the explicit schemes' pair sums over the particles
+        ``p`` (ghosts and images included): the per-radian masses m (an axis
+        image carries its source's), the section areas m / (rho r) of the
+        kinematic sums and the scale 1 / r (|r| floored at R_FLOOR h) of the
+        stresses and pressures in the pair vectors."""
+        inverse = inverse_radius(p.x[:, 0], p.h)
+        return PairSums(p.m, p.m * inverse / p.rho, inverse)
+
     def hoop_rates(self, p, pressure: np.ndarray, s: np.ndarray, grad_u: np.ndarray):
-        """G1-G3's per-particle terms of the owned particles of ``p`` at the
-        EOS ``pressure`` [Pa] and stress ``s`` (n, 4) [Pa]: (the acceleration
-        (n, 2) [m/s^2], the density rate [kg/m^3/s], the energy rate [J/kg/s])."""
+        """G1, G16 and G3's per-particle terms of the owned particles of ``p``
+        at the pressure [Pa] and stress ``s`` (n, 4) [Pa] that G15's pair sums
+        took: (the acceleration (n, 2) [m/s^2], the density rate
+        [kg/m^3/s], the energy rate [J/kg/s]); G16's hoop force and G3's hoop
+        work cancel in the total energy."""
         n = p.n_owned
         rho = p.rho[:n]
         hoop = grad_u[:, 2, 2]  # u_r / r
-        return self.hoop_acceleration(p, s), -rho * hoop, (s[:n, 3] - pressure[:n]) * hoop / rho  # G2, G1, G3
+        tension = s[:n, 3] - pressure[:n]  # sigma_tt
+        over_rho_r = inverse_radius(p.x[:n, 0], p.h[:n]) / rho
+        accel = np.stack([-tension * over_rho_r, np.zeros(n)], axis=1)
+        return accel, -rho * hoop, tension * hoop / rho  # G16, G1, G3
 
     def hoop_acceleration(self, p, s: np.ndarray) -> np.ndarray:
-        """G2's a_r = (S_rr - S_tt) / (rho r), a_z = S_rz / (rho r) [m/s^2]
+        """The projection's G2 (G10): a_r = (S_rr - S_tt) / (rho r), a_z = S_rz / (rho r) [m/s^2]
         (n_owned, 2) of the owned particles of ``p`` at stress ``s`` (n, 4) [Pa]."""
         n = p.n_owned
         over_rho_r = inverse_radius(p.x[:n, 0], p.h[:n]) / p.rho[:n]

@@ -13,11 +13,42 @@ axisymmetric one) is one more module registering one more class.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import ClassVar, Sequence
 
 import numpy as np
 
 from sphpetsc.registry import Registry
+
+@dataclass
+class PairSums:
+    """What the explicit schemes' pair sums weigh with (E35-E36).
+
+    ``m``: the masses of the pair forces m_a m_b t_ab [the mode's
+    ``mass_unit``], of every particle (ghosts and images included);
+    ``vol``: the volumes [m^dim] of the kinematic sums (the velocity
+    gradient, the continuity equation); ``scale``: a per-particle factor
+    [1/m] of the stresses and pressures that enter the pair vectors (None: 1)."""
+
+    m: np.ndarray
+    vol: np.ndarray
+    scale: np.ndarray | None = None
+
+    def scaled(self, a: np.ndarray) -> np.ndarray:
+        """The per-particle ``a`` (n,) or (n, k) times :attr:`scale` (``a`` itself without one)."""
+        if self.scale is None:
+            return a
+        return a * (self.scale if a.ndim == 1 else self.scale[:, None])
+
+    def pair_scaled(self, g, t: np.ndarray) -> np.ndarray:
+        """A pair quantity ``t`` (per pair of the pair geometry ``g``: E38's
+        Pi_ab, E41's impedance term) times the geometric mean of the pair's
+        scales, sqrt(s_a s_b), symmetric in the pair (``t`` itself without a scale)."""
+        if self.scale is None:
+            return t
+        sa, sb = g.ends(self.scale)
+        return t * np.sqrt(sa * sb)
+
 
 #: the geometry modes by their ``numerics.geometry`` name (the first registered is the default)
 GEOMETRY_MODES: Registry = Registry("geometry mode", "numerics.geometry")
@@ -94,6 +125,11 @@ class GeometryMode:
         (``u`` [m/s], (n_total, dim); None: at x): the same here (no sum reads
         more of the positions than its pair geometry carries)."""
         return p
+
+    def pair_sums(self, p) -> PairSums:
+        """The masses, volumes and scale of the explicit schemes' pair sums
+        of the particles ``p`` (ghosts included): m, m / rho and no scale here."""
+        return PairSums(p.m, p.m / p.rho)
 
     def hoop_strain_rate(self, x: np.ndarray, u: np.ndarray, h: np.ndarray) -> np.ndarray | None:
         """The divergence's part beyond the pair sums' [1/s] at positions ``x``,
