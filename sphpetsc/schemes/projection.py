@@ -377,7 +377,7 @@ class ProjectionScheme(Scheme):
         """Advance ``p`` in place from t - dt to t: the stages of
         :meth:`stage_sequence` in turn, on one :class:`StepState` (the
         step's fields, with their equations). Collective."""
-        section = self.geometry.planar(p)  # axisymmetric: the section's masses m / r at x^n (G1-G4)
+        section = self.geometry.planar(p)  # axisymmetric: the section's masses m / r at x^n (G1-G4, G10)
         s = StepState(p, dt, p.n_owned, u_n=p.u.copy(), vol=section.m / p.rho, section=section)
         for stage in self.stages:
             stage(self, s)

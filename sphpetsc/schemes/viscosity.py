@@ -39,7 +39,6 @@ import numpy as np
 
 from sphpetsc.core import operators as op
 from sphpetsc.core.geometry.base import PairSums
-from sphpetsc.core.neighbours import dot
 from sphpetsc.core.particles import Particles
 from sphpetsc.schemes.base import SCHEMES
 from sphpetsc.schemes.explicit import ExplicitScheme, PairForces

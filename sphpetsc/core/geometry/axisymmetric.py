@@ -1,40 +1,51 @@
 """The axisymmetric mode (``numerics.geometry = "axisymmetric"``): 2D arrays
 in the meridian half-plane, x = (r, z) with r >= 0, u = (u_r, u_z), no swirl.
 
-The formulation is the area-weighted one of Spheral's solid RZ hydro
-(LLNL Spheral, ``SolidSPHHydroBaseRZ``; its ``SPHHydroBaseRZ`` for the
-fluid part): the pair sums are the plane-strain ones over the section, with
-each particle's mass per unit length of the section m / r, and the
-cylindrical terms the section's sums leave out are added per particle
-(docs/GEOMETRY.md, equations G1-G5):
+The cylindrical terms the section's derivatives leave out (docs/GEOMETRY.md,
+equations G1-G5, G15-G16):
 
     drho/dt = -rho (div u + u_r / r)                                        (G1)
-    a_r    += (S_rr - S_tt) / (rho r),   a_z += S_rz / (rho r)              (G2)
     de/dt  += (S_tt - P) u_r / (rho r)                                      (G3)
     dS_tt/dt = 2 mu (u_r / r - (div u + u_r / r) / 3)                        (G4)
 
-(div u the section's, u_r / r the hoop strain rate; the pressure's hoop
-part (-P + P) / r cancels in G2). The pair forces m_a (m_b / r_b) t_ab and
--m_b (m_a / r_a) t_ab are equal and opposite in the section, not per
-radian where r_a != r_b: the energy and z-momentum per radian are kept to
-the discretisation's order, not to round-off (docs/GEOMETRY.md). The
+(div u the section's, u_r / r the hoop strain rate). The kinematic sums
+(velocity gradient, continuity) are the plane-strain ones over the
+section with the areas V = m / (rho r) (:meth:`planar`, :meth:`pair_sums`).
+The explicit schemes' force sums (:meth:`pair_sums`, G15) take the
+per-radian masses m and each particle's stress and pressure over its own
+radius (a pair term over the pair's geometric mean radius), the
+density-weighted form of Brookshaw (2003) and Garcia-Senz et al. (2009):
+they approximate (1 / (rho r)) div (r sigma), to which the particle adds
+the hoop force
+
+    a_r += -sigma_tt / (rho r) = (P - S_tt) / (rho r)                        (G16)
+
+whose work G3 takes. The pair forces m_a m_b t_ab are equal and opposite
+per radian: the axial momentum is kept to round-off, the energy to the
+time integration's error. The
 deviatoric stress is stored as (rr, zz, rz, tt), S_tt independent: its Jaumann part has no rotation
 term (the spin has no r-theta or z-theta part without swirl) and the
 yield test is the full J2 with S_tt (E5). A particle's mass is per radian,
-m = rho0 r dx^2 [kg/rad] (the ring's is 2 pi m), so that m / r = rho dA is
-the section's mass per unit length that the sums weigh with.
+m = rho0 r dx^2 [kg/rad] (the ring's is 2 pi m).
 
 The axis r = 0 is a mirror (G5): the mode's mirror (:meth:`mirrors`, a
 rigid wall of the run) gives every particle within the pair-search radius of the axis a mirror
 image at -r through the rigid walls' machinery (sphpetsc.core.walls): u_r
 odd, u_z even, rho, P and every S component even but S_rz, which is odd,
 so that the fields are even or odd about the axis as regularity asks
-(u_r = S_rz = 0 there) and a linear field continues linearly across it.
-1 / r is taken at r >= R_FLOOR h (:func:`inverse_radius`).
+(u_r = S_rz = 0 there) and a linear field continues linearly across it;
+an image carries its source's mass, so that G15's forces repel under
+compression (a uniform pressure then pushes the two rows by the axis
+outwards, docs/GEOMETRY.md). 1 / r is taken at r >= R_FLOOR h
+(:func:`inverse_radius`).
 
-The projection (docs/GEOMETRY.md, G10-G14) takes the same view of the
-section (:meth:`planar`, at x^n and at its x~), G2 in its stress
-acceleration, G1's hoop rate in its provisional density, and a PPE whose
+The projection (docs/GEOMETRY.md, G10-G14) takes the area-weighted view of
+the section of Spheral's solid RZ hydro (``SolidSPHHydroBaseRZ``: every
+sum with the masses m / r, :meth:`planar`, at x^n and at its x~), with
+
+    a_r    += (S_rr - S_tt) / (rho r),   a_z += S_rz / (rho r)              (G2)
+
+in its stress acceleration, G1's hoop rate in its provisional density, and a PPE whose
 row a, with the per-radian mass m_a, is the axisymmetric Laplacian's
 (1/r) d/dr (r dP/dr) + d2P/dz2: E12's section weights times the pair's
 mean radius (:meth:`ppe_weights`), symmetric positive definite as E12's.
@@ -114,7 +125,7 @@ class Axisymmetric(GeometryMode):
 
     def planar(self, p, u: np.ndarray | None = None, dt: float = 0.0):
         """The particles as the section's pair sums see them: each mass m / r
-        [kg/m] (G1-G4's area weighting), the other fields shared; with ``u``
+        [kg/m] (the projection's area weighting, the damage's areas), the other fields shared; with ``u``
         [m/s] at the positions x + dt u (the projection's x~, E19: the view's
         x is those positions, a new array)."""
         arrays = dict(p.arrays)
