@@ -41,8 +41,8 @@ def figures(m: dict) -> str:
     if kind == "taylor":
         bar = next(b for b in m["case"]["bodies"] if any(b["velocity"]))
         y0 = m["case"]["materials"][bar["material"]]["Y0"]
-        # a rod's uniaxial flow stress is Y0; a plane-strain bar's 2 Y0 / sqrt 3
-        rod = m["case"]["numerics"].get("geometry") == "axisymmetric"
+        # a round rod's (RZ or 3D) uniaxial flow stress is Y0; a plane-strain bar's 2 Y0 / sqrt 3
+        rod = m["case"]["numerics"].get("geometry", "plane_strain") != "plane_strain"
         flow = f"Y0 = {y0 / 1e9:.2f}" if rod else f"2 Y0 / sqrt 3 = {2.0 / 3.0 ** 0.5 * y0 / 1e9:.2f}"
         taylor = m.get("taylor_yield_Pa")
         return (f"length {m['final_length_m'] * 1e3:.2f} of {m['initial_length_m'] * 1e3:.2f} mm "

@@ -71,8 +71,9 @@ def summary(run: Path, args) -> dict:
             "p_center_GPa": [round(p / 1e9, 4) for p in pressure[::every]]}
 
 
-def table(rows: list[tuple[str, dict]]) -> str:
-    """One row per run: its projection, dx, the front and the value at 1 us; then the commands."""
+def table(rows: list[tuple[str, dict]], args=None) -> str:
+    """One row per run: its projection, dx, the front and the value at 1 us;
+    then the commands (``args``, the history's options, change no column)."""
     out = ["| run | projection | dx (mm) | front at half its peak (us) | peak (GPa) | peak at (us) | at 1 us (GPa) |",
            "|---" * 7 + "|"]
     for name, r in rows:

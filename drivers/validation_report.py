@@ -131,9 +131,12 @@ def _cell(value, fmt: str, missing: str = "-") -> str:
     return missing if value is None else format(value, fmt)
 
 
-def tables(rows: list[tuple[str, dict]]) -> str:
+def tables(rows: list[tuple[str, dict]], args=None) -> str:
     """The Markdown tables of docs/VALIDATION.md (lengths and pressure;
-    conservation and particle order), and how each run was made."""
+    conservation and particle order), and how each run was made; with
+    ``args.twins`` only the RZ-against-3D table and its runs' energy."""
+    if args is not None and args.twins:
+        return "\n".join(twins_table(rows)[3:] + twins_conservation(rows))
     from sphpetsc.analysis.lengths import HB_CENTRE_PRESSURE_1US_GPA, REFERENCE, SHARE_MARK, marked, share_note, share_of, \
         share_text
 
@@ -213,8 +216,26 @@ def twins_table(rows: list[tuple[str, dict]]) -> list[str]:
     return out
 
 
+def twins_conservation(rows: list[tuple[str, dict]]) -> list[str]:
+    """The lines of the twins' energy (largest over the start) and
+    momentum drift, RZ / 3D, a row per twin pair."""
+    out = ["", "| case | dx (mm) | E max RZ / 3D (E0) | momentum drift RZ / 3D | particles RZ / 3D | wall RZ / 3D (min) |",
+           "|---|---|---|---|---|---|"]
+    for stem, rz, d3 in twins(rows):
+        out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | {rz['energy_max_over_start']:.3f} / "
+                   f"{d3['energy_max_over_start']:.3f} | {rz['momentum_drift_rel']:.1e} / {d3['momentum_drift_rel']:.1e} | "
+                   f"{rz['n_particles']} / {d3['n_particles']} | {rz['wall_s'] / 60:.1f} / {d3['wall_s'] / 60:.1f} |")
+    return out
+
+
+def options(ap) -> None:
+    """``--twins``: only the RZ-against-3D tables (docs/VALIDATION.md's)."""
+    ap.add_argument("--twins", action="store_true",
+                    help="print only the RZ-against-3D tables of the runs' twin pairs (the same case in RZ and 3D)")
+
+
 def main(argv: list[str] | None = None) -> int:
-    return report_driver(__doc__, report, tables, argv, SUMMARY_KEYS)
+    return report_driver(__doc__, lambda run, args: report(run), tables, argv, SUMMARY_KEYS, options)
 
 
 if __name__ == "__main__":

@@ -101,7 +101,8 @@ def report_driver(doc: str, report: Callable[..., dict], table: Callable[[list],
     RUN... (run directories, kept summaries or directories of them:
     :func:`load_kept`), ``--save DIR`` (:func:`save_kept` of ``keys``) and
     ``--json``; prints ``table(rows)`` or the summaries as JSON. ``options``
-    adds the driver's own arguments; ``report`` is then ``report(run, args)``."""
+    adds the driver's own arguments; ``report`` and ``table`` then take
+    them too: ``report(run, args)``, ``table(rows, args)``."""
     ap = driver_parser(doc)
     ap.add_argument("runs", nargs="+", type=Path, help="run directories, summary files or directories of them")
     ap.add_argument("--save", type=Path, metavar="DIR", help="keep each run's summary as DIR/<name>.json")
@@ -112,7 +113,7 @@ def report_driver(doc: str, report: Callable[..., dict], table: Callable[[list],
     rows = load_kept(args.runs, report if options is None else lambda run: report(run, args))
     if args.save:
         save_kept(rows, args.save, keys)
-    print(json.dumps(dict(rows), indent=2) if args.json else table(rows))
+    print(json.dumps(dict(rows), indent=2) if args.json else table(rows) if options is None else table(rows, args))
     return 0
 
 

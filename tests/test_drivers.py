@@ -375,6 +375,13 @@ def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference
     assert lines[2].startswith("| p_3d | sav1 | 0.5 |") and not any(line.startswith("| HB") for line in lines)
     twins = [line for line in lines if line.startswith("| sphere_p |")]
     assert twins == ["| sphere_p | 0.5 | 1.70 / 1.65 | 0.60 / 0.68 | 1.90 / 1.93 | 0.08 | 0.15 |"]
+    # --twins: only the twin tables, the lengths' and the conservation's (VALIDATION's block)
+    only = subprocess.run([sys.executable, str(REPO / "drivers" / "validation_report.py"), "--twins", str(tmp_path)],
+                          env=mpi_env(), capture_output=True, text=True, timeout=60)
+    assert only.returncode == 0, only.stderr
+    assert [line for line in only.stdout.splitlines() if line.startswith("| sphere_p |")] == [
+        twins[0], "| sphere_p | 0.5 | 1.000 / 1.000 | 1.0e-03 / 1.0e-03 | 9000 / 9000 | 1.0 / 1.0 |"]
+    assert only.stdout.startswith("| case | dx (mm) | d_cra RZ / 3D (cm) |") and "p_rz_fine" not in only.stdout
 
 
 def test_centre_pressure_report_finds_the_front_and_the_value_at_1_us(tmp_path):
