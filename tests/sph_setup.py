@@ -83,7 +83,10 @@ def gather_by_gid(comm: MPI.Comm, p: Particles, values: np.ndarray, n_global: in
 
 def mpi_env() -> dict[str, str]:
     """os.environ without the variables of an enclosing MPI launch, plus the
-    settings OpenMPI needs here (root, oversubscription, container btl)."""
+    settings OpenMPI needs here (root, oversubscription, container btl) and
+    no wait before it kills the other ranks of a job one rank of which
+    exited non-zero (OpenMPI's default waits 1 s: a second of every test of
+    a bad input's exit 2)."""
     nested = "OMPI_COMM_WORLD_SIZE" in os.environ or any(k.startswith("PMIX_") for k in os.environ)
     env = {
         k: v
@@ -96,6 +99,7 @@ def mpi_env() -> dict[str, str]:
         OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
         OMPI_MCA_rmaps_base_oversubscribe="1",
         OMPI_MCA_btl_vader_single_copy_mechanism="none",
+        OMPI_MCA_odls_base_sigkill_timeout="0",
         OMP_NUM_THREADS="1",
         PYTHONPATH=os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p),
         PYTHONUNBUFFERED="1",
