@@ -111,22 +111,40 @@ class Layout:
                       self.across * surface)
 
 
-def owners(boxes, x: np.ndarray, chunk: int = 1 << 22) -> np.ndarray:
-    """``boxes.owner(x)`` in pieces of at most ``chunk`` point-box tests."""
-    step = max(1, chunk // len(boxes.lower))
-    return np.concatenate([boxes.owner(x[i:i + step]) for i in range(0, len(x), step)] or
-                          [np.empty(0, np.int32)])
+class FirstAxis:
+    """The points ``x`` (N, dim) [m] in order of their first coordinate: the
+    points of a slab along it are found without testing every point."""
+
+    def __init__(self, x: np.ndarray) -> None:
+        self.order = np.argsort(x[:, 0], kind="stable")
+        self.sorted = x[self.order, 0]
+
+    def slab(self, a: float, b: float) -> np.ndarray:
+        """Indices (unordered) of the points with a <= x_0 <= b [m]."""
+        return self.order[np.searchsorted(self.sorted, a, "left"):np.searchsorted(self.sorted, b, "right")]
 
 
-def ghosts_of(boxes, x: np.ndarray, owner: np.ndarray, rank: int, cutoff: float) -> np.ndarray:
-    """Indices of the ghosts of ``rank``: the particles of other ranks within
-    ``cutoff`` [m] of its box, the criterion of ``Halo.build``
+def owners(boxes, x: np.ndarray, axis: FirstAxis) -> np.ndarray:
+    """``boxes.owner(x)``: each box tests only the points of its slab along
+    the first axis; the lowest box that holds a point owns it (0 if none),
+    as ``Boxes.owner``'s first match."""
+    owner = np.zeros(len(x), np.int32)
+    for rank in range(len(boxes.lower) - 1, -1, -1):
+        near = axis.slab(boxes.lower[rank, 0], boxes.upper[rank, 0])
+        owner[near[np.all((x[near] >= boxes.lower[rank]) & (x[near] < boxes.upper[rank]), axis=1)]] = rank
+    return owner
+
+
+def ghosts_of(boxes, x: np.ndarray, owner: np.ndarray, rank: int, cutoff: float, axis: FirstAxis) -> np.ndarray:
+    """Indices (ascending) of the ghosts of ``rank``: the particles of other
+    ranks within ``cutoff`` [m] of its box, the criterion of ``Halo.build``
     (``Boxes.distance(x, rank) < cutoff``), tested only on the particles in
-    the box grown by ``cutoff`` (all others are farther)."""
-    near = np.all((x > boxes.lower[rank] - cutoff) & (x < boxes.upper[rank] + cutoff), axis=1)
-    near &= owner != rank
-    index = np.flatnonzero(near)
-    return index[boxes.distance(x[index], rank) < cutoff]
+    the box grown by ``cutoff`` (all others are farther), found in its slab
+    along the first axis."""
+    lower, upper = boxes.lower[rank] - cutoff, boxes.upper[rank] + cutoff
+    near = axis.slab(lower[0], upper[0])
+    near = np.sort(near[np.all((x[near] > lower) & (x[near] < upper), axis=1) & (owner[near] != rank)])
+    return near[boxes.distance(x[near], rank) < cutoff]
 
 
 def pair_counts(x_owned: np.ndarray, x_ghost: np.ndarray, radius: float) -> tuple[int, int]:
@@ -147,17 +165,19 @@ def decompose(x: np.ndarray, ranks: int, cutoff: float) -> Layout:
     and pairs within ``cutoff`` (the search radius is the halo's cutoff)."""
     from sphpetsc.parallel.decomposition import rcb
 
-    boxes = rcb(SerialParts(ranks), x)
-    owner = owners(boxes, x)
-    ghosts = [ghosts_of(boxes, x, owner, r, cutoff) for r in range(ranks)]
+    boxes, axis = rcb(SerialParts(ranks), x), FirstAxis(x)
+    owner = owners(boxes, x, axis)
+    ghosts = [ghosts_of(boxes, x, owner, r, cutoff, axis) for r in range(ranks)]
     sources = [set(np.unique(owner[g]).tolist()) for g in ghosts]  # ranks each one receives from
     targets = [set() for _ in range(ranks)]  # ranks each one sends to
     for r, s in enumerate(sources):
         for q in s:
             targets[q].add(r)
     neighbours = np.array([len(s | t) for s, t in zip(sources, targets)])
-    pairs = np.array([pair_counts(x[owner == r], x[g], cutoff) for r, g in enumerate(ghosts)]).reshape(-1, 2)
-    return Layout(np.bincount(owner, minlength=ranks), np.array([len(g) for g in ghosts]), neighbours,
+    owned = np.bincount(owner, minlength=ranks)
+    by_rank = np.split(np.argsort(owner, kind="stable"), np.cumsum(owned)[:-1])  # each rank's, ascending
+    pairs = np.array([pair_counts(x[mine], x[g], cutoff) for mine, g in zip(by_rank, ghosts)]).reshape(-1, 2)
+    return Layout(owned, np.array([len(g) for g in ghosts]), neighbours,
                   pairs[:, 0], pairs[:, 1])
 
 
