@@ -50,6 +50,28 @@ def assert_aluminium_shock(metrics: dict, what: str) -> None:
           f"(Hugoniot {speed:.0f}, {metrics['shock_speed_m_s'] / speed - 1:+.2%})")
 
 
+def check_verney_collapse(comm, outdir, geometry: str, speed: float, share: float, dx: float) -> None:
+    """The Verney shell's run in ``geometry`` at ``speed`` [m/s] and ``dx``
+    [m] (drivers/verney_report.py): its kinetic energy at the start G7's
+    times ``share`` (the part of the whole shell the run holds) to 2 %, at
+    rest (below 5 %) at the end, and the inner radius there G9's to 5 %."""
+    import pytest
+
+    from sphpetsc.analysis import collapse
+
+    verney = load_driver("verney_report")
+    got = verney.collapse_run(comm, geometry, speed, dx, outdir)
+    rho0, y0, inner0, outer0 = verney.BERYLLIUM["rho0"], verney.BERYLLIUM["Y0"], verney.INNER, verney.OUTER
+    assert got["kinetic0_J"] == pytest.approx(collapse.spherical_kinetic_energy(rho0, speed, inner0, outer0) * share,
+                                              rel=0.02)
+    assert got["least_kinetic_over_start"] < 0.05 and got["inner_radius_m"] is not None
+    closed = collapse.spherical_final_inner_radius(rho0, y0, speed, inner0, outer0)
+    assert closed == pytest.approx({300.0: 0.07106, 500.0: 0.05503}[speed], abs=1e-5)
+    inner = got["inner_radius_m"]
+    print(f"inner radius {inner:.5f} m, closed form {closed:.5f} m, {inner / closed - 1:+.2%}")
+    assert inner == pytest.approx(closed, rel=0.05)
+
+
 def on_full_list(g, values: np.ndarray, n_full: int) -> np.ndarray:
     """Per-pair ``values`` of a PairGeometry ``g`` as values on the full pair
     list (``n_full`` pairs) it was cut from (zeros on the pairs its margin left out)."""

@@ -24,7 +24,7 @@ from sphpetsc.petsc_setup import ensure_petsc_dir
 
 ensure_petsc_dir()  # as the 4-rank job's script: before the package imports petsc4py
 
-from sph_setup import REPO, assert_aluminium_shock, mpi_env, ppe_options  # noqa: E402
+from sph_setup import REPO, assert_aluminium_shock, check_verney_collapse, mpi_env, ppe_options  # noqa: E402
 from sphpetsc.core import operators as op  # noqa: E402
 from sphpetsc.core.geometry import geometry_mode  # noqa: E402
 from sphpetsc.errors import CaseError  # noqa: E402
@@ -202,17 +202,19 @@ def test_shell_octant_is_the_shells_lattice_in_its_octant():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed", [300.0, 500.0])
-def test_spherical_verney_shell_octant_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_path, speed):
+@pytest.mark.parametrize("speed, dx", [(300.0, 5e-3),
+                                       # (on 1 rank: the same collapse on 2 ranks is the 300 m/s one's)
+                                       pytest.param(500.0, 4e-3, marks=pytest.mark.skip_in_parallel)])
+def test_spherical_verney_shell_octant_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_path, speed, dx):
     # The Be shell (8 - 10 cm) in 3D: its octant between the mirror walls
-    # x = 0, y = 0, z = 0 (free slip, the shell's flow along them), dx = 4 mm,
-    # given u_r = -speed (R0 / r)^2, stops where plastic work has taken its
-    # kinetic energy: the inner radius there G9's to 5 % (measured on 1 and
-    # 2 ranks: 7.098 and 5.695 cm, -0.12 % and +3.5 %; RZ's at the same dx
-    # -0.13 % and +3.4 %), the octant's kinetic energy G7's / 8 to 2 %.
-    from test_axisymmetric import check_verney_collapse
-
-    check_verney_collapse(comm, mpi_tmp_path, "3d", speed, 1.0 / 8.0)
+    # x = 0, y = 0, z = 0 (free slip, the shell's flow along them), given
+    # u_r = -speed (R0 / r)^2, stops where plastic work has taken its kinetic
+    # energy: the inner radius there G9's to 5 %, the octant's kinetic energy
+    # G7's / 8 to 2 %. Measured at 300 m/s, dx = 5 mm (1 and 2 ranks): 7.102 cm,
+    # -0.06 % (at 4 mm -0.12 %, at 6 mm +0.08 %); at 500 m/s the error grows
+    # with dx (3 mm +2.7 %, 4 mm +3.5 %, 5 mm +4.4 %): 4 mm, 5.695 cm. RZ's
+    # at 4 mm: -0.13 % and +3.4 %.
+    check_verney_collapse(comm, mpi_tmp_path, "3d", speed, 1.0 / 8.0, dx)
 
 
 @pytest.mark.parametrize("scheme", ["sav1", "sav2", "bal", "mon", "con"])
