@@ -255,7 +255,9 @@ def test_killed_run_leaves_readable_outputs(tmp_path):
             assert f["x"].shape[0] == f.attrs["n_particles"]
     ckpt = sorted(out.glob("checkpoint_*.h5"))
     assert ckpt
-    proc = sphpetsc("run", "--restart", str(ckpt[-1]), "--set", "numerics.t_end=4e-7",
+    # The last checkpoint continues 30 steps of 1 ns (past the next snapshot).
+    step = int(ckpt[-1].stem.split("_")[1])
+    proc = sphpetsc("run", "--restart", str(ckpt[-1]), "--set", f"numerics.t_end={(step + 30) * 1e-9!r}",
                     "--set", "output.every=2e-8")
     assert proc.returncode == 0, proc.stderr
 
