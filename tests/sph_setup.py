@@ -103,12 +103,19 @@ def gather_by_gid(comm: MPI.Comm, p: Particles, values: np.ndarray, n_global: in
     return total
 
 
+#: a process started without mpirun is its own one-rank job without starting
+#: OpenMPI's daemon (nothing here spawns or connects ranks): 0.2-0.4 s less of
+#: every serial subprocess that imports mpi4py
+SINGLETON_ISOLATED = {"OMPI_MCA_ess_singleton_isolated": "1"}
+
+
 def mpi_env() -> dict[str, str]:
     """os.environ without the variables of an enclosing MPI launch, plus the
-    settings OpenMPI needs here (root, oversubscription, container btl) and
-    no wait before it kills the other ranks of a job one rank of which
-    exited non-zero (OpenMPI's default waits 1 s: a second of every test of
-    a bad input's exit 2)."""
+    settings OpenMPI needs here (root, oversubscription, container btl), no
+    wait before it kills the other ranks of a job one rank of which exited
+    non-zero (OpenMPI's default waits 1 s: a second of every test of a bad
+    input's exit 2) and a process started without mpirun initialises MPI
+    alone (SINGLETON_ISOLATED)."""
     nested = "OMPI_COMM_WORLD_SIZE" in os.environ or any(k.startswith("PMIX_") for k in os.environ)
     env = {
         k: v
@@ -122,6 +129,7 @@ def mpi_env() -> dict[str, str]:
         OMPI_MCA_rmaps_base_oversubscribe="1",
         OMPI_MCA_btl_vader_single_copy_mechanism="none",
         OMPI_MCA_odls_base_sigkill_timeout="0",
+        **SINGLETON_ISOLATED,
         OMP_NUM_THREADS="1",
         PYTHONPATH=os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p),
         PYTHONUNBUFFERED="1",
