@@ -202,18 +202,18 @@ def test_shell_octant_is_the_shells_lattice_in_its_octant():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed, dx", [(300.0, 5e-3),
+@pytest.mark.parametrize("speed, dx", [(300.0, 6e-3),
                                        # (on 1 rank: the same collapse on 2 ranks is the 300 m/s one's)
-                                       pytest.param(500.0, 4e-3, marks=pytest.mark.skip_in_parallel)])
+                                       pytest.param(500.0, 4.5e-3, marks=pytest.mark.skip_in_parallel)])
 def test_spherical_verney_shell_octant_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_path, speed, dx):
     # The Be shell (8 - 10 cm) in 3D: its octant between the mirror walls
     # x = 0, y = 0, z = 0 (free slip, the shell's flow along them), given
     # u_r = -speed (R0 / r)^2, stops where plastic work has taken its kinetic
     # energy: the inner radius there G9's to 5 %, the octant's kinetic energy
-    # G7's / 8 to 2 %. Measured at 300 m/s, dx = 5 mm (1 and 2 ranks): 7.102 cm,
-    # -0.06 % (at 4 mm -0.12 %, at 6 mm +0.08 %); at 500 m/s the error grows
-    # with dx (3 mm +2.7 %, 4 mm +3.5 %, 5 mm +4.4 %): 4 mm, 5.695 cm. RZ's
-    # at 4 mm: -0.13 % and +3.4 %.
+    # G7's / 8 to 2 %. Measured at 300 m/s on 1 and 2 ranks: +0.08 % at
+    # dx = 6 mm (-0.06 % at 5 mm, -0.12 % at 4 mm); at 500 m/s the error grows
+    # with dx (3 mm +2.7 %, 4 mm +3.5 %, 4.5 mm +3.8 %, 5 mm +4.4 %, 6 mm
+    # +5.8 %). RZ's at 4 mm: -0.13 % and +3.4 %.
     check_verney_collapse(comm, mpi_tmp_path, "3d", speed, 1.0 / 8.0, dx)
 
 
