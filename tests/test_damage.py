@@ -162,16 +162,22 @@ def gathered(comm, p, names):
 
 
 def free_surface_trace(comm, case, rear):
-    """Run ``case`` step by step: (t [s], the mean speed [m/s] of the
-    particles ``rear`` (gids) towards -y after each step, the final fields)."""
-    sim = Simulation(comm, case, case.output.directory)
+    """Run ``case`` (Simulation.run, with its outputs): (t [s], the mean speed
+    [m/s] of the particles ``rear`` (gids) towards -y after each step, the
+    final fields)."""
     rows = []
-    while sim.t < case.numerics.t_end * (1 - 1e-12):
-        sim.advance(sim.next_dt())
-        p, n = sim.particles, sim.particles.n_owned
-        mine = np.isin(p.gid[:n], rear)
-        total = comm.allreduce(np.array([-p.u[:n][mine, 1].sum(), mine.sum()]))
-        rows.append((sim.t, total[0] / total[1]))
+
+    class Traced(Simulation):
+        def advance(self, dt, t_new=None):
+            info = super().advance(dt, t_new)
+            p, n = self.particles, self.particles.n_owned
+            mine = np.isin(p.gid[:n], rear)
+            total = comm.allreduce(np.array([-p.u[:n][mine, 1].sum(), mine.sum()]))
+            rows.append((self.t, total[0] / total[1]))
+            return info
+
+    sim = Traced(comm, case, case.output.directory)
+    sim.run()
     return (*np.array(rows).T, gathered(comm, sim.particles, ("x", "body", "D", "flaws")))
 
 
@@ -193,17 +199,14 @@ def plates(tmp_path_factory):
     initial heights by gid."""
     comm, dx = MPI.COMM_WORLD, 1.25e-4
     cutoff = {"damage": "tensile_cutoff", "spall_strength": SPALL}
-    outdir = shared_dir(comm, tmp_path_factory, "cutoff")
-    case = plates_case(outdir, dx, cutoff, every=2e-7)
-    Simulation(comm, case, outdir).run()
-    lat = lattice(case)
+    dirs = {label: shared_dir(comm, tmp_path_factory, label) for label in ("cutoff", "none")}
+    lat = lattice(plates_case(dirs["cutoff"], dx, cutoff))
     y0 = np.empty(len(lat["gid"]))
     y0[lat["gid"]] = lat["x"][:, 1]
     rear = np.flatnonzero(y0 < -TARGET + dx)  # the free surface's row
-    traces = {label: free_surface_trace(comm, plates_case(shared_dir(comm, tmp_path_factory, label), dx, damage),
-                                        rear)
+    traces = {label: free_surface_trace(comm, plates_case(dirs[label], dx, damage, every=2e-7), rear)
               for label, damage in (("cutoff", cutoff), ("none", None))}
-    return outdir, traces, y0, dx
+    return dirs["cutoff"], traces, y0, dx
 
 
 @pytest.mark.slow
