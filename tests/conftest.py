@@ -22,12 +22,17 @@ shared by all ranks: rank 0's ``tmp_path``).
 from __future__ import annotations
 
 import gc
+import os
 import sys
 
 from sphpetsc.petsc_setup import ensure_petsc_dir
 
 # Before anything imports petsc4py (Debian's .pth reads PETSC_DIR at start-up).
 ensure_petsc_dir()
+# Before mpi4py starts MPI: a process without mpirun (this one on one process,
+# and the serial subprocesses the tests start, which inherit it) is its own
+# one-rank job without OpenMPI's daemon (sph_setup.SINGLETON_ISOLATED).
+os.environ.setdefault("OMPI_MCA_ess_singleton_isolated", "1")
 
 import pytest  # noqa: E402
 from mpi4py import MPI  # noqa: E402

@@ -105,7 +105,8 @@ def gather_by_gid(comm: MPI.Comm, p: Particles, values: np.ndarray, n_global: in
 
 #: a process started without mpirun is its own one-rank job without starting
 #: OpenMPI's daemon (nothing here spawns or connects ranks): 0.2-0.4 s less of
-#: every serial subprocess that imports mpi4py
+#: every serial subprocess that imports mpi4py (tests/conftest.py sets it for
+#: the test process, whose environment the subprocesses inherit)
 SINGLETON_ISOLATED = {"OMPI_MCA_ess_singleton_isolated": "1"}
 
 

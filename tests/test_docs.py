@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sph_setup import REPO, SINGLETON_ISOLATED, mpi_env
+from sph_setup import REPO, mpi_env
 
 sys.path.insert(0, str(REPO / "drivers"))
 import update_docs  # noqa: E402
@@ -46,9 +46,7 @@ def tracked_text_files() -> list[Path]:
 
 
 @pytest.mark.slow
-def test_every_generated_block_is_what_its_driver_prints_from_docs_data(monkeypatch):
-    for name, value in SINGLETON_ISOLATED.items():  # (update_docs' subprocesses inherit the environment)
-        monkeypatch.setenv(name, value)
+def test_every_generated_block_is_what_its_driver_prints_from_docs_data():
     found = 0
     for path in update_docs.documents():
         for block in update_docs.blocks(path.read_text()):
