@@ -50,6 +50,32 @@ def assert_aluminium_shock(metrics: dict, what: str) -> None:
           f"(Hugoniot {speed:.0f}, {metrics['shock_speed_m_s'] / speed - 1:+.2%})")
 
 
+def shared_dir(comm: MPI.Comm, factory, name: str) -> Path:
+    """A new directory of ``factory`` (pytest's tmp_path_factory) for all ranks (rank 0's)."""
+    path = factory.mktemp(name) if comm.rank == 0 else None
+    return type(factory.getbasetemp())(comm.bcast(str(path) if path else None))
+
+
+#: the planar runs of this session, by their overrides (:func:`planar_run`)
+_PLANAR_RUNS: dict = {}
+
+
+def planar_run(comm: MPI.Comm, factory, sets: Sequence[str]) -> tuple[dict, Path]:
+    """cases/planar_impact.toml with the overrides ``sets``, run once per test
+    session (tests/test_shock.py and tests/test_shock_viscosity.py share the
+    compressible projection's Al-Al run at 1 km/s): its metrics and its
+    output directory (:func:`shared_dir`). Collective."""
+    from sphpetsc.run.simulation import Simulation
+    from sphpetsc.setup.case import load_case
+
+    key = tuple(sets)
+    if key not in _PLANAR_RUNS:
+        outdir = shared_dir(comm, factory, "planar")
+        case = load_case(REPO / "cases" / "planar_impact.toml", [*sets, f"output.directory={outdir}"])
+        _PLANAR_RUNS[key] = (Simulation(comm, case, outdir).run(), outdir)
+    return _PLANAR_RUNS[key]
+
+
 def check_verney_collapse(comm, outdir, geometry: str, speed: float, share: float, dx: float) -> None:
     """The Verney shell's run in ``geometry`` at ``speed`` [m/s] and ``dx``
     [m] (drivers/verney_report.py): its kinetic energy at the start G7's

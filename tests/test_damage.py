@@ -19,19 +19,13 @@ from sphpetsc.materials.library import resolve_materials
 from sphpetsc.run.simulation import Simulation
 from sphpetsc.setup.case import case_from_dict
 from sphpetsc.setup.lattice import lattice
-from sph_setup import REPO
+from sph_setup import REPO, shared_dir
 
 sys.path.insert(0, str(REPO / "drivers"))
 from spall_report import FLYER, SPALL, SPEED, TARGET, plates_case  # noqa: E402  (the runs of docs/data/damage/spall.json)
 
 RHO0, C0 = 2785.0, 5328.0  # the built-in aluminium's reference density [kg/m^3] and bulk sound speed [m/s]
 WEIBULL = {"weibull_k": 4e35, "weibull_m": 9.0}  # assumed constants (1/m^3, -): flaws that open at ~1e-3 strain
-
-
-def shared_dir(comm, factory, name):
-    """One directory for all ranks (rank 0's)."""
-    path = factory.mktemp(name) if comm.rank == 0 else None
-    return type(factory.getbasetemp())(comm.bcast(str(path) if path else None))
 
 
 # -- the models' closed forms -------------------------------------------------------

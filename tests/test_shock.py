@@ -5,7 +5,7 @@ materials' own Hugoniot (cases/planar_impact.toml)."""
 import numpy as np
 import pytest
 
-from sph_setup import REPO, ppe_options
+from sph_setup import REPO, planar_run, ppe_options
 from sphpetsc.setup.case import load_case
 from sphpetsc.analysis.measures import measure_run
 from sphpetsc.analysis.shock import SHOCK_METRICS
@@ -116,7 +116,7 @@ def planar_params():
 
 @pytest.mark.parametrize("scheme, case_name", planar_params())
 @pytest.mark.slow
-def test_planar_impact_is_on_the_material_hugoniot(comm, mpi_tmp_path, scheme, case_name):
+def test_planar_impact_is_on_the_material_hugoniot(comm, tmp_path_factory, scheme, case_name):
     # The case file at its coarse resolution (dx = 0.25 mm) with the --sets of
     # its header: the plateau and the shock speed within 5 % of the state the
     # materials' own Hugoniots give (impedance match solved here from rho0,
@@ -126,8 +126,7 @@ def test_planar_impact_is_on_the_material_hugoniot(comm, mpi_tmp_path, scheme, c
     flyer, speed, sets = PLANAR_CASES[case_name]
     scheme_sets = [] if scheme == "projection" else [f"numerics.scheme={scheme}", "numerics.projection=incompressible",
                                                      "numerics.dt=1e-7"]
-    case = load_case(REPO / "cases" / "planar_impact.toml", [*sets, *scheme_sets, f"output.directory={mpi_tmp_path}"])
-    metrics = Simulation(comm, case, mpi_tmp_path).run()
+    metrics, outdir = planar_run(comm, tmp_path_factory, [*sets, *scheme_sets])
     pressure, shock_speed = impedance_match(HUGONIOT_CONSTANTS[flyer], HUGONIOT_CONSTANTS["aluminium"], speed)
     assert metrics["p_hugoniot_GPa"] == pytest.approx(pressure / 1e9, rel=1e-9)
     assert metrics["shock_speed_hugoniot_m_s"] == pytest.approx(shock_speed, rel=1e-9)
@@ -138,7 +137,7 @@ def test_planar_impact_is_on_the_material_hugoniot(comm, mpi_tmp_path, scheme, c
     assert metrics["p_plateau_GPa"] == pytest.approx(pressure / 1e9, rel=0.05)
     assert "d_cra_cm" not in metrics and "not_measured" not in metrics  # no projectile: no lengths
     if scheme == "projection":
-        again = measure_run(mpi_tmp_path)  # sphpetsc measure
+        again = measure_run(outdir)  # sphpetsc measure
         assert all(again[key] == metrics[key] for key in SHOCK_METRICS)
 
 

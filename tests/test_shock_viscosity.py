@@ -5,10 +5,9 @@ behind the shock while the plateau stays the material's Rankine-Hugoniot
 pressure and the energy never rises."""
 import pytest
 
-from sph_setup import REPO, ppe_options
+from sph_setup import REPO, planar_run, ppe_options
 from sphpetsc.errors import CaseError
 from sphpetsc.io.snapshots import list_snapshots, read_snapshot
-from sphpetsc.run.simulation import Simulation
 from sphpetsc.setup.case import load_case
 
 RHO0, C0, S = 2785.0, 5328.0, 1.338  # the built-in aluminium (its Hugoniot U_s = c0 + s u_p)
@@ -27,28 +26,26 @@ def test_shock_viscosity_is_refused_by_the_incompressible_projection():
         load_case(REPO / "cases" / "planar_impact.toml", ["numerics.shock_viscosity=[-1.0, 1.5]"])
 
 
-def _planar(comm, out, viscosity):
-    if comm.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-    comm.Barrier()
-    case = load_case(REPO / "cases" / "planar_impact.toml", [
-        "numerics.pressure_density=hugoniot", f"numerics.shock_viscosity={viscosity}",
-        f"output.directory={out}"])
-    metrics = Simulation(comm, case, out).run()
+def _planar(comm, factory, sets):
+    """:func:`planar_run`'s metrics with the largest pressure in the target at the end [GPa]."""
+    metrics, out = planar_run(comm, factory, sets)
     if comm.rank == 0:
         _, f, _ = read_snapshot(list_snapshots(out)[-1])
-        target = f["body"] == 0
-        metrics["p_max_GPa"] = float(f["P"][target].max()) / 1e9
+        metrics = {**metrics, "p_max_GPa": float(f["P"][f["body"] == 0].max()) / 1e9}
     return comm.bcast(metrics if comm.rank == 0 else None)
 
 
 @pytest.mark.slow
-def test_shock_viscosity_removes_the_overshoot_and_keeps_the_hugoniot_plateau(comm, mpi_tmp_path):
+def test_shock_viscosity_removes_the_overshoot_and_keeps_the_hugoniot_plateau(comm, tmp_path_factory):
     # Aluminium on aluminium at 1 km/s: u_p = 500 m/s, the material's
-    # Rankine-Hugoniot pressure rho0 (c0 + s u_p) u_p = 8.35 GPa.
+    # Rankine-Hugoniot pressure rho0 (c0 + s u_p) u_p = 8.35 GPa. The damped
+    # run is the case's own (the compressible projection's defaults: the
+    # Hugoniot relation and [1.0, 1.5]), test_shock's al_al_1 run.
     p_rh = RHO0 * (C0 + S * 500.0) * 500.0 / 1e9
-    bare = _planar(comm, mpi_tmp_path / "bare", "[0.0, 0.0]")
-    damped = _planar(comm, mpi_tmp_path / "damped", "[1.0, 1.5]")
+    bare = _planar(comm, tmp_path_factory, ["numerics.shock_viscosity=[0.0, 0.0]"])
+    damped = _planar(comm, tmp_path_factory, [])
+    numerics = damped["case"]["numerics"]
+    assert numerics["pressure_density"] == "hugoniot" and list(numerics["shock_viscosity"]) == [1.0, 1.5]
     print(f"planar Al-Al 1 km/s: plateau {bare['p_plateau_GPa']:.2f} / {damped['p_plateau_GPa']:.2f} GPa, "
           f"peak {bare['p_max_GPa']:.2f} / {damped['p_max_GPa']:.2f} GPa (RH {p_rh:.2f})")
     assert damped["p_plateau_GPa"] == pytest.approx(p_rh, rel=0.05)
