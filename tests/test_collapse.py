@@ -90,17 +90,18 @@ def test_bad_annulus_or_velocity_field_is_one_line(body, says):
 def test_a_collapsing_annulus_strains_and_dissipates_as_its_deformation_implies(comm, mpi_tmp_path):
     # The case file's collapse at 0.5 mm (8 rows across the wall) with the
     # corrected stress operators and the extrapolated free-surface rows (E32),
-    # 3 us at 2 ns: the accumulated plastic strain is within 5 % of what the
+    # 3 us at 4 ns: the accumulated plastic strain is within 5 % of what the
     # particles' positions imply, the plastic work within 5 % of the closed form
-    # of the inner radius reached (measured 1.009 / 1.002; with one Dirichlet
-    # surface row instead 0.85 / 0.83, whose surface rows are not held
-    # incompressible: docs/METHOD.md 6.8-6.9), and the energy never rises.
+    # of the inner radius reached (measured 1.011 / 1.003 on 1 and 2 ranks, at
+    # 2 ns 1.009 / 1.002; at 10 ns the energy rises; with one Dirichlet surface
+    # row instead 0.85 / 0.83, whose surface rows are not held incompressible:
+    # docs/METHOD.md 6.8-6.9), and the energy never rises.
     from sphpetsc.setup.case import load_case
     from sphpetsc.run.simulation import Simulation
     from sph_setup import REPO
 
     case = load_case(REPO / "cases" / "annulus_collapse.toml", [
-        "numerics.dx=5e-4", "numerics.dt=2e-9", "numerics.t_end=3e-6", "numerics.gradient_correction=true",
+        "numerics.dx=5e-4", "numerics.dt=4e-9", "numerics.t_end=3e-6", "numerics.gradient_correction=true",
         "numerics.free_surface_condition=extrapolated", f"output.directory={mpi_tmp_path}"])
     sim = Simulation(comm, case, mpi_tmp_path)
 
@@ -114,8 +115,8 @@ def test_a_collapsing_annulus_strains_and_dissipates_as_its_deformation_implies(
     x0, _ = gathered()
     energies = []
     for _ in range(15):
-        for _ in range(100):
-            sim.advance(2e-9)
+        for _ in range(50):
+            sim.advance(4e-9)
         energies.append(sim.total_energy())
     x, eps_p = gathered()
     out = collapse.collapse_check(x0, x, eps_p, np.full(len(x0), 2.5e-7), (0.0, 0.0), Y0, A0, B0)
