@@ -208,11 +208,12 @@ def _impact_case(outdir, t_end, dx=5e-4, dt=5e-10):
 
 @pytest.mark.slow
 def test_coarse_impact_runs_to_1us(comm, mpi_tmp_path):
-    sim = make_sim(comm, mpi_tmp_path, _impact_case(mpi_tmp_path, 1e-6), dt=5e-10, t_end=1e-6,
+    sim = make_sim(comm, mpi_tmp_path, _impact_case(mpi_tmp_path, 1e-6), dt=1e-9, t_end=1e-6,
                    dx=5e-4)
-    advance(sim, 2000)
+    advance(sim, 1000)
     p, n = sim.particles, sim.particles.n_owned
-    # Bulk (non-surface) density stays within 1 % of rho0 (measured: ~1e-4 median).
+    # Bulk (non-surface) density stays within 1 % of rho0 (measured at 1 ns steps on 1 and 2 ranks:
+    # median 0, 99th percentile 9.1e-5, largest 6.8e-4; at 0.5 ns 3e-9, 4.9e-5, 8.0e-5).
     dev = np.abs(p.rho[:n] / p.rho0[:n] - 1.0)
     median = np.median(np.concatenate(comm.allgather(dev)))
     assert median < 1e-2
