@@ -23,11 +23,15 @@ export PETSC_DIR
 endif
 endif
 
-# OpenMPI as root, more ranks than cores, no CMA single-copy in containers.
+# OpenMPI as root, more ranks than cores, no CMA single-copy in containers;
+# a waiting rank yields its core (on a shared machine a spinning rank holds
+# the core the rank it waits for needs: a 2-rank run 15-25 % faster
+# under load).
 export OMPI_ALLOW_RUN_AS_ROOT := 1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
 export OMPI_MCA_rmaps_base_oversubscribe := 1
 export OMPI_MCA_btl_vader_single_copy_mechanism := none
+export OMPI_MCA_mpi_yield_when_idle := 1
 export OMP_NUM_THREADS := 1
 
 # $(call run_pytest,LABEL,COMMAND): run COMMAND; fail on any non-zero status,

@@ -141,8 +141,10 @@ def mpi_env() -> dict[str, str]:
     settings OpenMPI needs here (root, oversubscription, container btl), no
     wait before it kills the other ranks of a job one rank of which exited
     non-zero (OpenMPI's default waits 1 s: a second of every test of a bad
-    input's exit 2) and a process started without mpirun initialises MPI
-    alone (SINGLETON_ISOLATED)."""
+    input's exit 2), ranks that wait yield their core (on a machine shared
+    with other work a spinning rank holds the core the rank it waits for
+    needs) and a process started without mpirun initialises MPI alone
+    (SINGLETON_ISOLATED)."""
     nested = "OMPI_COMM_WORLD_SIZE" in os.environ or any(k.startswith("PMIX_") for k in os.environ)
     env = {
         k: v
@@ -156,6 +158,7 @@ def mpi_env() -> dict[str, str]:
         OMPI_MCA_rmaps_base_oversubscribe="1",
         OMPI_MCA_btl_vader_single_copy_mechanism="none",
         OMPI_MCA_odls_base_sigkill_timeout="0",
+        OMPI_MCA_mpi_yield_when_idle="1",
         **SINGLETON_ISOLATED,
         OMP_NUM_THREADS="1",
         PYTHONPATH=os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p),
