@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from sph_setup import load_driver
+from sph_setup import check_verney_collapse
 from sphpetsc.core import operators as op
 from sphpetsc.core.geometry import geometry_mode
 from sphpetsc.errors import CaseError
@@ -298,30 +298,10 @@ def test_spherical_verney_shell_stops_at_the_rigid_plastic_radius(comm, mpi_tmp_
     # The Be shell (8 - 10 cm, its section) given u_r = -speed (R0 / r)^2
     # collapses until plastic work has taken its kinetic energy: the inner
     # radius where the kinetic energy is least is the closed form's (G7-G9:
-    # 7.106 cm at 300 m/s, 5.503 cm at 500 m/s) to 5 % (measured at dx = 4 mm:
-    # 7.097 and 5.689 cm, -0.13 % and +3.4 %; at 2.5 mm 7.094 and 5.564 cm,
-    # -0.17 % and +1.1 %). The run: drivers/verney_report.py's.
-    check_verney_collapse(comm, mpi_tmp_path, "axisymmetric", speed, 1.0 / (2.0 * math.pi))
-
-
-def check_verney_collapse(comm, outdir, geometry: str, speed: float, share: float) -> None:
-    """The Verney shell's run in ``geometry`` at ``speed`` [m/s], dx = 4 mm
-    (drivers/verney_report.py): its kinetic energy at the start G7's times
-    ``share`` (the part of the whole shell the run holds) to 2 %, at rest
-    (below 5 %) at the end, and the inner radius there G9's to 5 %."""
-    from sphpetsc.analysis import collapse
-
-    verney = load_driver("verney_report")
-    got = verney.collapse_run(comm, geometry, speed, 4e-3, outdir)
-    rho0, y0, inner0, outer0 = verney.BERYLLIUM["rho0"], verney.BERYLLIUM["Y0"], verney.INNER, verney.OUTER
-    assert got["kinetic0_J"] == pytest.approx(collapse.spherical_kinetic_energy(rho0, speed, inner0, outer0) * share,
-                                              rel=0.02)
-    assert got["least_kinetic_over_start"] < 0.05 and got["inner_radius_m"] is not None
-    closed = collapse.spherical_final_inner_radius(rho0, y0, speed, inner0, outer0)
-    assert closed == pytest.approx({300.0: 0.07106, 500.0: 0.05503}[speed], abs=1e-5)
-    inner = got["inner_radius_m"]
-    print(f"inner radius {inner:.5f} m, closed form {closed:.5f} m, {inner / closed - 1:+.2%}")
-    assert inner == pytest.approx(closed, rel=0.05)
+    # 7.106 cm at 300 m/s, 5.503 cm at 500 m/s) to 5 % (measured at dx = 4 mm
+    # with G15-G16: 7.107 and 5.681 cm, +0.01 % and +3.2 %). The run:
+    # drivers/verney_report.py's.
+    check_verney_collapse(comm, mpi_tmp_path, "axisymmetric", speed, 1.0 / (2.0 * math.pi), 4e-3)
 
 
 @pytest.mark.slow

@@ -213,7 +213,7 @@ def test_spherical_verney_shell_octant_stops_at_the_rigid_plastic_radius(comm, m
     # G7's / 8 to 2 %. Measured at 300 m/s on 1 and 2 ranks: +0.08 % at
     # dx = 6 mm (-0.06 % at 5 mm, -0.12 % at 4 mm); at 500 m/s the error grows
     # with dx (3 mm +2.7 %, 4 mm +3.5 %, 4.5 mm +3.8 %, 5 mm +4.4 %, 6 mm
-    # +5.8 %). RZ's at 4 mm: -0.13 % and +3.4 %.
+    # +5.8 %). RZ's at 4 mm: +0.01 % and +3.2 %.
     check_verney_collapse(comm, mpi_tmp_path, "3d", speed, 1.0 / 8.0, dx)
 
 
