@@ -391,6 +391,64 @@ def test_support_cut_is_reused_only_while_no_pair_can_have_entered(comm):
         SupportCut(mgr.pairs, -1.0)
 
 
+def test_close_pairs_with_extents_are_those_closer_than_the_sum_of_the_extents():
+    # One search within twice the extent most points have, and one around each
+    # point of a larger extent (a few fast ones): exactly the pairs closer
+    # than extent_i + extent_j, each once as (i, j) with i < j, against all pairs.
+    from scipy.spatial.distance import pdist
+
+    from sphpetsc.core.neighbours import SEARCH_SHARE, close_pairs
+
+    rng = np.random.default_rng(2)
+    x = rng.uniform(0.0, 40 * DX, (1600, 2))
+    extent = rng.uniform(1.5 * DX, 2.0 * DX, len(x))
+    extent[rng.choice(len(x), 60, replace=False)] = rng.uniform(3.0 * DX, 6.0 * DX, 60)  # beyond the share
+    assert np.mean(extent > np.quantile(extent, SEARCH_SHARE)) > 0.01
+    i, j = np.triu_indices(len(x), 1)
+    for n_owned in (len(x), 1000):  # all points owned, and the last 600 ghosts: no pair of two ghosts
+        got_i, got_j = close_pairs(x, n_owned, 0.0, extent)
+        want = np.flatnonzero((pdist(x) < extent[i] + extent[j]) & (i < n_owned))
+        assert np.all(got_i < got_j)
+        assert np.array_equal(np.sort(got_i * len(x) + got_j), np.sort(i[want] * len(x) + j[want]))
+    got_i, _ = close_pairs(x, len(x), 3.0 * DX)
+    assert len(got_i) == np.count_nonzero(pdist(x) < 3.0 * DX)  # one radius: every pair within it
+
+
+def test_support_cut_with_own_widths_is_reused_while_each_particle_keeps_within_its_width(comm):
+    # With a room per particle (fast particles a wide one) a pair is left out
+    # where |r_ab| >= h_a + h_b + w_a + w_b, w_a = margin / 2 + max(reserve / 2,
+    # room_a), and the cut serves later positions while no particle moved (and
+    # grew) more than its own w_a - margin / 2: a fast particle moving far
+    # keeps the cut that a uniform width (2 max|displacement|) would give up.
+    from sphpetsc.core.neighbours import SupportCut
+
+    mgr, p = distribute(comm, lattice_block(16, DX, jitter=0.3, seed=5), 0.5 * DX)
+    margin, reserve = 0.02 * DX, 0.1 * DX
+    rng = np.random.default_rng(4 + comm.rank)
+    room = np.where(rng.uniform(size=p.n_total) < 0.05, 0.3 * DX, 0.0)
+    cut = SupportCut(mgr.pairs, reserve)
+    cut.room = room
+    first, index, fresh = cut.within(p.x, p.h, margin)
+    width = 0.5 * margin + np.maximum(0.5 * reserve, room)
+    r = np.hypot(*(p.x[mgr.pairs.i] - p.x[mgr.pairs.j]).T)
+    assert np.array_equal(index, np.flatnonzero(r < p.h[mgr.pairs.i] + p.h[mgr.pairs.j] + width[mgr.pairs.i]
+                                                + width[mgr.pairs.j]))
+    hsum, rx, _ = fresh
+    assert np.array_equal(hsum, p.h[first.i] + p.h[first.j]) and np.array_equal(rx, p.x[first.i, 0] - p.x[first.j, 0])
+    # Each particle moved by up to its own width less half the margin: the cut is kept and holds.
+    step = rng.normal(size=p.x.shape)
+    step /= np.linalg.norm(step, axis=1)[:, None]
+    x = p.x + (0.999 * (width - 0.5 * margin))[:, None] * step
+    again, index2, fresh2 = cut.within(x, p.h, margin)
+    assert again is first and index2 is index and fresh2 is None and cut.cuts == 1
+    assert set(index.tolist()) >= _within_support(mgr.pairs, x, p.h, margin)
+    # One particle a little beyond its width: a new cut, which holds there.
+    x[0] += 0.01 * DX * step[0]
+    third, index3, fresh3 = cut.within(x, p.h, margin)
+    assert cut.cuts == 2 and fresh3 is not None and third is not first
+    assert set(index3.tolist()) >= _within_support(mgr.pairs, x, p.h, margin)
+
+
 def test_geometry_refuses_a_cut_of_another_pair_list(comm):
     from sphpetsc.core.neighbours import SupportCut
 

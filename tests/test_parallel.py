@@ -141,3 +141,54 @@ def test_pair_list_built_for_a_step_reach_holds_pairs_that_close_by_it(comm):
     gid = p.gid
     for local, nbrs in enumerate(mgr.pairs.neighbour_sets()):
         assert want[int(gid[local])] <= {int(gid[b]) for b in nbrs}
+
+
+def test_pair_list_with_own_allowances_holds_pairs_while_each_particle_keeps_within_its_own(comm):
+    # With a SpeedReach (an explicit step's) each particle has its own
+    # allowance A_a = skin / 2 + (share + LIST_STEPS) dt |u_a| and the list is
+    # the pairs closer than h_a + h_b + A_a + A_b (its own h, not the largest):
+    # after every particle moved by up to its A_a (less its reach), the list
+    # still holds every pair within the support 2 h_ab at the provisional
+    # positions; one particle beyond its own allowance makes every rank rebuild.
+    from sphpetsc.parallel.manager import LIST_STEPS, SpeedReach
+
+    dx, skin, dt = 1e-4, 0.5e-4, 2e-9
+    lat = lattice_block(20, dx, jitter=0.2, seed=3)
+    n_all = len(lat["gid"])
+    rng = np.random.default_rng(8)
+    speed = np.where(rng.uniform(size=n_all) < 0.05, 6000.0, 300.0)  # a few fast particles
+    angle = rng.uniform(0.0, 2 * np.pi, n_all)
+    lat["u"] = speed[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    h = 1.5 * dx * rng.uniform(0.95, 1.2, n_all)  # by global id
+    mgr, p = distribute(comm, lat, skin)
+    p.h[:] = h[p.gid]
+    reach = SpeedReach(dt)
+    assert mgr.needs_rebuild(p, reach)  # a list of one radius: rebuilt for its own allowances
+    p = mgr.rebuild(p, reach=reach)
+    assert mgr.room == reach and not mgr.needs_rebuild(p, reach)
+    allowance = 0.5 * skin + (0.5 + LIST_STEPS) * dt * speed  # by global id
+    extent = h + allowance
+
+    def pairs_by_gid(x, within):
+        """Pairs (a, b) of global ids with |x_a - x_b| < within(a, b)."""
+        a, b = cKDTree(x).query_pairs(2.0 * extent.max(), output_type="ndarray").T
+        close = np.hypot(*(x[a] - x[b]).T) < within(a, b)
+        return {(int(min(s, t)), int(max(s, t))) for s, t in zip(a[close], b[close])}
+
+    gid, n = p.gid, p.n_owned
+    listed = {(int(min(gid[a], gid[b])), int(max(gid[a], gid[b]))) for a, b in zip(mgr.pairs.i, mgr.pairs.j)}
+    mine = {k for k in pairs_by_gid(lat["x"], lambda a, b: extent[a] + extent[b]) if set(k) & set(gid[:n].tolist())}
+    assert {k for k in listed} == mine  # exactly the pairs of this rank's owned particles within their extents
+    # Each particle moved by up to its allowance less its reach: no rebuild, and
+    # the provisional positions (the reach further on) keep every pair within the support.
+    direction = rng.normal(size=(n_all, 2))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    x = lat["x"] + (0.999 * (allowance - 0.5 * dt * speed))[:, None] * direction
+    p.x[:] = x[gid]
+    assert not mgr.needs_rebuild(p, reach)
+    ahead = x + (0.5 * dt * speed)[:, None] * direction
+    support = pairs_by_gid(ahead, lambda a, b: h[a] + h[b])
+    assert {k for k in support if set(k) & set(gid[:n].tolist())} <= listed
+    if comm.rank == comm.size - 1 and n:
+        p.x[0] += 0.01 * dx * direction[gid[0]]  # beyond its own allowance
+    assert mgr.needs_rebuild(p, reach)

@@ -469,6 +469,37 @@ def test_pair_list_holds_at_x_tilde_of_a_step_longer_than_its_skin(comm, mpi_tmp
         assert np.array_equal(tight[name], wide[name]), name
 
 
+@pytest.mark.slow
+def test_explicit_steps_at_their_stable_step_are_bitwise_those_of_a_wide_skin(comm, mpi_tmp_path, monkeypatch):
+    # SAV1 at E37's step (about 25 ns at 0.5 mm): each particle's own
+    # allowance (skin / 2 plus LIST_STEPS steps at its speed) and the step's
+    # reach (half a step at u^n, to the predictor's positions) keep every pair
+    # within the support, so the steps on a 0.05 dx skin are bitwise those on
+    # a 2 dx one, and the support cut with each particle's own width (the
+    # same cut for both stages) bitwise those of a fresh cut at every call.
+    from sphpetsc.schemes import base, explicit
+
+    def run(outdir, skin):
+        sim = make_sim(comm, outdir, _impact_case(outdir, 1e-6), dt=1e-7, dx=5e-4, skin_over_dx=skin,
+                       scheme="sav1")
+        for _ in range(30):
+            sim.advance(sim.next_dt())
+        return _gathered(comm, sim), sim.manager.rebuilds, sim.scheme.support_cuts
+
+    tight, rebuilds, cuts = run(mpi_tmp_path / "tight", 0.05)
+    wide, wide_rebuilds, _ = run(mpi_tmp_path / "wide", 2.0)
+    assert wide_rebuilds < rebuilds <= 10 and cuts <= 30  # lists outlive steps, a cut serves both stages
+    assert np.abs(tight["P"]).max() > 0.0  # the bodies are in contact
+    for name in ("x", "u", "P", "S", "rho", "e"):
+        assert np.array_equal(tight[name], wide[name]), name
+    monkeypatch.setattr(explicit, "CUT_STEPS", 0.0)
+    monkeypatch.setattr(base, "CUT_RESERVE", 0.0)
+    fresh, _, fresh_cuts = run(mpi_tmp_path / "fresh", 0.05)
+    assert fresh_cuts == 60
+    for name in ("x", "u", "P", "S", "rho", "e"):
+        assert np.array_equal(tight[name], fresh[name]), name
+
+
 def test_a_step_that_outruns_its_pair_list_stops_every_rank(comm, mpi_tmp_path):
     # A stressed disk at rest: the step's reach, 2.2 dt |u~| = 0, cannot foresee
     # E17's acceleration, and with a skin of 1e-6 dx its pairs come closer on

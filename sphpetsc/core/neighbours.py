@@ -8,7 +8,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from sphpetsc.core.particles import largest_norm
+from sphpetsc.core.particles import largest_norm, sum_of_squares
 
 
 def take(a: np.ndarray, index: np.ndarray) -> np.ndarray:
@@ -39,6 +39,56 @@ def excursion(x: np.ndarray, x_ref: np.ndarray, h: np.ndarray, h_ref: np.ndarray
     return 2.0 * largest_norm(x - x_ref) + 2.0 * grown
 
 
+def overrun(x: np.ndarray, x_ref: np.ndarray, h: np.ndarray, h_ref: np.ndarray,
+            allowance: np.ndarray, reach: np.ndarray | float = 0.0) -> float:
+    """max_a (|x_a - x_ref_a| + max(h_a - h_ref_a, 0) + reach_a - allowance_a)
+    [m] over the particles (-inf for none): at most 0 while no particle has
+    moved (and grown) more than its own allowance since the positions
+    ``x_ref`` and smoothing lengths ``h_ref``, with its ``reach`` (how much
+    farther it goes before the list is used again) counted. A list that
+    leaves a pair out only where |x_a - x_b| >= h_a + h_b + allowance_a +
+    allowance_b at the reference then holds every pair within the support."""
+    used = np.sqrt(sum_of_squares(x - x_ref)) + np.maximum(h - h_ref, 0.0) + reach - allowance
+    return float(np.max(used, initial=-np.inf))
+
+
+#: the share of the particles whose extents bound the one search radius of
+#: :func:`close_pairs`; the few with larger extents (the fastest, with the
+#: largest allowances) are searched around one by one
+SEARCH_SHARE = 0.98
+
+
+def close_pairs(x: np.ndarray, n_owned: int, radius: float, extent: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The index pairs (i, j), i < j, i < ``n_owned``, of the points ``x``
+    closer than ``radius`` [m], or with per-point ``extent`` [m] closer than
+    extent_i + extent_j: one search within twice the extent most points have
+    (SEARCH_SHARE), then a search around each point of a larger extent, and
+    the distance test of each pair found (their union is exact)."""
+    if extent is None:
+        pairs = cKDTree(x).query_pairs(radius, output_type="ndarray").reshape(-1, 2)
+        pairs = np.compress(pairs[:, 0] < n_owned, pairs, axis=0)  # 3x a boolean index
+        return pairs[:, 0], pairs[:, 1]
+    tree = cKDTree(x, balanced_tree=False, compact_nodes=False)  # built faster; the test below is exact
+    split = float(np.quantile(extent, SEARCH_SHARE)) if len(extent) else 0.0
+    near = tree.query_pairs(2.0 * split, output_type="ndarray").reshape(-1, 2)
+    wide = np.flatnonzero(extent > split)
+    found = tree.query_ball_point(x[wide], extent[wide] + extent.max()) if len(wide) else []
+    a = np.repeat(wide, [len(f) for f in found])
+    b = np.concatenate([np.asarray(f, dtype=np.intp) for f in found]) if len(wide) else a
+    # the pairs near holds already are left out; a pair of two wide points is found from both: once
+    new = (sum_of_squares(x[a] - x[b]) >= (2.0 * split) ** 2) & ((extent[b] <= split) | (a < b))
+    a, b = a[new], b[new]
+    i, j = np.concatenate([near[:, 0], np.minimum(a, b)]), np.concatenate([near[:, 1], np.maximum(a, b)])
+    if n_owned < len(x):
+        owned = np.flatnonzero(i < n_owned)
+        i, j = take(i, owned), take(j, owned)
+    reach = take(extent, i) + take(extent, j)
+    rc = [take(c, i) - take(c, j) for c in columns(x)]
+    keep = np.flatnonzero(dot(rc, rc) < reach * reach)
+    return take(i, keep), take(j, keep)
+
+
 def row_major_order(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sort distinct entries (rows, cols) by row, then column: returns the CSR
@@ -56,19 +106,19 @@ def row_major_order(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]
 
 
 class PairList:
-    """Pairs (i, j), i < j, i owned, within ``radius`` [m] at build time.
+    """Pairs (i, j), i < j, i owned, within ``radius`` [m] at build time, or
+    with per-particle ``extent`` [m] (n_total,) those closer than extent_i +
+    extent_j (``radius`` then bounds twice the largest extent).
 
     Pairs of two ghosts are left out: their terms belong to other ranks.
     Sorted by (i, j) so that sums are reproducible.
     """
 
-    def __init__(self, x: np.ndarray, n_owned: int, radius: float) -> None:
+    def __init__(self, x: np.ndarray, n_owned: int, radius: float, extent: np.ndarray | None = None) -> None:
         self.radius = float(radius)
         self.n_owned = n_owned
         self.n_total = len(x)
-        pairs = cKDTree(x).query_pairs(self.radius, output_type="ndarray").reshape(-1, 2)
-        pairs = np.compress(pairs[:, 0] < n_owned, pairs, axis=0)  # query_pairs gives i < j; 3x a boolean index
-        indptr, j, _ = row_major_order(pairs[:, 0], pairs[:, 1], (n_owned, self.n_total))
+        indptr, j, _ = row_major_order(*close_pairs(x, n_owned, self.radius, extent), (n_owned, self.n_total))
         i = np.repeat(np.arange(n_owned), np.diff(indptr))
         self._ones = np.ones(self.n_total)
         self._set_pairs(i, j, indptr)
@@ -147,18 +197,25 @@ class SupportCut:
     Verlet level. The list is cut with ``reserve`` [m] beyond the margin
     asked for and the cut is kept while no pair left out can have come
     within the support plus a later call's margin (:func:`excursion` +
-    margin <= the cut's width). E9's gradient vanishes beyond the support,
-    so the pairs left out add exact zeros to every SPH sum at positions
-    moved by less than the margin: sums over the cut are bitwise those over
-    the whole list. No communication: ghosts are local copies."""
+    margin <= the cut's width). With a per-particle ``room`` [m] (n_total,;
+    set before a call, e.g. from each particle's speed) the width is each
+    particle's own, w_a = margin / 2 + max(reserve / 2, room_a): a pair is
+    left out where |r_ab| >= h_a + h_b + w_a + w_b, and the cut is kept while
+    no particle moved more than its own width allows (:func:`overrun`), so a
+    slow particle's neighbourhood is not widened for a fast one's. E9's
+    gradient vanishes beyond the support, so the pairs left out add exact
+    zeros to every SPH sum at positions moved by less than the margin: sums
+    over the cut are bitwise those over the whole list. No communication:
+    ghosts are local copies."""
 
     def __init__(self, pairs: PairList, reserve: float = 0.0) -> None:
         if not reserve >= 0.0:
             raise ValueError(f"the cut's reserve must be >= 0 (got {reserve!r})")
         self.pairs, self.reserve = pairs, float(reserve)
+        self.room: np.ndarray | None = None  # per particle [m] (None: one width for all)
         self.cut: PairList | None = None  # none yet: the first call cuts
         self.index = np.zeros(0, dtype=np.intp)
-        self.x_ref, self.h_ref, self.width = None, np.zeros(0), 0.0  # of the last cut
+        self.x_ref, self.h_ref, self.width = None, np.zeros(0), 0.0  # of the last cut (width per particle with room)
         self.cuts = 0  # how often the list was cut (the rest of the calls reused a cut)
 
     def within(self, x: np.ndarray, h: np.ndarray, margin: float
@@ -168,6 +225,8 @@ class SupportCut:
         included), in the list's order; their index in the list; and, when the
         list was cut in this call, h_a + h_b and the dim components of x_a - x_b [m]
         on them (else None: compute them on the cut)."""
+        if self.room is not None:
+            return self._within_own_widths(x, h, margin)
         if self.cut is not None and excursion(x, self.x_ref, h, self.h_ref) + margin <= self.width:
             return self.cut, self.index, None
         self.width = margin + self.reserve
@@ -175,8 +234,26 @@ class SupportCut:
         rc = self.pairs.differences(x)
         reach = hsum + self.width
         # The squares compare as the distances do, or keep a pair more (a superset).
-        self.index = np.flatnonzero(dot(rc, rc) < reach * reach)
-        self.cut = self.pairs.subset(self.index)
+        index = np.flatnonzero(dot(rc, rc) < reach * reach)
+        return self._cut(index, x, h), index, [take(a, index) for a in (hsum, *rc)]
+
+    def _within_own_widths(self, x: np.ndarray, h: np.ndarray, margin: float
+                           ) -> tuple[PairList, np.ndarray, list[np.ndarray] | None]:
+        """:meth:`within` with each particle's own width (``room``)."""
+        if self.cut is not None and np.shape(self.width) == h.shape and \
+                overrun(x, self.x_ref, h, self.h_ref, self.width, 0.5 * margin) <= 0.0:
+            return self.cut, self.index, None
+        self.width = 0.5 * margin + np.maximum(0.5 * self.reserve, self.room)
+        rc = self.pairs.differences(x)
+        reach = self.pairs.sum_ends(h + self.width)
+        index = np.flatnonzero(dot(rc, rc) < reach * reach)
+        cut = self._cut(index, x, h)
+        return cut, index, [cut.sum_ends(h), *(take(a, index) for a in rc)]
+
+    def _cut(self, index: np.ndarray, x: np.ndarray, h: np.ndarray) -> PairList:
+        """The pairs ``index`` of the list kept as the cut made at ``x``, ``h``."""
+        self.index = index
+        self.cut = self.pairs.subset(index)
         self.x_ref, self.h_ref = x.copy(), h.copy()
         self.cuts += 1
-        return self.cut, self.index, [take(a, self.index) for a in (hsum, *rc)]
+        return self.cut

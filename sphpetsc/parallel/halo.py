@@ -29,9 +29,10 @@ class Halo:
         self.ghost_global = np.empty(0, dtype=np.int64)
         self.rstart = 0
 
-    def build(self, particles: Particles, boxes: Boxes, cutoff: float) -> Particles:
+    def build(self, particles: Particles, boxes: Boxes, cutoff: float | np.ndarray) -> Particles:
         """Return ``particles`` (owned only) extended by their ghosts within
-        ``cutoff`` [m] (2 h_max + skin) of this rank's box."""
+        ``cutoff`` [m] (2 h_max + skin; or per owned particle, (n_owned,)) of
+        this rank's box."""
         comm, n = self.comm, particles.n_owned
         self.rstart = comm.exscan(n) or 0
         if comm.size == 1:

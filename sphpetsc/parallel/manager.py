@@ -3,13 +3,14 @@ migration, ghost layer and pair list, rebuilt together only when particles
 have moved more than the skin allows."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 from mpi4py import MPI
 
-from sphpetsc.core.neighbours import PairList, excursion
-from sphpetsc.core.particles import Particles
+from sphpetsc.core.neighbours import PairList, excursion, overrun
+from sphpetsc.core.particles import Particles, sum_of_squares
 from sphpetsc.profiling import event
 from sphpetsc.settings import Setting, declare
 from sphpetsc.core.walls import FIELD, POSITION, PRESSURE, STRESS, Wall, WallImages, keep_in_front
@@ -21,6 +22,42 @@ from sphpetsc.parallel.migration import migrate
 declare("numerics", Setting("skin_over_dx", "float", "the Verlet skin of the pair list in units of dx", default=0.5,
                             low=0.0, high=2.0, low_open=True, example="0.5"))
 
+#: a list built with each particle's own allowance (SpeedReach) has room for
+#: the coming step's reach and this many more steps at each particle's speed
+#: at the build, beyond its share of the skin
+LIST_STEPS = 8.0
+
+
+@dataclass(frozen=True)
+class SpeedReach:
+    """The reach of a step of ``dt`` [s] particle by particle: on the way to
+    the step's provisional positions particle a moves at most ``share`` dt
+    |u_a| [m] (an explicit midpoint step: half a step at u^n)."""
+
+    dt: float
+    share: float = 0.5
+
+    def of(self, u: np.ndarray) -> np.ndarray:
+        """Each particle's reach [m] at the velocities ``u`` [m/s] (n, dim)."""
+        return self.share * self.dt * np.sqrt(sum_of_squares(u))
+
+    def room(self, u: np.ndarray) -> np.ndarray:
+        """Each particle's room [m] in a list built at ``u``: its reach and
+        LIST_STEPS steps of dt |u_a|."""
+        return (self.share + LIST_STEPS) * self.dt * np.sqrt(sum_of_squares(u))
+
+
+
+def room_state(room: float | SpeedReach) -> float | dict:
+    """A manager's ``room`` as a checkpoint keeps it (JSON): the number [m],
+    or a SpeedReach's fields (:func:`room_of` reads it back)."""
+    return {"dt": room.dt, "share": room.share} if isinstance(room, SpeedReach) else room
+
+
+def room_of(state: float | dict) -> float | SpeedReach:
+    """A manager's ``room`` from a checkpoint's (:func:`room_state`)."""
+    return SpeedReach(**state) if isinstance(state, dict) else float(state)
+
 
 class ParticleManager:
     """Decomposition + halo + Verlet pair list with skin ``skin`` [m]. Collective.
@@ -31,6 +68,15 @@ class ParticleManager:
     (how much closer two particles come on the way to the step's provisional
     positions, ``Scheme.reach``) when the list was built, so that the
     list also holds at those positions however long the step.
+
+    With a :class:`SpeedReach` for the step's reach each particle has its
+    own allowance instead: A_a = skin / 2 + its SpeedReach.room at the
+    build, the list holds the pairs closer than h_a + h_b + A_a + A_b (its
+    own h, not the largest), and it is rebuilt when a particle's
+    displacement, growth of h and reach exceed its A_a
+    (neighbours.overrun): a fast particle gets the room it needs without
+    widening every slow particle's neighbourhood, and the list outlives
+    several steps however long they are (the explicit schemes' E37 step).
 
     With rigid ``walls`` the layout also holds their mirror images (after the
     ghosts, :class:`sphpetsc.core.walls.WallImages`; ``gravity`` [m/s^2] gives
@@ -49,7 +95,8 @@ class ParticleManager:
         self.boxes: Boxes | None = None
         self.pairs: PairList | None = None
         self.rows_kept = False  # the last rebuild left every rank's owned particles as they were
-        self.room = 0.0  # [m] the search radius beyond 2 h_max + skin (a step's reach)
+        self.room: float | SpeedReach = 0.0  # [m] the search radius beyond 2 h_max + skin (a step's reach)
+        self.h_ref = self.allowance = np.zeros(0)  # per owned particle [m], with a SpeedReach room
         self.excursion = 0.0  # [m] the largest excursion since the last rebuild, at the last check
         self.rebuilds = 0
         self.rebalances = 0
@@ -62,7 +109,7 @@ class ParticleManager:
         its largest over the ranks; None keeps the last room)."""
         comm = self.comm
         if reach is not None:
-            self.room = comm.allreduce(float(reach), op=MPI.MAX)
+            self.room = reach if isinstance(reach, SpeedReach) else comm.allreduce(float(reach), op=MPI.MAX)
         x = particles.arrays["x"][: particles.n_owned]
         counts = comm.allgather(particles.n_owned)
         if self.boxes is None or rebalance and max(counts) > self.imbalance * np.mean(counts):
@@ -76,16 +123,29 @@ class ParticleManager:
             same = np.array_equal(before, owned.arrays["gid"][: owned.n_owned])
             self.rows_kept = bool(comm.allreduce(int(same), op=MPI.MIN))
             self.h_max = comm.allreduce(float(owned.arrays["h"].max(initial=0.0)), op=MPI.MAX)
-            radius = 2.0 * self.h_max + self.skin + self.room
-            full = self.halo.build(owned, self.boxes, radius)
+            own = isinstance(self.room, SpeedReach)
+            if own:  # each particle's extent h + A: a ghost is sent where it can pair with any extent
+                extent = owned.arrays["h"] + self._allowance(owned)
+                largest = comm.allreduce(float(extent.max(initial=0.0)), op=MPI.MAX)
+                radius, cutoff = 2.0 * largest, extent + largest
+            else:
+                radius = cutoff = 2.0 * self.h_max + self.skin + self.room
+            full = self.halo.build(owned, self.boxes, cutoff)
         self.petsc_index = np.concatenate([self.halo.rstart + np.arange(full.n_owned),
                                            self.halo.ghost_global]).astype(np.int64)
         self.n_local = full.n_total  # owned + ghosts; the wall images follow
+        if own:
+            allowance = self._allowance(full)
+            extent = full.arrays["h"] + allowance
         if self.images is not None:
             full, self.petsc_index = self.images.add(full, radius, self.petsc_index)
+            if own:  # an image moves as its source does: its source's extent
+                extent = np.concatenate([extent, extent[self.images.root]])
         with event("SPH pair search"):
-            self.pairs = PairList(full.arrays["x"], full.n_owned, radius)
+            self.pairs = PairList(full.arrays["x"], full.n_owned, radius, extent if own else None)
         self.x_ref = full.arrays["x"][: full.n_owned].copy()
+        if own:
+            self.h_ref, self.allowance = full.arrays["h"][: full.n_owned].copy(), allowance[: full.n_owned]
         self.n_global = comm.allreduce(full.n_owned, op=MPI.SUM)
         self.excursion = 0.0
         self.rebuilds += 1
@@ -94,14 +154,26 @@ class ParticleManager:
     def needs_rebuild(self, particles: Particles, reach: float = 0.0) -> bool:
         """True on every rank when the pair list may miss a pair within the
         kernel support now or after pairs came closer by ``reach`` [m] (this
-        rank's bound for the coming step)."""
+        rank's bound for the coming step), or, with a :class:`SpeedReach`,
+        when a particle may have used up its own allowance (a list built
+        with the other kind of reach is rebuilt)."""
         n = particles.n_owned
-        local = np.array([excursion(particles.arrays["x"][:n], self.x_ref, particles.arrays["h"][:n],
-                                    self.h_max), float(reach)])
+        x, h = particles.arrays["x"][:n], particles.arrays["h"][:n]
+        if isinstance(reach, SpeedReach) or isinstance(self.room, SpeedReach):
+            if not (isinstance(reach, SpeedReach) and isinstance(self.room, SpeedReach)):
+                return True
+            used = overrun(x, self.x_ref, h, self.h_ref, self.allowance, reach.of(particles.arrays["u"][:n]))
+            return self.comm.allreduce(used, op=MPI.MAX) > 0.0
+        local = np.array([excursion(x, self.x_ref, h, self.h_max), float(reach)])
         worst = np.empty_like(local)
         self.comm.Allreduce(local, worst, op=MPI.MAX)
         self.excursion = float(worst[0])
         return float(worst.sum()) > self.skin + self.room
+
+    def _allowance(self, particles: Particles) -> np.ndarray:
+        """A_a = skin / 2 + its room [m] (the list's SpeedReach at its velocity)
+        of every particle of ``particles``."""
+        return 0.5 * self.skin + self.room.room(particles.arrays["u"])
 
     def holds(self, reach: float) -> bool:
         """Whether the pair list has every pair that can come within the kernel

@@ -21,7 +21,7 @@ from sphpetsc.io import snapshots as io
 from sphpetsc.core import budget, stress
 from sphpetsc.setup.case import Case
 from sphpetsc.errors import CaseError, SimulationError
-from sphpetsc.parallel.manager import ParticleManager
+from sphpetsc.parallel.manager import ParticleManager, room_of, room_state
 from sphpetsc.core.particles import Particles, largest_norm
 from sphpetsc.core.walls import Wall
 from sphpetsc.profiling import event
@@ -98,7 +98,7 @@ class Simulation:
             fields, boxes, ranks, state, _ = checkpoint.read_checkpoint(restart)
             if ranks == comm.size:  # the same layout as when it was written: bitwise restart
                 self.manager.boxes = boxes
-            self.manager.room = state.get("pair_room", 0.0)  # the written list's search radius
+            self.manager.room = room_of(state.get("pair_room", 0.0))  # the written list's room
             self.particles = self.manager.rebuild(checkpoint.share(comm, fields), rebalance=False)
         self.scheme = make_scheme(comm, self.manager, case)
         self.mu, self.y0 = self.scheme.mu, self.scheme.y0  # per material [Pa]
@@ -176,7 +176,7 @@ class Simulation:
         PPE solver (as a restart starts), then checkpoint."""
         self.relayout(self.particles, fresh_solver=True)
         state = {"t": self.t, "step": self.step_count, "last_rate": self.last_rate,
-                 "probe_gid": self.probe_gid, "energy0": self.energy0, "pair_room": self.manager.room}
+                 "probe_gid": self.probe_gid, "energy0": self.energy0, "pair_room": room_state(self.manager.room)}
         return checkpoint.write_checkpoint(self.comm, self.outdir, self.particles, self.manager.boxes,
                                            state, self.meta)
 

@@ -55,17 +55,19 @@ from sphpetsc.materials.damage import DAMAGE_FIELDS, ByMaterial
 from sphpetsc.materials.eos import EQUATIONS_OF_STATE, EquationOfState, equation_of_state
 from sphpetsc.materials.strength import StrengthModel
 from sphpetsc.materials.thermal import Thermal
-from sphpetsc.errors import SimulationError
-from sphpetsc.parallel.manager import ParticleManager
+from sphpetsc.parallel.manager import ParticleManager, SpeedReach
 from sphpetsc.core.neighbours import dot
-from sphpetsc.core.particles import Particles, largest_norm, sum_of_squares
+from sphpetsc.core.particles import Particles, sum_of_squares
 from sphpetsc.profiling import event
 from sphpetsc.schemes.base import SCHEMES, Scheme, StepInfo, StepParams
 
-# The pair list must hold at the predictor's and the corrector's positions:
-# pairs close in by at most dt |u^n| and 2 dt |u*|; |u*| up to 1.1 |u^n| is
-# allowed for, a faster u* checked in the step.
-REACH_OVER_SPEED_DT = 2.2
+#: the support cut of a step (neighbours.SupportCut) gives each particle
+#: room for this many steps at its speed (at least the cut's reserve): the
+#: cut of the predictor serves the corrector (half a step at u^n) and, where
+#: the particles slow down, the next step's predictor; a wider room lets
+#: the lattice's next shell of neighbours (sqrt(10) dx, 0.16 dx beyond the
+#: support at h = 1.5 dx) into the cut of the moving bodies
+CUT_STEPS = 1.0
 #: the fields the stress step's return changes (Scheme.update_stress): the
 #: corrector starts them from y^n again
 PLASTIC_FIELDS = ("eps_p", "eps_p_rate", "w_p")
@@ -128,10 +130,12 @@ class ExplicitScheme(Scheme):
             eos.check_material(mat, f"numerics.scheme = {cls.name!r}", f"use scheme = {SCHEMES.default!r}")
 
     # -- what the run loop asks ------------------------------------------------
-    def reach(self, p: Particles, dt: float) -> float:
-        """How much closer [m] two particles come in the two stages of a step
-        of ``dt`` [s] (checked against the corrector's speeds in the step)."""
-        return REACH_OVER_SPEED_DT * dt * largest_norm(p.u)
+    def reach(self, p: Particles, dt: float) -> SpeedReach:
+        """The reach of a step of ``dt`` [s], particle by particle: the
+        corrector's rates are taken at the predictor's positions x* = x^n +
+        dt/2 u^n, so particle a moves dt/2 |u_a^n| before the pairs are used
+        again; x^{n+1} is checked at the next step."""
+        return SpeedReach(dt, 0.5)
 
     def max_dt(self, p: Particles) -> float:
         """E37's largest stable step [s] over every rank. Collective."""
@@ -231,13 +235,13 @@ class ExplicitScheme(Scheme):
         """Advance ``p`` in place from t - dt to t by the midpoint rule. Collective."""
         mgr, n = self.manager, p.n_owned
         base = {k: p.arrays[k].copy() for k in ("x", "u", "rho", "e", "alpha", "S", *PLASTIC_FIELDS, *DAMAGE_FIELDS)}
+        self.cut.room = CUT_STEPS * dt * np.sqrt(sum_of_squares(p.u))  # the cut's room, particle by particle
         # Predictor: half a step with the rates at y^n.
         self.advance_state(p, base, self.rates(p, 0.5 * dt, None), 0.5 * dt)
         p.x[:n] = base["x"][:n] + 0.5 * dt * base["u"][:n]
         mgr.update_ghosts(p, ["x"])
-        # Corrector: the whole step with the rates at y*, x moved at u*; pairs
-        # close in by at most 2 dt |u*| (the pair list was built for 2.2 dt |u^n|).
-        short = not mgr.holds(2.0 * dt * largest_norm(p.u))
+        # Corrector: the whole step with the rates at y* (the pair list holds
+        # at x*: the step's reach), x moved at u*.
         u_mid = p.u[:n].copy()
         for name in (*PLASTIC_FIELDS, *DAMAGE_FIELDS):  # the corrector's return and damage start from y^n's
             p.arrays[name][:n] = base[name][:n]
@@ -247,8 +251,4 @@ class ExplicitScheme(Scheme):
         mgr.update_ghosts(p, ["x"])
         p.P[:n] = self.damaged_pressure(p, self.eos.pressure(p.rho[:n], p.e[:n], p.mat[:n])[0])
         mgr.update_ghosts(p, ["P"])
-        if self.comm.allreduce(int(short), op=MPI.SUM):
-            raise SimulationError("the step brought particles closer than the pair list allows (its skin "
-                                  "plus the reach of a step): decrease numerics.dt or increase "
-                                  "numerics.skin_over_dx")
         return StepInfo(0, 0, 0.0)
