@@ -78,6 +78,18 @@ def test_grad_factor_with_a_shared_scale_is_bitwise_the_same(name):
         assert np.array_equal(k.grad_factor(r, h, dim, k.grad_scale(h, dim)), k.grad_factor(r, h, dim))
 
 
+def test_cubic_spline_gradient_shape_is_e7s_derivative_bit_for_bit():
+    # f'(q) / q of E7 branch by branch, at the breakpoints and in random
+    # order: -3 + 9/4 q below 1, -3/4 (2 - q)^2 / q to 2, and +0.0 from 2 on
+    # (a -0.0 there would change a digest of the sums it enters).
+    q = np.concatenate([[0.0, 1e-300, 1.0 - 1e-16, 1.0, 4.0 / 3.0, 2.0 - 4e-16, 2.0, 2.0 + 4e-16, 3.0, 1e300],
+                        np.random.default_rng(9).uniform(0.0, 2.5, 10000)])
+    want = np.array([-3.0 + 2.25 * v if v < 1.0 else (-0.75 * ((2.0 - v) * (2.0 - v)) / v if v < 2.0 else 0.0)
+                     for v in q])
+    got = kernel.CUBIC_SPLINE.grad_shape(q)
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+
+
 def test_unsupported_dimension_is_refused():
     with pytest.raises(ValueError, match="wendland_c2 kernel supports dimensions"):
         kernel.KERNELS.get("wendland_c2")().w(np.ones(3), 1.0, 1)
