@@ -5,6 +5,7 @@ from a git worktree of each commit.
 
     python drivers/bench_compare.py 3ee9270 HEAD [--reps 4] [--ranks 2] [--out DIR] [-- bench_step arguments]
     python drivers/bench_compare.py HEAD HEAD --flags-b "-ppe_pc_reuse 10"     # a solver option, same code
+    python drivers/bench_compare.py f966cff HEAD --run -- cases/howell_ball_al_al.toml --set numerics.scheme=sav1
 
 This machine's speed drifts by tens of per cent from hour to hour
 (docs/BENCHMARKS.md), so a change is only seen against the code before it
@@ -15,6 +16,11 @@ file for both commits; ``--flags-a``/``--flags-b`` add PETSc flags to one
 side's runs only. Prints the per-phase medians of each commit (the
 table of drivers/bench_summary.py) and their differences; the JSON of
 every run is kept in --out (A_1.json, B_1.json, ...).
+
+With ``--run`` each run is the whole of ``sphpetsc run`` with the arguments
+after ``--`` (each commit's own command line, into a temporary directory):
+its wall time (the run loop's, metrics.json ``wall_s``), steps and lengths,
+and the machine's load average (/proc/loadavg, 1 minute) before and after.
 """
 from __future__ import annotations
 
@@ -68,6 +74,32 @@ def bench(tree: Path, ranks: int, args: list[str]) -> dict:
     return json.loads(proc.stdout)
 
 
+def whole_run(tree: Path, ranks: int, args: list[str], outdir: Path) -> dict:
+    """One ``sphpetsc run`` of the code in ``tree`` into ``outdir``: what its
+    metrics.json says of the run's time and lengths, and the load around it."""
+    env = {**os.environ, **{k: os.environ.get(k, v) for k, v in MPI_ENV.items()},
+           "PYTHONPATH": os.pathsep.join([str(tree), os.environ.get("PYTHONPATH", "")])}
+    cmd = [shutil.which("mpirun") or "mpirun", "-n", str(ranks), sys.executable, "-m", "sphpetsc", "run",
+           *args, "--out", str(outdir)]
+    load = [_load()]
+    proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    if proc.returncode != 0:
+        print(proc.stderr[-3000:], file=sys.stderr)
+        raise SystemExit(f"bench_compare: sphpetsc run of {tree.name} failed (exit {proc.returncode})")
+    m = json.loads((outdir / "metrics.json").read_text())
+    keys = ("wall_s", "steps", "t_end_s", "n_particles", "ranks", "git_revision", "command", "finished_utc",
+            "d_cra_cm", "L_exten_cm", "L_proj_cm")
+    return {**{k: m.get(k) for k in keys}, "wall_s_per_step": m["wall_s"] / m["steps"], "load_1min": load + [_load()]}
+
+
+def _load() -> float | None:
+    """The machine's 1-minute load average (None where /proc/loadavg is not)."""
+    try:
+        return float(Path("/proc/loadavg").read_text().split()[0])
+    except OSError:
+        return None
+
+
 def _flags_joined(argv: list[str]) -> list[str]:
     """``--flags-b -ppe_x`` as ``--flags-b=-ppe_x``: argparse takes a value
     that starts with a dash (every PETSc flag) for an option of its own."""
@@ -91,12 +123,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "compare", help="directory for the runs' JSON")
     ap.add_argument("--flags-a", default="", help="PETSc flags for A's runs only, e.g. \"-ppe_pc_reuse 10\"")
     ap.add_argument("--flags-b", default="", help="PETSc flags for B's runs only")
+    ap.add_argument("--run", action="store_true", help="time whole `sphpetsc run`s (the arguments after --) "
+                    "instead of bench_step windows")
     args = ap.parse_args(_flags_joined(ours))
     flags = {"A": shlex.split(args.flags_a), "B": shlex.split(args.flags_b)}
     for name in ("reps", "ranks"):
         if getattr(args, name) < 1:
             print(f"bench_compare: --{name} must be at least 1 (got {getattr(args, name)})", file=sys.stderr)
             return 2
+    if args.run and not theirs:
+        print("bench_compare: --run needs the run's arguments after --, e.g. -- cases/howell_ball_al_al.toml",
+              file=sys.stderr)
+        return 2
     revs = {"A": revision(args.rev_a), "B": revision(args.rev_b)}
     ensure_petsc_dir()  # the runs inherit PETSC_DIR
     args.out.mkdir(parents=True, exist_ok=True)
@@ -108,7 +146,10 @@ def main(argv: list[str] | None = None) -> int:
                 git("worktree", "add", "--detach", str(tree), revs[label])
             for k in range(1, args.reps + 1):
                 for label, tree in trees.items():
-                    result = bench(tree, args.ranks, [*(theirs or WINDOW), *flags[label]])
+                    if args.run:
+                        result = whole_run(tree, args.ranks, [*theirs, *flags[label]], Path(tmp) / f"run_{label}_{k}")
+                    else:
+                        result = bench(tree, args.ranks, [*(theirs or WINDOW), *flags[label]])
                     (args.out / f"{label}_{k}.json").write_text(json.dumps(result, indent=2))
                     runs[label].append(result)
                     print(f"run {k} of {args.reps}, {label} ({revs[label]}): "
@@ -117,6 +158,12 @@ def main(argv: list[str] | None = None) -> int:
             for tree in trees.values():
                 if tree.exists():
                     git("worktree", "remove", "--force", str(tree))
+    if args.run:
+        a, b = (statistics.median(r["wall_s"] for r in runs[x]) for x in "AB")
+        loads = [v for x in "AB" for r in runs[x] for v in r["load_1min"] if v is not None]
+        print(f"whole runs: A {revs['A']} {a:.1f} s, B {revs['B']} {b:.1f} s (medians; B / A = {b / a:.3f}); "
+              + (f"load average {min(loads):.2f}-{max(loads):.2f}" if loads else "load unknown"))
+        return 0
     table = {f"{x} {revs[x]} {' '.join(flags[x])}".strip(): runs[x] for x in "AB"}
     print("\n".join(phase_table(table)))
     for key, label in (("wall_s_per_step", "wall"), ("other_s_per_step", "everything but the PPE"),

@@ -667,6 +667,28 @@ def test_bench_compare_flags_go_to_one_side_only(tmp_path):
     assert "-ppe_pc_reuse 1" in proc.stdout
 
 
+@pytest.mark.slow
+def test_bench_compare_times_whole_runs_in_turn(tmp_path):
+    # --run: each side a whole `sphpetsc run` (SAV1 at E37, a few steps): in
+    # turn, each with its steps, wall time and the load around it; the same
+    # code reaches the same lengths. Without the run's arguments: one line, exit 2.
+    if subprocess.run(["git", "rev-parse", "--verify", "HEAD"], cwd=REPO, capture_output=True).returncode:
+        pytest.skip("not a git checkout: no commits to compare")
+    cmd = [sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run", "--reps", "1", "--ranks", "1",
+           "--out", str(tmp_path), "--", str(COARSE), *SMALL, "--set", "numerics.scheme=sav1",
+           "--set", "numerics.dt=1e-7", "--set", "numerics.t_end=2e-7"]
+    proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    order = [line.split(",")[1].split()[0] for line in proc.stdout.splitlines() if line.startswith("run ")]
+    assert order == ["A", "B"] and "whole runs: A " in proc.stdout
+    a, b = (json.loads((tmp_path / f"{k}_1.json").read_text()) for k in "AB")
+    assert a["steps"] == b["steps"] > 1 and a["t_end_s"] == pytest.approx(2e-7) and a["wall_s"] > 0
+    assert a["L_proj_cm"] == b["L_proj_cm"] and len(a["load_1min"]) == 2
+    bad = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run"],
+                         env=mpi_env(), capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert bad.returncode == 2 and "--run needs the run's arguments" in bad.stderr
+
+
 @pytest.mark.parametrize("script", ["run_validation.sh", "run_benchmarks.sh"])
 def test_run_scripts_say_what_they_run(script, tmp_path):
     # --help describes the script; --dry-run prints its commands and runs or
