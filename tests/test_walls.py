@@ -67,7 +67,9 @@ def test_a_wall_is_the_mirror_plane_of_a_symmetric_collision(comm, mpi_tmp_path,
         while wall.t < 3e-5:  # 0.5 mm closer, through the first contact
             wall.advance(wall.next_dt())
             pair.advance(pair.next_dt())
-    assert wall.t == pair.t
+    # E37's steps agree to round-off: on 2 ranks the two runs' decompositions
+    # sum in other orders (a step 1 ulp apart from step 48 on, measured)
+    assert wall.t == pytest.approx(pair.t, rel=1e-14)
     a, b = _gathered(comm, wall), _gathered(comm, pair)
     upper = b["gid"] < n0  # the first disk's particles: the same ids in both runs
     assert np.array_equal(a["gid"], b["gid"][upper])
