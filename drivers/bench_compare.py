@@ -20,13 +20,17 @@ every run is kept in --out (A_1.json, B_1.json, ...).
 With ``--run`` each run is the whole of ``sphpetsc run`` with the arguments
 after ``--`` (each commit's own command line, into a temporary directory):
 its wall time (the run loop's, metrics.json ``wall_s``), steps and lengths,
-and the machine's load average (/proc/loadavg, 1 minute) before and after.
+the processor time of all its ranks (user + system, start-up and the
+final measurements included: ``cpu_time_s``, less sensitive than the wall
+time to other jobs on the machine) and the machine's load average
+(/proc/loadavg, 1 minute) before and after.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import resource
 import shlex
 import shutil
 import statistics
@@ -81,15 +85,18 @@ def whole_run(tree: Path, ranks: int, args: list[str], outdir: Path) -> dict:
            "PYTHONPATH": os.pathsep.join([str(tree), os.environ.get("PYTHONPATH", "")])}
     cmd = [shutil.which("mpirun") or "mpirun", "-n", str(ranks), sys.executable, "-m", "sphpetsc", "run",
            *args, "--out", str(outdir)]
-    load = [_load()]
+    load, before = [_load()], resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         print(proc.stderr[-3000:], file=sys.stderr)
         raise SystemExit(f"bench_compare: sphpetsc run of {tree.name} failed (exit {proc.returncode})")
     m = json.loads((outdir / "metrics.json").read_text())
     keys = ("wall_s", "steps", "t_end_s", "n_particles", "ranks", "git_revision", "command", "finished_utc",
             "d_cra_cm", "L_exten_cm", "L_proj_cm")
-    return {**{k: m.get(k) for k in keys}, "wall_s_per_step": m["wall_s"] / m["steps"], "load_1min": load + [_load()]}
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return {**{k: m.get(k) for k in keys}, "wall_s_per_step": m["wall_s"] / m["steps"], "load_1min": load + [_load()],
+            "cpu_time_s": cpu}
 
 
 def _load() -> float | None:
@@ -161,7 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.run:
         a, b = (statistics.median(r["wall_s"] for r in runs[x]) for x in "AB")
         loads = [v for x in "AB" for r in runs[x] for v in r["load_1min"] if v is not None]
+        ca, cb = (statistics.median(r["cpu_time_s"] for r in runs[x]) for x in "AB")
         print(f"whole runs: A {revs['A']} {a:.1f} s, B {revs['B']} {b:.1f} s (medians; B / A = {b / a:.3f}); "
+              f"processor time of the ranks A {ca:.1f} s, B {cb:.1f} s (B / A = {cb / ca:.3f}); "
               + (f"load average {min(loads):.2f}-{max(loads):.2f}" if loads else "load unknown"))
         return 0
     table = {f"{x} {revs[x]} {' '.join(flags[x])}".strip(): runs[x] for x in "AB"}

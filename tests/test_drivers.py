@@ -683,7 +683,7 @@ def test_bench_compare_times_whole_runs_in_turn(tmp_path):
     assert order == ["A", "B"] and "whole runs: A " in proc.stdout
     a, b = (json.loads((tmp_path / f"{k}_1.json").read_text()) for k in "AB")
     assert a["steps"] == b["steps"] > 1 and a["t_end_s"] == pytest.approx(2e-7) and a["wall_s"] > 0
-    assert a["L_proj_cm"] == b["L_proj_cm"] and len(a["load_1min"]) == 2
+    assert a["L_proj_cm"] == b["L_proj_cm"] and len(a["load_1min"]) == 2 and 0 < a["cpu_time_s"]
     bad = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run"],
                          env=mpi_env(), capture_output=True, text=True, timeout=60, cwd=REPO)
     assert bad.returncode == 2 and "--run needs the run's arguments" in bad.stderr
