@@ -78,12 +78,14 @@ def bench(tree: Path, ranks: int, args: list[str]) -> dict:
     return json.loads(proc.stdout)
 
 
-def whole_run(tree: Path, ranks: int, args: list[str], outdir: Path) -> dict:
-    """One ``sphpetsc run`` of the code in ``tree`` into ``outdir``: what its
-    metrics.json says of the run's time and lengths, and the load around it."""
+def whole_run(tree: Path, rev: str, ranks: int, args: list[str], outdir: Path) -> dict:
+    """One ``sphpetsc run`` of the code in ``tree`` (commit ``rev``) into
+    ``outdir``: what its metrics.json says of the run's time and lengths,
+    and the load around it."""
     env = {**os.environ, **{k: os.environ.get(k, v) for k, v in MPI_ENV.items()},
            "PYTHONPATH": os.pathsep.join([str(tree), os.environ.get("PYTHONPATH", "")])}
-    cmd = [shutil.which("mpirun") or "mpirun", "-n", str(ranks), sys.executable, "-m", "sphpetsc", "run",
+    # -P: not this checkout's package from the working directory, ahead of the tree's
+    cmd = [shutil.which("mpirun") or "mpirun", "-n", str(ranks), sys.executable, "-P", "-m", "sphpetsc", "run",
            *args, "--out", str(outdir)]
     load, before = [_load()], resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL)
@@ -92,6 +94,8 @@ def whole_run(tree: Path, ranks: int, args: list[str], outdir: Path) -> dict:
         print(proc.stderr[-3000:], file=sys.stderr)
         raise SystemExit(f"bench_compare: sphpetsc run of {tree.name} failed (exit {proc.returncode})")
     m = json.loads((outdir / "metrics.json").read_text())
+    if m.get("git_revision") != rev:
+        raise SystemExit(f"bench_compare: the run of {rev} ran the code of {m.get('git_revision')}")
     keys = ("wall_s", "steps", "t_end_s", "n_particles", "ranks", "git_revision", "command", "finished_utc",
             "d_cra_cm", "L_exten_cm", "L_proj_cm")
     cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
@@ -154,7 +158,8 @@ def main(argv: list[str] | None = None) -> int:
             for k in range(1, args.reps + 1):
                 for label, tree in trees.items():
                     if args.run:
-                        result = whole_run(tree, args.ranks, [*theirs, *flags[label]], Path(tmp) / f"run_{label}_{k}")
+                        result = whole_run(tree, revs[label], args.ranks, [*theirs, *flags[label]],
+                                           Path(tmp) / f"run_{label}_{k}")
                     else:
                         result = bench(tree, args.ranks, [*(theirs or WINDOW), *flags[label]])
                     (args.out / f"{label}_{k}.json").write_text(json.dumps(result, indent=2))

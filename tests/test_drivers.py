@@ -674,14 +674,17 @@ def test_bench_compare_times_whole_runs_in_turn(tmp_path):
     # code reaches the same lengths. Without the run's arguments: one line, exit 2.
     if subprocess.run(["git", "rev-parse", "--verify", "HEAD"], cwd=REPO, capture_output=True).returncode:
         pytest.skip("not a git checkout: no commits to compare")
-    cmd = [sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run", "--reps", "1", "--ranks", "1",
-           "--out", str(tmp_path), "--", str(COARSE), *SMALL, "--set", "numerics.scheme=sav1",
+    cmd = [sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run", "--reps", "1",
+           "--ranks", "1", "--out", str(tmp_path), "--", str(COARSE), *SMALL, "--set", "numerics.scheme=sav1",
            "--set", "numerics.dt=1e-7", "--set", "numerics.t_end=2e-7"]
     proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=300, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-2000:]
     order = [line.split(",")[1].split()[0] for line in proc.stdout.splitlines() if line.startswith("run ")]
     assert order == ["A", "B"] and "whole runs: A " in proc.stdout
     a, b = (json.loads((tmp_path / f"{k}_1.json").read_text()) for k in "AB")
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
+                          text=True).stdout.strip()
+    assert a["git_revision"] == b["git_revision"] == head  # each tree's own code ran, not this checkout's
     assert a["steps"] == b["steps"] > 1 and a["t_end_s"] == pytest.approx(2e-7) and a["wall_s"] > 0
     assert a["L_proj_cm"] == b["L_proj_cm"] and len(a["load_1min"]) == 2 and 0 < a["cpu_time_s"]
     bad = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run"],
