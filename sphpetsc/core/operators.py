@@ -57,7 +57,8 @@ class PairGeometry:
                 raise ValueError("the support cut belongs to another pair list")
             pairs, self.full_index, fresh = cut.within(x, h, margin)
         self.pairs, self.i, self.j = pairs, pairs.i, pairs.j
-        hsum, *rc = fresh or [self.sum_ends(h), *self.differences(x)]
+        self._kept: tuple | None = None  # the last differences: (the field, a copy of it, its differences)
+        hsum, *rc = fresh or [self.sum_ends(h), *pairs.differences(x)]
         self.hij = 0.5 * hsum
         self.n = pairs.n_owned
         self.scale = smoothing.grad_scale(self.hij, dim)  # shared with the moved geometry (same h_ab)
@@ -116,8 +117,18 @@ class PairGeometry:
         return dot(v, self.gc)
 
     def differences(self, u: np.ndarray) -> list[np.ndarray]:
-        """Components of u_a - u_b for a per-particle vector field u (n, k)."""
-        return self.pairs.differences(u)
+        """Components of u_a - u_b for a per-particle vector field u (n, k),
+        read-only: those of the last call again when ``u`` is the same array
+        with the same values (the stress step's velocity gradient and the
+        explicit step's pair forces both take the differences of u)."""
+        kept = self._kept
+        if kept is not None and kept[0] is u and np.array_equal(kept[1], u):
+            return kept[2]
+        d = self.pairs.differences(u)
+        for c in d:
+            c.flags.writeable = False
+        self._kept = (u, u.copy(), d)
+        return d
 
     def weighted_sum(self, t: np.ndarray, w: np.ndarray | None = None,
                      sign_j: float = 1.0) -> np.ndarray:
