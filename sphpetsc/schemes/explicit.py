@@ -114,6 +114,7 @@ class ExplicitScheme(Scheme):
         super().__init__(comm, manager, mu, y0, params, strength, thermal, damage)
         self.eos = eos
         self.cfl = float(cfl)
+        self.kept_sound: tuple | None = None  # the last step's owned (rho, e, mat) and their E34 sound speed
 
     # -- what the case gives the scheme --------------------------------------------
     @classmethod
@@ -140,7 +141,10 @@ class ExplicitScheme(Scheme):
     def max_dt(self, p: Particles) -> float:
         """E37's largest stable step [s] over every rank. Collective."""
         n = p.n_owned
-        _, c = self.eos.pressure(p.rho[:n], p.e[:n], p.mat[:n])
+        state = (p.rho[:n], p.e[:n], p.mat[:n])
+        kept = self.kept_sound  # the last step's, while its owned state is the same (no step or rebuild since)
+        same = kept is not None and all(np.array_equal(a, b) for a, b in zip(kept, state))
+        c = kept[-1] if same else self.eos.pressure(*state)[1]
         speed = np.sqrt(sum_of_squares(p.u[:n]))
         local = float(np.min(p.h[:n] / (c + speed), initial=np.inf))
         return self.cfl * self.comm.allreduce(local, op=MPI.MIN)
@@ -217,10 +221,11 @@ class ExplicitScheme(Scheme):
             accel, drho, de = accel + hoop[0], drho + hoop[1], de + hoop[2]
         return accel, drho, de, self.switch_rate(p, sound, grad_u)
 
-    def advance_state(self, p: Particles, base: dict[str, np.ndarray], rates: tuple, dt: float) -> None:
+    def advance_state(self, p: Particles, base: dict[str, np.ndarray], rates: tuple, dt: float) -> list[str]:
         """The owned u, rho, e, alpha = ``base``'s + ``dt`` [s] times ``rates``
-        (of :meth:`rates`), h from rho (E13); ghosts of u, rho, e, h (and alpha
-        when it evolves) updated."""
+        (of :meth:`rates`), h from rho (E13); returns the fields set (u, rho,
+        e, h, and alpha when it evolves), whose ghosts the step updates with
+        the positions'."""
         n = p.n_owned
         accel, drho, de, dalpha = rates
         p.u[:n] = base["u"][:n] + dt * accel
@@ -228,27 +233,30 @@ class ExplicitScheme(Scheme):
         p.e[:n] = base["e"][:n] + dt * de
         if dalpha is not None:
             p.alpha[:n] = base["alpha"][:n] + dt * dalpha
-        p.h[:n] = self.geometry.smoothing_length(p, self.params.dx)  # E13
-        self.manager.update_ghosts(p, ["u", "rho", "e", "h"] + ([] if dalpha is None else ["alpha"]))
+        p.h[:n] = self.geometry.smoothing_length(p, self.params.dx)  # E13 (at the positions before the move)
+        return ["u", "rho", "e", "h"] + ([] if dalpha is None else ["alpha"])
 
     def step(self, p: Particles, dt: float) -> StepInfo:
         """Advance ``p`` in place from t - dt to t by the midpoint rule. Collective."""
         mgr, n = self.manager, p.n_owned
         base = {k: p.arrays[k].copy() for k in ("x", "u", "rho", "e", "alpha", "S", *PLASTIC_FIELDS, *DAMAGE_FIELDS)}
         self.cut.room = CUT_STEPS * dt * np.sqrt(sum_of_squares(p.u))  # the cut's room, particle by particle
-        # Predictor: half a step with the rates at y^n.
-        self.advance_state(p, base, self.rates(p, 0.5 * dt, None), 0.5 * dt)
+        # Predictor: half a step with the rates at y^n (one ghost update of the
+        # stage's fields: nothing between reads a ghost).
+        changed = self.advance_state(p, base, self.rates(p, 0.5 * dt, None), 0.5 * dt)
         p.x[:n] = base["x"][:n] + 0.5 * dt * base["u"][:n]
-        mgr.update_ghosts(p, ["x"])
+        mgr.update_ghosts(p, [*changed, "x"])
         # Corrector: the whole step with the rates at y* (the pair list holds
         # at x*: the step's reach), x moved at u*.
         u_mid = p.u[:n].copy()
         for name in (*PLASTIC_FIELDS, *DAMAGE_FIELDS):  # the corrector's return and damage start from y^n's
             p.arrays[name][:n] = base[name][:n]
         rates = self.rates(p, dt, base["S"][:n])
-        self.advance_state(p, base, rates, dt)
+        changed = self.advance_state(p, base, rates, dt)
         p.x[:n] = base["x"][:n] + dt * u_mid
-        mgr.update_ghosts(p, ["x"])
-        p.P[:n] = self.damaged_pressure(p, self.eos.pressure(p.rho[:n], p.e[:n], p.mat[:n])[0])
-        mgr.update_ghosts(p, ["P"])
+        state = (p.rho[:n].copy(), p.e[:n].copy(), p.mat[:n].copy())
+        pressure, sound = self.eos.pressure(*state)
+        self.kept_sound = (*state, sound)  # E37's next step reads the sound speed again (max_dt)
+        p.P[:n] = self.damaged_pressure(p, pressure)
+        mgr.update_ghosts(p, [*changed, "x", "P"])
         return StepInfo(0, 0, 0.0)
