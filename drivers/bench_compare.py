@@ -99,6 +99,8 @@ def whole_run(tree: Path, rev: str, ranks: int, args: list[str], outdir: Path) -
     keys = ("wall_s", "steps", "t_end_s", "n_particles", "ranks", "git_revision", "command", "finished_utc",
             "d_cra_cm", "L_exten_cm", "L_proj_cm")
     cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    # the run directory by its name: a kept result names no temporary path
+    m["command"] = str(m.get("command", "")).replace(str(outdir), outdir.name)
     return {**{k: m.get(k) for k in keys}, "wall_s_per_step": m["wall_s"] / m["steps"], "load_1min": load + [_load()],
             "cpu_time_s": cpu}
 

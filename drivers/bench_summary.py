@@ -5,6 +5,7 @@ performance targets they decide, as Markdown.
     python drivers/bench_summary.py runs/bench                       # everything
     python drivers/bench_summary.py docs/data/bench --part phases    # one part (phases, targets, solver)
     python drivers/bench_summary.py docs/data/bench --plot docs/img/phases.png   # also the plot by phase
+    python drivers/bench_summary.py docs/data/bench/speed --part compare --sets window steps run
 
 DIR holds the JSON files of one benchmark set: paper_1rank_*, paper_2rank_*,
 double_2rank_* and concurrent_1rank_* (drivers/bench_step.py --json),
@@ -12,7 +13,11 @@ mem_N / mem_4N / mem_16N, and solver_study_2rank_* (drivers/solver_study.py
 --json; ``--study NAME ...`` reads NAME_* instead, several side by side,
 e.g. solver_study_2rank solver_study_compressible_2rank). Parts: ``phases``, the seconds per step of each phase (median of
 the repeats); ``targets``, the figures that decide the performance targets
-(a-e, docs/BENCHMARKS.md); ``solver``, the solver study's option sets.
+(a-e, docs/BENCHMARKS.md); ``solver``, the solver study's option sets;
+``compare``, the runs of drivers/bench_compare.py kept in DIR's subfolders
+``--sets`` (A_*.json, B_*.json each): the phases of its bench_step windows
+side by side, then a line per set of whole runs (``--run``: wall and
+processor time, medians, and the load average).
 """
 from __future__ import annotations
 
@@ -37,12 +42,16 @@ def load(out: Path, stem: str) -> list[dict]:
 def main(argv: list[str] | None = None) -> int:
     ap = driver_parser(__doc__)
     ap.add_argument("out", nargs="?", type=Path, default=Path("runs/bench"), help="the set's directory")
-    ap.add_argument("--part", choices=("phases", "targets", "solver"), help="print only this part")
+    ap.add_argument("--part", choices=("phases", "targets", "solver", "compare"), help="print only this part")
+    ap.add_argument("--sets", nargs="+", default=[], help="with --part compare: DIR's subfolders of "
+                    "bench_compare.py runs")
     ap.add_argument("--plot", type=Path, metavar="PNG", help="also plot the seconds per step by phase")
     ap.add_argument("--study", nargs="+", default=["solver_study_2rank"],
                     help="the solver studies' file prefixes, side by side (default solver_study_2rank)")
     args = ap.parse_args(argv)
     out = args.out
+    if args.part == "compare":
+        return print_comparison(out, args.sets)
     runs = {"paper, 1 rank": load(out, "paper_1rank"), "paper, 2 ranks": load(out, "paper_2rank"),
             "double, 2 ranks": load(out, "double_2rank")}
     if not runs["paper, 1 rank"]:
@@ -97,6 +106,35 @@ def print_targets(out: Path, runs: dict[str, list[dict]]) -> None:
         each = ", ".join(f"{s['speedup_default_vs_point']:.0f}" for s in studies)
         print(f"a. default vs point iteration: {median(studies, 'speedup_default_vs_point'):.0f}x "
               f"(median of {len(studies)} studies: {each}; target 100x)")
+
+
+def print_comparison(out: Path, sets: Sequence[str]) -> int:
+    """The phases (ms/step) of bench_compare.py's windows kept in ``out``'s
+    subfolders ``sets``, A and B of each side by side, then one line per set
+    of whole runs; 2 if a set holds no runs."""
+    found = {name: {x: load(out / name, x) for x in "AB"} for name in sets}
+    empty = [name for name, sides in found.items() if not all(sides.values())]
+    if empty or not sets:
+        print(f"bench_summary.py: error: no bench_compare runs (A_*.json and B_*.json) in "
+              f"{', '.join(str(out / name) for name in empty) or out}; give --sets", file=sys.stderr)
+        return 2
+    windows = {f"{name}, {x}": rows for name, sides in found.items() for x, rows in sides.items()
+               if "phases" in rows[0]}
+    if windows:
+        print("\n".join(phase_table(windows)))
+    for name, sides in found.items():
+        if "phases" not in sides["A"][0]:
+            a, b = (sides[x] for x in "AB")
+            loads = [v for rows in (a, b) for r in rows for v in r["load_1min"] if v is not None]
+            each = [", ".join(f"{r['wall_s']:.1f}" for r in rows) for rows in (a, b)]
+            print(f"{name}: A {a[0]['git_revision']} {median(a, 'wall_s'):.1f} s, B {b[0]['git_revision']} "
+                  f"{median(b, 'wall_s'):.1f} s wall (medians of {len(a)} and {len(b)}, B / A = "
+                  f"{median(b, 'wall_s') / median(a, 'wall_s'):.3f}; runs {each[0]} and {each[1]} s); "
+                  f"processor time of the ranks "
+                  f"{median(a, 'cpu_time_s'):.1f} and {median(b, 'cpu_time_s'):.1f} s; {a[0]['steps']} and "
+                  f"{b[0]['steps']} steps on {a[0]['ranks']} ranks; load average "
+                  f"{min(loads):.2f}-{max(loads):.2f}")
+    return 0
 
 
 def print_solver_study(out: Path, studies: Sequence[str] = ("solver_study_2rank",)) -> None:

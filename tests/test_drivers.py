@@ -67,6 +67,22 @@ def test_bench_step_json(tmp_path):
     assert phases.returncode == 0 and phases.stdout.startswith("| phase (ms/step) |")
     assert "c1." not in phases.stdout and phases.stdout in summary.stdout
     assert (tmp_path / "phases.png").read_bytes()[:4] == b"\x89PNG"
+    # bench_compare.py's runs kept in subfolders: windows side by side, a line per set of whole runs.
+    whole = {"wall_s": 100.0, "cpu_time_s": 190.0, "steps": 3655, "ranks": 2, "git_revision": "abc1234",
+             "load_1min": [1.0, 2.5]}
+    for name, sides in (("window", (out, out)), ("run", (whole, {**whole, "wall_s": 80.0, "git_revision": "def5678"}))):
+        (tmp_path / name).mkdir()
+        for x, result in zip("AB", sides):
+            (tmp_path / name / f"{x}_1.json").write_text(json.dumps(result))
+    compare = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path), "--part",
+                              "compare", "--sets", "window", "run"], capture_output=True, text=True, timeout=60)
+    assert compare.returncode == 0 and compare.stdout.startswith("| phase (ms/step) | window, A | window, B |")
+    assert ("run: A abc1234 100.0 s, B def5678 80.0 s wall (medians of 1 and 1, B / A = 0.800; runs 100.0 and "
+            "80.0 s); processor time of the ranks 190.0 and 190.0 s; 3655 and 3655 steps on 2 ranks; load average "
+            "1.00-2.50") in compare.stdout
+    empty = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path), "--part",
+                            "compare", "--sets", "none"], capture_output=True, text=True, timeout=60)
+    assert empty.returncode == 2 and "no bench_compare runs" in empty.stderr
 
 
 @pytest.mark.slow
@@ -687,6 +703,7 @@ def test_bench_compare_times_whole_runs_in_turn(tmp_path):
     assert a["git_revision"] == b["git_revision"] == head  # each tree's own code ran, not this checkout's
     assert a["steps"] == b["steps"] > 1 and a["t_end_s"] == pytest.approx(2e-7) and a["wall_s"] > 0
     assert a["L_proj_cm"] == b["L_proj_cm"] and len(a["load_1min"]) == 2 and 0 < a["cpu_time_s"]
+    assert a["command"].endswith("--out run_A_1") and str(tmp_path) not in a["command"]  # no temporary path kept
     bad = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run"],
                          env=mpi_env(), capture_output=True, text=True, timeout=60, cwd=REPO)
     assert bad.returncode == 2 and "--run needs the run's arguments" in bad.stderr
