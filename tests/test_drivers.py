@@ -67,6 +67,22 @@ def test_bench_step_json(tmp_path):
     assert phases.returncode == 0 and phases.stdout.startswith("| phase (ms/step) |")
     assert "c1." not in phases.stdout and phases.stdout in summary.stdout
     assert (tmp_path / "phases.png").read_bytes()[:4] == b"\x89PNG"
+    # bench_compare.py's runs kept in subfolders: windows side by side, a line per set of whole runs.
+    whole = {"wall_s": 100.0, "cpu_time_s": 190.0, "steps": 3655, "ranks": 2, "git_revision": "abc1234",
+             "load_1min": [1.0, 2.5]}
+    for name, sides in (("window", (out, out)), ("run", (whole, {**whole, "wall_s": 80.0, "git_revision": "def5678"}))):
+        (tmp_path / name).mkdir()
+        for x, result in zip("AB", sides):
+            (tmp_path / name / f"{x}_1.json").write_text(json.dumps(result))
+    compare = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path), "--part",
+                              "compare", "--sets", "window", "run"], capture_output=True, text=True, timeout=60)
+    assert compare.returncode == 0 and compare.stdout.startswith("| phase (ms/step) | window, A | window, B |")
+    assert ("run: A abc1234 100.0 s, B def5678 80.0 s wall (medians of 1 and 1, B / A = 0.800; runs 100.0 and "
+            "80.0 s); processor time of the ranks 190.0 and 190.0 s; 3655 and 3655 steps on 2 ranks; load average "
+            "1.00-2.50") in compare.stdout
+    empty = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path), "--part",
+                            "compare", "--sets", "none"], capture_output=True, text=True, timeout=60)
+    assert empty.returncode == 2 and "no bench_compare runs" in empty.stderr
 
 
 @pytest.mark.slow
@@ -672,6 +688,32 @@ def test_bench_compare_flags_go_to_one_side_only(tmp_path):
     assert b["ppe_options"]["ppe_pc_reuse"] == "1" and a["ppe_options"]["ppe_pc_reuse"] == "5"
     assert "ppe_ksp_initial_guess_nonzero" in a["ppe_options"] and "ppe_ksp_initial_guess_nonzero" not in b["ppe_options"]
     assert "-ppe_pc_reuse 1" in proc.stdout
+
+
+@pytest.mark.slow
+def test_bench_compare_times_whole_runs_in_turn(tmp_path):
+    # --run: each side a whole `sphpetsc run` (SAV1 at E37, a few steps): in
+    # turn, each with its steps, wall time and the load around it; the same
+    # code reaches the same lengths. Without the run's arguments: one line, exit 2.
+    if subprocess.run(["git", "rev-parse", "--verify", "HEAD"], cwd=REPO, capture_output=True).returncode:
+        pytest.skip("not a git checkout: no commits to compare")
+    cmd = [sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run", "--reps", "1",
+           "--ranks", "1", "--out", str(tmp_path), "--", str(COARSE), *SMALL, "--set", "numerics.scheme=sav1",
+           "--set", "numerics.dt=1e-7", "--set", "numerics.t_end=2e-7"]
+    proc = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    order = [line.split(",")[1].split()[0] for line in proc.stdout.splitlines() if line.startswith("run ")]
+    assert order == ["A", "B"] and "whole runs: A " in proc.stdout
+    a, b = (json.loads((tmp_path / f"{k}_1.json").read_text()) for k in "AB")
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
+                          text=True).stdout.strip()
+    assert a["git_revision"] == b["git_revision"] == head  # each tree's own code ran, not this checkout's
+    assert a["steps"] == b["steps"] > 1 and a["t_end_s"] == pytest.approx(2e-7) and a["wall_s"] > 0
+    assert a["L_proj_cm"] == b["L_proj_cm"] and len(a["load_1min"]) == 2 and 0 < a["cpu_time_s"]
+    assert a["command"].endswith("--out run_A_1") and str(tmp_path) not in a["command"]  # no temporary path kept
+    bad = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_compare.py"), "HEAD", "HEAD", "--run"],
+                         env=mpi_env(), capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert bad.returncode == 2 and "--run needs the run's arguments" in bad.stderr
 
 
 @pytest.mark.parametrize("script", ["run_validation.sh", "run_benchmarks.sh"])

@@ -56,17 +56,19 @@ from sphpetsc.materials.damage import DAMAGE_FIELDS, ByMaterial
 from sphpetsc.materials.eos import EQUATIONS_OF_STATE, EquationOfState, equation_of_state
 from sphpetsc.materials.strength import StrengthModel
 from sphpetsc.materials.thermal import Thermal
-from sphpetsc.errors import SimulationError
-from sphpetsc.parallel.manager import ParticleManager
+from sphpetsc.parallel.manager import ParticleManager, SpeedReach
 from sphpetsc.core.neighbours import dot
-from sphpetsc.core.particles import Particles, largest_norm, sum_of_squares
+from sphpetsc.core.particles import Particles, sum_of_squares
 from sphpetsc.profiling import event
 from sphpetsc.schemes.base import SCHEMES, Scheme, StepInfo, StepParams
 
-# The pair list must hold at the predictor's and the corrector's positions:
-# pairs close in by at most dt |u^n| and 2 dt |u*|; |u*| up to 1.1 |u^n| is
-# allowed for, a faster u* checked in the step.
-REACH_OVER_SPEED_DT = 2.2
+#: the support cut of a step (neighbours.SupportCut) gives each particle
+#: room for this many steps at its speed (at least the cut's reserve): the
+#: cut of the predictor serves the corrector (half a step at u^n) and, where
+#: the particles slow down, the next step's predictor; a wider room lets
+#: the lattice's next shell of neighbours (sqrt(10) dx, 0.16 dx beyond the
+#: support at h = 1.5 dx) into the cut of the moving bodies
+CUT_STEPS = 1.0
 #: the fields the stress step's return changes (Scheme.update_stress): the
 #: corrector starts them from y^n again
 PLASTIC_FIELDS = ("eps_p", "eps_p_rate", "w_p")
@@ -113,6 +115,7 @@ class ExplicitScheme(Scheme):
         super().__init__(comm, manager, mu, y0, params, strength, thermal, damage)
         self.eos = eos
         self.cfl = float(cfl)
+        self.kept_sound: tuple | None = None  # the last step's owned (rho, e, mat) and their E34 sound speed
 
     # -- what the case gives the scheme --------------------------------------------
     @classmethod
@@ -129,15 +132,20 @@ class ExplicitScheme(Scheme):
             eos.check_material(mat, f"numerics.scheme = {cls.name!r}", f"use scheme = {SCHEMES.default!r}")
 
     # -- what the run loop asks ------------------------------------------------
-    def reach(self, p: Particles, dt: float) -> float:
-        """How much closer [m] two particles come in the two stages of a step
-        of ``dt`` [s] (checked against the corrector's speeds in the step)."""
-        return REACH_OVER_SPEED_DT * dt * largest_norm(p.u)
+    def reach(self, p: Particles, dt: float) -> SpeedReach:
+        """The reach of a step of ``dt`` [s], particle by particle: the
+        corrector's rates are taken at the predictor's positions x* = x^n +
+        dt/2 u^n, so particle a moves dt/2 |u_a^n| before the pairs are used
+        again; x^{n+1} is checked at the next step."""
+        return SpeedReach(dt, 0.5)
 
     def max_dt(self, p: Particles) -> float:
         """E37's largest stable step [s] over every rank. Collective."""
         n = p.n_owned
-        _, c = self.eos.pressure(p.rho[:n], p.e[:n], p.mat[:n])
+        state = (p.rho[:n], p.e[:n], p.mat[:n])
+        kept = self.kept_sound  # the last step's, while its owned state is the same (no step or rebuild since)
+        same = kept is not None and all(np.array_equal(a, b) for a, b in zip(kept, state))
+        c = kept[-1] if same else self.eos.pressure(*state)[1]
         speed = np.sqrt(sum_of_squares(p.u[:n]))
         local = float(np.min(p.h[:n] / (c + speed), initial=np.inf))
         return self.cfl * self.comm.allreduce(local, op=MPI.MIN)
@@ -215,10 +223,11 @@ class ExplicitScheme(Scheme):
             accel, drho, de = accel + hoop[0], drho + hoop[1], de + hoop[2]
         return accel, drho, de, self.switch_rate(p, sound, grad_u)
 
-    def advance_state(self, p: Particles, base: dict[str, np.ndarray], rates: tuple, dt: float) -> None:
+    def advance_state(self, p: Particles, base: dict[str, np.ndarray], rates: tuple, dt: float) -> list[str]:
         """The owned u, rho, e, alpha = ``base``'s + ``dt`` [s] times ``rates``
-        (of :meth:`rates`), h from rho (E13); ghosts of u, rho, e, h (and alpha
-        when it evolves) updated."""
+        (of :meth:`rates`), h from rho (E13); returns the fields set (u, rho,
+        e, h, and alpha when it evolves), whose ghosts the step updates with
+        the positions'."""
         n = p.n_owned
         accel, drho, de, dalpha = rates
         p.u[:n] = base["u"][:n] + dt * accel
@@ -226,31 +235,30 @@ class ExplicitScheme(Scheme):
         p.e[:n] = base["e"][:n] + dt * de
         if dalpha is not None:
             p.alpha[:n] = base["alpha"][:n] + dt * dalpha
-        p.h[:n] = self.geometry.smoothing_length(p, self.params.dx)  # E13
-        self.manager.update_ghosts(p, ["u", "rho", "e", "h"] + ([] if dalpha is None else ["alpha"]))
+        p.h[:n] = self.geometry.smoothing_length(p, self.params.dx)  # E13 (at the positions before the move)
+        return ["u", "rho", "e", "h"] + ([] if dalpha is None else ["alpha"])
 
     def step(self, p: Particles, dt: float) -> StepInfo:
         """Advance ``p`` in place from t - dt to t by the midpoint rule. Collective."""
         mgr, n = self.manager, p.n_owned
         base = {k: p.arrays[k].copy() for k in ("x", "u", "rho", "e", "alpha", "S", *PLASTIC_FIELDS, *DAMAGE_FIELDS)}
-        # Predictor: half a step with the rates at y^n.
-        self.advance_state(p, base, self.rates(p, 0.5 * dt, None), 0.5 * dt)
+        self.cut.room = CUT_STEPS * dt * np.sqrt(sum_of_squares(p.u))  # the cut's room, particle by particle
+        # Predictor: half a step with the rates at y^n (one ghost update of the
+        # stage's fields: nothing between reads a ghost).
+        changed = self.advance_state(p, base, self.rates(p, 0.5 * dt, None), 0.5 * dt)
         p.x[:n] = base["x"][:n] + 0.5 * dt * base["u"][:n]
-        mgr.update_ghosts(p, ["x"])
-        # Corrector: the whole step with the rates at y*, x moved at u*; pairs
-        # close in by at most 2 dt |u*| (the pair list was built for 2.2 dt |u^n|).
-        short = not mgr.holds(2.0 * dt * largest_norm(p.u))
+        mgr.update_ghosts(p, [*changed, "x"])
+        # Corrector: the whole step with the rates at y* (the pair list holds
+        # at x*: the step's reach), x moved at u*.
         u_mid = p.u[:n].copy()
         for name in (*PLASTIC_FIELDS, *DAMAGE_FIELDS):  # the corrector's return and damage start from y^n's
             p.arrays[name][:n] = base[name][:n]
         rates = self.rates(p, dt, base["S"][:n])
-        self.advance_state(p, base, rates, dt)
+        changed = self.advance_state(p, base, rates, dt)
         p.x[:n] = base["x"][:n] + dt * u_mid
-        mgr.update_ghosts(p, ["x"])
-        p.P[:n] = self.damaged_pressure(p, self.eos.pressure(p.rho[:n], p.e[:n], p.mat[:n])[0])
-        mgr.update_ghosts(p, ["P"])
-        if self.comm.allreduce(int(short), op=MPI.SUM):
-            raise SimulationError("the step brought particles closer than the pair list allows (its skin "
-                                  "plus the reach of a step): decrease numerics.dt or increase "
-                                  "numerics.skin_over_dx")
+        state = (p.rho[:n].copy(), p.e[:n].copy(), p.mat[:n].copy())
+        pressure, sound = self.eos.pressure(*state)
+        self.kept_sound = (*state, sound)  # E37's next step reads the sound speed again (max_dt)
+        p.P[:n] = self.damaged_pressure(p, pressure)
+        mgr.update_ghosts(p, [*changed, "x", "P"])
         return StepInfo(0, 0, 0.0)
