@@ -3,7 +3,7 @@ migration, ghost layer and pair list, rebuilt together only when particles
 have moved more than the skin allows."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Sequence
 
 import numpy as np
@@ -51,7 +51,7 @@ class SpeedReach:
 def room_state(room: float | SpeedReach) -> float | dict:
     """A manager's ``room`` as a checkpoint keeps it (JSON): the number [m],
     or a SpeedReach's fields (:func:`room_of` reads it back)."""
-    return {"dt": room.dt, "share": room.share} if isinstance(room, SpeedReach) else room
+    return asdict(room) if isinstance(room, SpeedReach) else room
 
 
 def room_of(state: float | dict) -> float | SpeedReach:
