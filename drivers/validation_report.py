@@ -199,8 +199,11 @@ def twins(rows: list[tuple[str, dict]]) -> list[tuple[str, dict, dict]]:
 
 
 def twins_table(rows: list[tuple[str, dict]]) -> list[str]:
-    """The lines of the RZ-against-3D table (empty without twins): each
-    length of both runs, their difference and 2 h0 = 2 h_over_dx dx."""
+    """The lines of the RZ-against-3D tables (empty without twins): each
+    length of both runs, their difference and 2 h0 = 2 h_over_dx dx; then
+    how much of the projectile the lengths describe (its largest cluster's
+    share and its whole extent, both of its material: an RZ run's weigh the
+    rings' masses) and the projectile-centre pressure at 1 us."""
     pairs = twins(rows)
     if not pairs:
         return []
@@ -213,6 +216,13 @@ def twins_table(rows: list[tuple[str, dict]]) -> list[str]:
         two_h = 2 * rz.get("h_over_dx", 1.5) * rz["dx_m"] * 100
         out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | " + " | ".join(f"{rz[k]:.2f} / {d3[k]:.2f}" for k in keys)
                    + f" | {diff:.2f} | {two_h:.2f} |")
+    out += ["", "| case | dx (mm) | projectile in its largest cluster RZ / 3D | projectile fragments RZ / 3D | "
+            "projectile p1-p99 RZ / 3D (cm) | p centre, 1 us RZ / 3D (GPa) |", "|---|---|---|---|---|---|"]
+    cells = (("projectile_cluster_share", lambda v: f"{100 * v:.1f} %"), ("projectile_fragments", str),
+             ("projectile_extent_p01_p99_cm", lambda v: f"{v:.2f}"), ("p_center_1us_GPa", lambda v: f"{v:.2f}"))
+    for stem, rz, d3 in pairs:  # a record kept without a figure: n/a
+        out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | " + " | ".join(
+            " / ".join("n/a" if r.get(key) is None else form(r[key]) for r in (rz, d3)) for key, form in cells) + " |")
     return out
 
 

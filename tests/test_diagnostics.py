@@ -104,6 +104,36 @@ def test_measure_says_how_much_of_each_body_it_measured():
     assert whole["projectile_cluster_share"] == 1.0 and whole["projectile_fragments"] == 1
     assert np.isnan(whole["target_cluster_share"]) and whole["target_fragments"] == 0
 
+def test_measure_weighs_each_particle_by_its_material_when_given_weights():
+    # The body of the test above with each particle weighted (an RZ run's
+    # per-radian masses: a ring's mass over 2 pi): the shares are of the
+    # weights, the fragments' 1 % threshold is of their sum, the percentiles
+    # are the material's. Expectations from the weights by hand.
+    main = projectile_block(s_front_m=5e-3)
+    piece = projectile_block(s_front_m=17e-3, length_m=2e-3)
+    stray = np.array([[0.0, -40e-3]])
+    xp = np.vstack([main, piece, stray])
+    xt = np.vstack([plate(hole_mm=19.0), [[0.0, 1e-3], [DX, 1e-3], [3e-3, 1.05e-3]]])
+    x = np.vstack([xp, xt])
+    body = np.r_[np.zeros(len(xp), int), np.ones(len(xt), int)]
+    w = np.ones(len(x))
+    w[len(main):len(main) + len(piece)] = 1000.0  # the piece ahead holds over 99 % of the projectile's material
+    m = measure(x, body, **kw(), weights=w)
+    held = len(main) / (len(main) + 1000.0 * len(piece) + 1.0)
+    assert m["projectile_cluster_share"] == pytest.approx(held) and held < 0.01
+    assert m["L_exten_cm"] == pytest.approx(0.7, abs=1e-9)  # the lengths are the largest cluster's, by count
+    # the material's 1st and 99th percentiles lie in the heavy piece: its extent, within a row
+    s_piece = -piece[:, 1]
+    assert m["projectile_extent_p01_p99_cm"] == pytest.approx(100 * np.ptp(s_piece), abs=100 * DX)
+    assert m["projectile_fragments"] == 1 and m["target_fragments"] == 2  # the main block holds under 1 % of it
+    assert m["target_cluster_share"] == pytest.approx(1 - 3 / len(xt))  # equal weights: the count's share
+    # equal weights give the count's shares
+    even = measure(x, body, **kw(), weights=np.full(len(x), 3.0))
+    plain = measure(x, body, **kw())
+    for key in ("projectile_cluster_share", "target_cluster_share", "projectile_fragments", "target_fragments"):
+        assert even[key] == pytest.approx(plain[key]), key
+
+
 def test_other_impact_direction():
     # projectile moving along +x into a plate normal to x: s = x, s_front = 0
     lower, upper = (0.0, -25e-3), (2e-3, 25e-3)

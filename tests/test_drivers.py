@@ -378,8 +378,9 @@ def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference
             "min_pair_distance_over_dx": 0.1, "share_nearest_below_half_dx": 0.2, "n_faster_than_5x_impact": 0,
             "max_speed_km_s": 3.0, "projectile_cluster_share": 0.97, "n_projectile": 1000}
     runs = {"p_rz": {"case": "sphere_p_rz", "geometry": "axisymmetric", "d_cra_cm": 1.70, "L_exten_cm": 0.60,
-                     "L_proj_cm": 1.90},
-            "p_3d": {"case": "sphere_p_3d", "geometry": "3d", "d_cra_cm": 1.65, "L_exten_cm": 0.68, "L_proj_cm": 1.93},
+                     "L_proj_cm": 1.90, "projectile_fragments": 1, "projectile_extent_p01_p99_cm": 1.81},
+            "p_3d": {"case": "sphere_p_3d", "geometry": "3d", "d_cra_cm": 1.65, "L_exten_cm": 0.68, "L_proj_cm": 1.93,
+                     "projectile_cluster_share": 0.9, "projectile_fragments": 2, "p_center_1us_GPa": 10.5},
             "p_rz_fine": {"case": "sphere_p_rz", "geometry": "axisymmetric", "dx_m": 1e-4, "d_cra_cm": 1.7,
                           "L_exten_cm": 0.6, "L_proj_cm": 1.9}}
     for name, extra in runs.items():
@@ -390,13 +391,15 @@ def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference
     lines = proc.stdout.splitlines()
     assert lines[2].startswith("| p_3d | sav1 | 0.5 |") and not any(line.startswith("| HB") for line in lines)
     twins = [line for line in lines if line.startswith("| sphere_p |")]
-    assert twins == ["| sphere_p | 0.5 | 1.70 / 1.65 | 0.60 / 0.68 | 1.90 / 1.93 | 0.08 | 0.15 |"]
+    assert twins[0] == "| sphere_p | 0.5 | 1.70 / 1.65 | 0.60 / 0.68 | 1.90 / 1.93 | 0.08 | 0.15 |"
     # --twins: only the twin tables, the lengths' and the conservation's (VALIDATION's block)
     only = subprocess.run([sys.executable, str(REPO / "drivers" / "validation_report.py"), "--twins", str(tmp_path)],
                           env=mpi_env(), capture_output=True, text=True, timeout=60)
     assert only.returncode == 0, only.stderr
+    # how much of the projectile each describes, and its centre pressure (a figure not kept: n/a)
     assert [line for line in only.stdout.splitlines() if line.startswith("| sphere_p |")] == [
-        twins[0], "| sphere_p | 0.5 | 1.000 / 1.000 | 1.0e-03 / 1.0e-03 | 9000 / 9000 | 1.0 / 1.0 |"]
+        twins[0], "| sphere_p | 0.5 | 97.0 % / 90.0 % | 1 / 2 | 1.81 / n/a | 9.00 / 10.50 |",
+        "| sphere_p | 0.5 | 1.000 / 1.000 | 1.0e-03 / 1.0e-03 | 9000 / 9000 | 1.0 / 1.0 |"]
     assert only.stdout.startswith("| case | dx (mm) | d_cra RZ / 3D (cm) |") and "p_rz_fine" not in only.stdout
 
 

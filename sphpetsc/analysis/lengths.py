@@ -43,6 +43,12 @@ and so in metrics.json; issue 35):
   direction over *all* its particles, the 99th minus the 1st percentile of
   ``s`` (cm; L_exten's units and direction, but no cluster).
 
+In RZ the shares, the fragments' threshold and the percentiles weigh each
+particle by its ring's mass (the per-radian m,
+``GeometryMode.material_weights``): counted in particles they would be
+shares of the section's area. In plane strain and 3D a body's particles
+carry equal masses and are counted.
+
 A share is NaN and a count 0 for a body without particles. A length taken
 from a cluster holding less than :data:`MIN_CLUSTER_SHARE` of its body is
 marked in the length tables (:func:`share_of`, :func:`marked`).
@@ -183,6 +189,10 @@ def rectangle_s_range(lower: Sequence[float], upper: Sequence[float], d: np.ndar
 # the three measurements (SI in, metres out)
 # ---------------------------------------------------------------------------
 
+#: target clusters below this share of the target's particles are debris (d_cra ignores them)
+DEBRIS_SHARE = 0.01
+
+
 def crater_diameter(
     x_target: np.ndarray,
     d: np.ndarray,
@@ -192,7 +202,7 @@ def crater_diameter(
     h0: float,
     dx: float,
     link: float | None = None,
-    min_cluster_fraction: float = 0.01,
+    min_cluster_fraction: float = DEBRIS_SHARE,
 ) -> tuple[float, int]:
     """Crater diameter (m) at the plate's original mid-plane, and the debris count.
 
@@ -252,26 +262,52 @@ def projectile_extent(x_proj: np.ndarray, d: np.ndarray, link: float) -> tuple[f
     return lo, hi, hi - lo, int(x_proj.shape[0] - main.sum())
 
 
-def fragments(x_body: np.ndarray, link: float, min_fraction: float = ORDER_MIN_CLUSTER) -> int:
+def fragments(x_body: np.ndarray, link: float, min_fraction: float = ORDER_MIN_CLUSTER,
+              weights: np.ndarray | None = None) -> int:
     """The number of clusters (linked closer than ``link``) of one body's
     particles that hold at least ``ceil(min_fraction n)`` of its ``n``
-    particles (0 without particles)."""
+    particles (0 without particles); with ``weights`` (each particle's share
+    of the body's material, :meth:`GeometryMode.material_weights`) at least
+    ``min_fraction`` of their sum."""
     x_body = np.asarray(x_body, float)
     n = x_body.shape[0]
     if n == 0:
         return 0
-    sizes = np.bincount(cluster_labels(x_body, link))
-    return int(np.count_nonzero(sizes >= max(1, int(np.ceil(min_fraction * n)))))
+    labels = cluster_labels(x_body, link)
+    if weights is None:
+        return int(np.count_nonzero(np.bincount(labels) >= max(1, int(np.ceil(min_fraction * n)))))
+    held = np.bincount(labels, weights=weights)
+    return int(np.count_nonzero(held >= min_fraction * held.sum()))
 
 
-def percentile_extent(x_body: np.ndarray, d: np.ndarray, low: float = 1.0, high: float = 99.0) -> float:
+def percentile_extent(x_body: np.ndarray, d: np.ndarray, low: float = 1.0, high: float = 99.0,
+                      weights: np.ndarray | None = None) -> float:
     """The extent (m) along ``d`` of all of a body's particles: the ``high``
-    minus the ``low`` percentile of ``s = x . d`` (NaN without particles)."""
+    minus the ``low`` percentile of ``s = x . d`` (NaN without particles);
+    with ``weights`` the percentiles of the material (each particle's weight
+    centred on its s, the cumulative share interpolated)."""
     x_body = np.asarray(x_body, float).reshape(-1, len(d))
     if x_body.shape[0] == 0:
         return float("nan")
-    lo, hi = np.percentile(x_body @ d, [low, high])
+    s = x_body @ d
+    if weights is None:
+        lo, hi = np.percentile(s, [low, high])
+    else:
+        order = np.argsort(s, kind="stable")
+        w = np.asarray(weights, float)[order]
+        share = (np.cumsum(w) - 0.5 * w) / w.sum()
+        lo, hi = np.interp([low / 100.0, high / 100.0], share, s[order])
     return float(hi - lo)
+
+
+def held_share(keep: np.ndarray, weights: np.ndarray | None) -> float:
+    """The share of a body that the particles ``keep`` (a mask) hold: of its
+    particles, or with ``weights`` of their sum (NaN without particles)."""
+    if keep.size == 0:
+        return float("nan")
+    if weights is None:
+        return float(keep.sum() / keep.size)
+    return float(np.sum(weights[keep]) / np.sum(weights))
 
 
 #: the benchmark lengths of :func:`measure` (cm)
@@ -293,6 +329,7 @@ def measure(
     target_upper: Sequence[float],
     dx: float,
     h0: float,
+    weights: np.ndarray | None = None,
 ) -> dict:
     """d_cra, L_exten, L_proj (cm) of whole-problem arrays ``x`` (N, dim), ``body`` (N,).
 
@@ -303,7 +340,9 @@ def measure(
     L_proj = its s_max - s_front). Also returns the ignored particle counts
     ``n_target_debris`` and ``n_projectile_stray``, the bodies' particle
     counts, and how much of each body was measured (COVERAGE, see the module
-    docstring).
+    docstring): shares of the particles, or with ``weights`` (N,) of the
+    material they hold (:meth:`GeometryMode.material_weights`, an RZ run's
+    per-radian masses).
     """
     x = np.asarray(x, float).reshape(-1, len(velocity))
     body = np.asarray(body).reshape(-1)
@@ -315,17 +354,24 @@ def measure(
     d_cra, n_debris = crater_diameter(x_target, d, t, c, s_mid, h0, dx, link=link)
     _, s_max, L_ext, n_stray = projectile_extent(x_proj, d, link)
     n_target, n_proj = len(x_target), len(x_proj)
+    w_target, w_proj = (None, None) if weights is None else (weights[body == target_id], weights[body == projectile_id])
+    proj_share, target_share = ((n_proj - n_stray) / n_proj if n_proj else float("nan"),
+                                (n_target - n_debris) / n_target if n_target else float("nan"))
+    if weights is not None:  # the same clusters, weighed by their material
+        proj_share = held_share(largest_cluster(x_proj, link) if n_proj else np.zeros(0, bool), w_proj)
+        target_share = held_share(big_clusters(x_target, link, max(1, int(np.ceil(DEBRIS_SHARE * n_target))))
+                                  if n_target else np.zeros(0, bool), w_target)
     return {
         **dict(zip(LENGTHS, (d_cra * CM, L_ext * CM, (s_max - s_front) * CM))),
         "n_target_debris": n_debris,
         "n_projectile_stray": n_stray,
         "n_target": n_target,
         "n_projectile": n_proj,
-        "projectile_cluster_share": (n_proj - n_stray) / n_proj if n_proj else float("nan"),
-        "projectile_fragments": fragments(x_proj, link),
-        "projectile_extent_p01_p99_cm": percentile_extent(x_proj, d) * CM,
-        "target_cluster_share": (n_target - n_debris) / n_target if n_target else float("nan"),
-        "target_fragments": fragments(x_target, link),
+        "projectile_cluster_share": proj_share,
+        "projectile_fragments": fragments(x_proj, link, weights=w_proj),
+        "projectile_extent_p01_p99_cm": percentile_extent(x_proj, d, weights=w_proj) * CM,
+        "target_cluster_share": target_share,
+        "target_fragments": fragments(x_target, link, weights=w_target),
     }
 
 
@@ -419,7 +465,9 @@ def measure_case(fields: dict[str, np.ndarray], case: Mapping[str, Any]) -> dict
     except CaseError:
         raise CaseError(f"measure: target body {targ.name!r} is not a rectangle (needs lower, upper)") from None
     dx = float(view.numerics.dx)
-    x, copies = geometry_mode(view.numerics.geometry).meridian(fields["x"])  # axisymmetric: mirrored about r = 0
+    mode = geometry_mode(view.numerics.geometry)
+    x, copies = mode.meridian(fields["x"])  # axisymmetric: mirrored about r = 0
+    weights = mode.material_weights(fields["m"]) if "m" in fields else None  # axisymmetric: per-radian masses
     out = measure(
         x,
         np.tile(fields["body"], copies),
@@ -431,6 +479,7 @@ def measure_case(fields: dict[str, np.ndarray], case: Mapping[str, Any]) -> dict
         target_upper=target_upper,
         dx=dx,
         h0=float(view.numerics.h_over_dx) * dx,
+        weights=None if weights is None else np.tile(weights, copies),
     )
     for count in ("n_target_debris", "n_projectile_stray", "n_target", "n_projectile"):
         out[count] //= copies  # particles, not their images (a ring's fragment counts twice in the meridian)

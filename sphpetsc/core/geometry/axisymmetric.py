@@ -58,8 +58,8 @@ import numpy as np
 
 from sphpetsc.core.geometry.base import GEOMETRY_MODES, GeometryMode, PairSums, geometry_mode
 
-#: 1 / r is taken at max(|r|, R_FLOOR h) (Spheral's RZ hydro bounds 1/r at a
-#: quarter of the smoothing length the same way); the lattice's first row
+#: 1 / r is taken at max(|r|, R_FLOOR h) (Spheral's newer RZ hydro bounds
+#: its 1/r at a tenth of the smoothing length); the lattice's first row
 #: sits at r = dx / 2 = h / 3 at h = 1.5 dx, above it
 R_FLOOR = 0.25
 
@@ -122,6 +122,12 @@ class Axisymmetric(GeometryMode):
         a length across the axis (a crater's or a foot's diameter, 2 r) is
         measured as in plane strain."""
         return np.concatenate([x, x * np.array([-1.0, 1.0])]), 2
+
+    def material_weights(self, m: np.ndarray) -> np.ndarray:
+        """The per-radian masses ``m`` [kg/rad] themselves: a particle's ring
+        holds 2 pi m, so a share counted in particles would be one of the
+        section's area (the rows by the axis weighed as the rim's)."""
+        return m
 
     def planar(self, p, u: np.ndarray | None = None, dt: float = 0.0):
         """The particles as the section's pair sums see them: each mass m / r

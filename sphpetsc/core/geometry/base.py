@@ -120,6 +120,13 @@ class GeometryMode:
         ``x`` itself, once, here."""
         return x, 1
 
+    def material_weights(self, m: np.ndarray) -> np.ndarray | None:
+        """What each particle of masses ``m`` holds of its body's material,
+        as the measurements' shares and percentiles weigh it (None: every
+        particle the same, here: a body's particles on one lattice carry
+        equal masses)."""
+        return None
+
     def planar(self, p, u: np.ndarray | None = None, dt: float = 0.0):
         """The particles as the pair sums see them at the positions x + dt u
         (``u`` [m/s], (n_total, dim); None: at x): the same here (no sum reads
