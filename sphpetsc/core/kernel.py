@@ -87,6 +87,12 @@ class Kernel:
         q, integral = self._half_plane if dim == 2 else self._half_space(dim)
         return np.clip(np.interp(gamma, integral, q), 0.0, 2.0)
 
+    def mirror_smoothing(self, q: np.ndarray) -> np.ndarray:
+        """The 2D kernel's average of sign(y) about a point at distance q h
+        from the line y = 0: F(|q|) - F(-|q|), F the integral over y < q h."""
+        grid, integral = self._half_plane  # q's grid is symmetric about 0: F(-q) is integral[::-1]
+        return np.interp(np.abs(q), grid, (integral - integral[::-1]) / integral[-1])
+
     @cached_property
     def _half_plane(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, the 2D kernel's integral over y < q h) on a grid of q in [-2, 2]."""

@@ -218,7 +218,7 @@ class ExplicitScheme(Scheme):
             accel = op.antisymmetric_sum(g, t, m)
         with event("SPH continuity"):
             drho = op.continuity(g, p.u, rho, vol, du) if forces.drho is None else forces.drho
-        hoop = mode.hoop_rates(p, pressure, s_now, grad_u)  # None but axisymmetric: G1, G16, G3
+        hoop = mode.hoop_rates(p, pressure, s_now, grad_u, self.smoothing)  # None but axisymmetric: G1, G16, G3
         if hoop is not None:
             accel, drho, de = accel + hoop[0], drho + hoop[1], de + hoop[2]
         return accel, drho, de, self.switch_rate(p, sound, grad_u)

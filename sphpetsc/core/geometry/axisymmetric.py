@@ -161,7 +161,7 @@ class Axisymmetric(GeometryMode):
         inverse = inverse_radius(p.x[:, 0], p.h)
         return PairSums(p.m, p.m * inverse / p.rho, inverse)
 
-    def hoop_rates(self, p, pressure: np.ndarray, s: np.ndarray, grad_u: np.ndarray):
+    def hoop_rates(self, p, pressure: np.ndarray, s: np.ndarray, grad_u: np.ndarray, smoothing):
         """G1, G16 and G3's per-particle terms of the owned particles of ``p``
         at the pressure [Pa] and stress ``s`` (n, 4) [Pa] that G15's pair sums
         took: (the acceleration (n, 2) [m/s^2], the density rate
@@ -171,9 +171,10 @@ class Axisymmetric(GeometryMode):
         rho = p.rho[:n]
         hoop = grad_u[:, 2, 2]  # u_r / r
         tension = s[:n, 3] - pressure[:n]  # sigma_tt
-        over_rho_r = inverse_radius(p.x[:n, 0], p.h[:n]) / rho
+        axis = smoothing.mirror_smoothing(p.x[:n, 0] / p.h[:n])  # the trial's D(r / h) on G16 and G3
+        over_rho_r = axis * inverse_radius(p.x[:n, 0], p.h[:n]) / rho
         accel = np.stack([-tension * over_rho_r, np.zeros(n)], axis=1)
-        return accel, -rho * hoop, tension * hoop / rho  # G16, G1, G3
+        return accel, -rho * hoop, tension * axis * hoop / rho  # G16, G1, G3
 
     def hoop_acceleration(self, p, s: np.ndarray) -> np.ndarray:
         """The projection's G2 (G10): a_r = (S_rr - S_tt) / (rho r), a_z = S_rz / (rho r) [m/s^2]

@@ -162,7 +162,7 @@ class GeometryMode:
         """The stored components of S that the pair sums take (all here)."""
         return s
 
-    def hoop_rates(self, p, pressure: np.ndarray, s: np.ndarray, grad_u: np.ndarray):
+    def hoop_rates(self, p, pressure: np.ndarray, s: np.ndarray, grad_u: np.ndarray, smoothing):
         """The per-particle (acceleration, density rate, energy rate) terms
         the pair sums leave out, of the owned particles (None: none here)."""
         return None
