@@ -12,12 +12,16 @@ the same events) and the rest of the wall time, which no event covers, so the
 phases add up to the wall time per step and "everything else" is all of the
 step but the PPE set-up and solve. Times are the maximum over ranks, in
 seconds per step; the JSON also has each rank's own phases, wall time, owned
-particles and pairs (``per_rank``).
+particles and pairs (``per_rank``), the case's scheme and dx, the ghost
+updates per step and their float64 columns per ghost in all (the halo's
+counts, ``Halo.updates`` and ``Halo.columns``), and the machine's 1-minute
+load average before and after.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import sys
 import time
@@ -102,9 +106,12 @@ def main(argv: list[str] | None = None) -> int:
         for _ in range(steps):  # an explicit scheme's own stable step (E37) when it is shorter
             sim.advance(min(dt, sim.scheme.max_dt(sim.particles)))
 
+    load = [os.getloadavg()[0]]
     run(args.advance)
     t_start = sim.t
     before, setups, cuts = event_times(), sim.scheme.solver_setups, sim.scheme.support_cuts
+    halo = sim.manager.halo
+    updates, columns = halo.updates, halo.columns
     comm.Barrier()
     start = time.perf_counter()
     run(args.steps)
@@ -112,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     iterations = sum(sim.ppe_iterations[-args.steps:])  # the run's own per-step record
     setups = sim.scheme.solver_setups - setups
     cuts = comm.allreduce(sim.scheme.support_cuts - cuts, op=MPI.MAX)
+    updates, columns = halo.updates - updates, halo.columns - columns
     sim.snapshot()  # one output, so the output phase is measured (per step: / steps)
     comm.Barrier()
     own_wall = time.perf_counter() - start
@@ -127,13 +135,17 @@ def main(argv: list[str] | None = None) -> int:
     ppe_s = phases["PPE setup"] + phases["PPE solve"]
     rss = comm.gather(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
     n = sim.manager.n_global
-    result = {"case": case.name, "restart": str(args.restart) if args.restart else None, "t_start_s": t_start,
+    load.append(os.getloadavg()[0])
+    result = {"case": case.name, "scheme": case.numerics.scheme, "dx_m": case.numerics.dx,
+              "restart": str(args.restart) if args.restart else None, "t_start_s": t_start,
               "phases": phases, "ppe_s_per_step": ppe_s,
               "other_s_per_step": sum(phases.values()) - ppe_s,
               "wall_s_per_step": wall / args.steps, "particle_steps_per_s": n * args.steps / wall,
               "peak_rss_mb_per_rank": rss, "n_particles": n, "ranks": comm.size,
               "steps": args.steps, "dt_s": mean_dt, "ppe_iterations_per_step": iterations / args.steps,
               "ppe_setups_per_step": setups / args.steps, "support_cuts_per_step": cuts / args.steps,
+              "ghost_updates_per_step": updates / args.steps, "ghost_columns_per_step": columns / args.steps,
+              "load_1min": load,
               "per_rank": per_rank, "ppe_options": {
                   k: v for k, v in PETSc.Options().getAll().items() if k.startswith("ppe_")}}
     if comm.rank == 0:

@@ -9,7 +9,7 @@ from mpi4py import MPI
 
 from sphpetsc.core.particles import Particles
 from sphpetsc.parallel.decomposition import Boxes
-from sphpetsc.parallel.exchange import RowExchange, pack, unpack
+from sphpetsc.parallel.exchange import RowExchange, columns, pack, unpack
 
 
 class Halo:
@@ -18,7 +18,10 @@ class Halo:
 
     After :meth:`build`, ``particles`` holds owned particles then ghosts, and
     ``ghost_global`` the global PETSc row (owner's ``rstart`` + local index)
-    of each ghost.
+    of each ghost. ``updates`` and ``columns`` count the :meth:`update` calls
+    so far and the float64 columns per ghost they asked for in all (on one
+    rank too, where nothing is sent): the traffic of a step, which
+    ``drivers/bench_step.py`` reports.
     """
 
     def __init__(self, comm: MPI.Comm) -> None:
@@ -28,6 +31,7 @@ class Halo:
         self.rows = RowExchange(comm.rank, none, none)  # who sends how many rows to whom
         self.ghost_global = np.empty(0, dtype=np.int64)
         self.rstart = 0
+        self.updates = self.columns = 0
 
     def build(self, particles: Particles, boxes: Boxes, cutoff: float | np.ndarray) -> Particles:
         """Return ``particles`` (owned only) extended by their ghosts within
@@ -60,6 +64,8 @@ class Halo:
 
     def update(self, arrays: Sequence[np.ndarray], n_owned: int) -> None:
         """Copy owned values to the ghost slots of each array (owner -> ghost)."""
+        if len(arrays):
+            self.updates, self.columns = self.updates + 1, self.columns + sum(columns(arrays))
         if self.comm.size == 1 or not len(arrays):
             return
         recv = self.rows.exchange(self.comm, pack(arrays, self.send_index))
