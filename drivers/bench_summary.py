@@ -6,6 +6,7 @@ performance targets they decide, as Markdown.
     python drivers/bench_summary.py docs/data/bench --part phases    # one part (phases, targets, solver)
     python drivers/bench_summary.py docs/data/bench --plot docs/img/phases.png   # also the plot by phase
     python drivers/bench_summary.py docs/data/bench/speed --part compare --sets window steps run
+    python drivers/bench_summary.py docs/data/bench/per_pair --part per_pair
 
 DIR holds the JSON files of one benchmark set: paper_1rank_*, paper_2rank_*,
 double_2rank_* and concurrent_1rank_* (drivers/bench_step.py --json),
@@ -17,7 +18,10 @@ the repeats); ``targets``, the figures that decide the performance targets
 ``compare``, the runs of drivers/bench_compare.py kept in DIR's subfolders
 ``--sets`` (A_*.json, B_*.json each): the phases of its bench_step windows
 side by side, then a line per set of whole runs (``--run``: wall and
-processor time, medians, and the load average).
+processor time, medians, and the load average); ``per_pair``, the cost per
+pair of DIR's 2D and 3D windows (2d_*.json, 3d_*.json, bench_step.py --json
+of an explicit scheme): pairs per rank and per particle, nanoseconds per
+pair per step of the pair phases and of the pair search, and ms/step.
 """
 from __future__ import annotations
 
@@ -32,6 +36,9 @@ from sphpetsc.cli import driver_parser
 from sphpetsc.schemes.timestep import VALIDATED_DT_FROM
 
 T_END = 8e-6  # s, the benchmark's measuring time
+#: the phases whose work is a pass over the pairs every step (--part per_pair);
+#: the pair search, once per rebuild, apart
+PER_PAIR, SEARCH = ("pair geometry", "stress step", "continuity"), "pair search"
 (T_SWITCH, DT_LATE), = VALIDATED_DT_FROM  # s: the validated schedule's longer step dt from t
 
 
@@ -42,7 +49,8 @@ def load(out: Path, stem: str) -> list[dict]:
 def main(argv: list[str] | None = None) -> int:
     ap = driver_parser(__doc__)
     ap.add_argument("out", nargs="?", type=Path, default=Path("runs/bench"), help="the set's directory")
-    ap.add_argument("--part", choices=("phases", "targets", "solver", "compare"), help="print only this part")
+    ap.add_argument("--part", choices=("phases", "targets", "solver", "compare", "per_pair"),
+                    help="print only this part")
     ap.add_argument("--sets", nargs="+", default=[], help="with --part compare: DIR's subfolders of "
                     "bench_compare.py runs")
     ap.add_argument("--plot", type=Path, metavar="PNG", help="also plot the seconds per step by phase")
@@ -52,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out
     if args.part == "compare":
         return print_comparison(out, args.sets)
+    if args.part == "per_pair":
+        return print_per_pair(out)
     runs = {"paper, 1 rank": load(out, "paper_1rank"), "paper, 2 ranks": load(out, "paper_2rank"),
             "double, 2 ranks": load(out, "double_2rank")}
     if not runs["paper, 1 rank"]:
@@ -134,6 +144,45 @@ def print_comparison(out: Path, sets: Sequence[str]) -> int:
                   f"{median(a, 'cpu_time_s'):.1f} and {median(b, 'cpu_time_s'):.1f} s; {a[0]['steps']} and "
                   f"{b[0]['steps']} steps on {a[0]['ranks']} ranks; load average "
                   f"{min(loads):.2f}-{max(loads):.2f}")
+    return 0
+
+
+def pair_costs(run: dict) -> dict[str, float]:
+    """One bench_step.py window's pairs per rank (owned-owned and owned-ghost),
+    pairs per owned particle, nanoseconds per pair per step of each pair
+    phase, of the three, of the pair search, and its wall ms/step; a phase's
+    cost per pair is its time summed over the ranks over their pairs."""
+    ranks = run["per_rank"]
+    pairs = sum(r["pairs"] for r in ranks)
+    ns = {name: 1e9 * sum(r["phases"][name] for r in ranks) / pairs for name in (*PER_PAIR, SEARCH)}
+    return {"pairs per rank": pairs / len(ranks), "pairs per particle": pairs / sum(r["n_owned"] for r in ranks),
+            **{f"{name} (ns/pair/step)": ns[name] for name in PER_PAIR},
+            "the three (ns/pair/step)": sum(ns[name] for name in PER_PAIR),
+            f"{SEARCH} (ns/pair/step)": ns[SEARCH], "wall (ms/step)": 1e3 * run["wall_s_per_step"]}
+
+
+def print_per_pair(out: Path) -> int:
+    """The cost per pair of the 2D and 3D windows in ``out`` (2d_*.json,
+    3d_*.json): a line naming them, then :func:`pair_costs`' medians side by
+    side and 3D over 2D; 2 if either set is empty."""
+    runs = {dim: load(out, dim) for dim in ("2d", "3d")}
+    if not all(runs.values()):
+        print(f"bench_summary.py: error: no 2D and 3D windows (2d_*.json and 3d_*.json) in {out}", file=sys.stderr)
+        return 2
+    costs = {dim: [pair_costs(r) for r in rows] for dim, rows in runs.items()}
+    loads = [v for rows in runs.values() for r in rows for v in r.get("load_1min", [])]
+    print("; ".join(f"{dim.upper()}: {rows[0]['case']}, {rows[0]['n_particles']} particles, "
+                    f"{rows[0].get('scheme', 'scheme not recorded')}, {rows[0]['ranks']} ranks, {rows[0]['steps']} "
+                    f"steps of {rows[0]['dt_s']:.3g} s" for dim, rows in runs.items())
+          + f". Medians of {len(runs['2d'])} and {len(runs['3d'])} windows"
+          + (f", load average {min(loads):.2f}-{max(loads):.2f}." if loads else "."))
+    print()
+    print("| | 2D | 3D | 3D / 2D |")
+    print("|---|---:|---:|---:|")
+    for key in costs["2d"][0]:
+        two, three = (statistics.median(c[key] for c in costs[dim]) for dim in ("2d", "3d"))
+        digits = 0 if key == "pairs per rank" else 1
+        print(f"| {key} | {two:.{digits}f} | {three:.{digits}f} | {three / two:.2f} |")
     return 0
 
 

@@ -10,13 +10,14 @@ step can only be modelled. Three inputs:
 * BENCH.json, what ``drivers/bench_step.py --json`` prints for a window of
   the case on 1 or 2 ranks: the seconds per step of each phase, the owned
   particles and pairs of each rank, the PPE iterations and set-ups per step;
-* the case's particles (built serially) split by the project's own
-  recursive coordinate bisection into P boxes, and per box the ghosts (the
-  halo's criterion, ``Boxes.distance`` < 2 h + skin), the neighbour ranks
-  (messages per ghost update) and the pairs;
+* the case's particles (built serially, in 2D or 3D, at the bench's dx)
+  split by the project's own recursive coordinate bisection into P boxes,
+  and per box the ghosts (the halo's criterion, ``Boxes.distance`` < 2 h +
+  skin), the neighbour ranks (messages per ghost update) and the pairs;
 * LOGVIEW.txt, PETSc's ``-log_view`` of the same window (``-log_view
   :FILE``): the messages, their length and the global reductions of the
-  PPE solve per CG iteration.
+  PPE solve per CG iteration (a window of an explicit scheme has no PPE:
+  its log gives the rebuilds alone).
 
 Each phase is scaled to P ranks: the pair phases by the pairs per rank, the
 per-particle phases and the PPE's work by the particles per rank, the ghost
@@ -25,10 +26,14 @@ latency and bandwidth given (defaults: a typical InfiniBand network). The
 table is Markdown; the assumptions follow it, one a line. No MPI job and no
 PETSc: it runs on one process in seconds. ``--weak N`` adds a weak-scaling
 table at N particles per rank (the case at a smaller dx).
+
+    python drivers/scaling_model.py --bench docs/data/scaling/bench_3d_2rank.json \
+                                    --log-view docs/data/scaling/logview_3d_2rank.txt --weak 1e5
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import re
@@ -51,13 +56,17 @@ HALO_PHASES = ("ghost updates",)
 PPE_SETUP, PPE_SOLVE = "PPE setup", "PPE solve"
 LEFT_OUT = ("output",)  # one snapshot per window: the output schedule's, not the step's
 
-#: float64 columns of each ghost update of ``ProjectionScheme.step``: S; u~~;
-#: rho~ and the free-surface flags; P; u and rho
+#: float64 columns of each ghost update of ``ProjectionScheme.step`` in 2D
+#: (S; u~~; rho~ and the free-surface flags; P; u and rho): a bench JSON
+#: without the halo's own counts (``ghost_updates_per_step``) is of the projection
 GHOST_UPDATE_COLUMNS = (3, 2, 2, 1, 3)
 #: mpi4py reductions per step, which PETSc's log does not count:
-#: ``ParticleManager.needs_rebuild``, the step's Dirichlet/short-pair counts,
-#: ``Simulation.check_health``
+#: ``ParticleManager.needs_rebuild``, the step's Dirichlet/short-pair counts
+#: (an explicit scheme: E37's stable step), ``Simulation.check_health``
 PY_REDUCTIONS_PER_STEP = 3
+#: "SPH checks" events per step: ``Simulation.advance``'s reach check and
+#: health check (the steps of a log without a PPE solve per step)
+CHECKS_PER_STEP = 2
 #: per rebuild: Alltoall of the migration's and of the halo's row counts
 ALLTOALLS_PER_REBUILD = 2
 #: per rebuild: the allgather of the counts and the allreduces of the
@@ -85,13 +94,14 @@ class Layout:
     """Per rank of a decomposition into P boxes: owned particles, ghosts,
     neighbour ranks (sent to or received from in a ghost update) and pairs
     of the ``PairList`` within the search radius, owned-owned (``inner``) and
-    owned-ghost (``across``)."""
+    owned-ghost (``across``), of a lattice in ``dim`` dimensions."""
 
     owned: np.ndarray
     ghosts: np.ndarray
     neighbours: np.ndarray
     inner: np.ndarray
     across: np.ndarray
+    dim: int = 2
 
     @property
     def ranks(self) -> int:
@@ -104,11 +114,19 @@ class Layout:
     def scaled(self, volume: float) -> "Layout":
         """The layout of the same boxes with ``volume`` times the particles
         (a finer lattice): owned counts and owned-owned pairs times
-        ``volume``, ghosts and owned-ghost pairs times its square root (a
-        band of fixed width in dx along the same faces)."""
-        surface = math.sqrt(volume)
+        ``volume``, ghosts and owned-ghost pairs times volume^((dim - 1) /
+        dim), the square root in 2D and the 2/3 power in 3D (a band of
+        fixed width in dx along the same faces)."""
+        surface = per_axis(volume, self.dim) ** (self.dim - 1)
         return Layout(self.owned * volume, self.ghosts * surface, self.neighbours, self.inner * volume,
-                      self.across * surface)
+                      self.across * surface, self.dim)
+
+
+def per_axis(ratio: float, dim: int) -> float:
+    """ratio^(1 / dim): the ratio of lengths of two lattices in ``dim``
+    dimensions whose particle counts are in the ratio ``ratio`` (2D: the
+    square root, exactly)."""
+    return math.sqrt(ratio) if dim == 2 else ratio ** (1.0 / dim)
 
 
 class FirstAxis:
@@ -160,7 +178,7 @@ def pair_counts(x_owned: np.ndarray, x_ghost: np.ndarray, radius: float) -> tupl
 
 
 def decompose(x: np.ndarray, ranks: int, cutoff: float) -> Layout:
-    """RCB of the particles ``x`` (N, 2) [m] into ``ranks`` boxes and, per
+    """RCB of the particles ``x`` (N, dim) [m] into ``ranks`` boxes and, per
     box, its owned particles, ghosts within ``cutoff`` [m], neighbour ranks
     and pairs within ``cutoff`` (the search radius is the halo's cutoff)."""
     from sphpetsc.parallel.decomposition import rcb
@@ -178,7 +196,7 @@ def decompose(x: np.ndarray, ranks: int, cutoff: float) -> Layout:
     by_rank = np.split(np.argsort(owner, kind="stable"), np.cumsum(owned)[:-1])  # each rank's, ascending
     pairs = np.array([pair_counts(x[mine], x[g], cutoff) for mine, g in zip(by_rank, ghosts)]).reshape(-1, 2)
     return Layout(owned, np.array([len(g) for g in ghosts]), neighbours,
-                  pairs[:, 0], pairs[:, 1])
+                  pairs[:, 0], pairs[:, 1], x.shape[1])
 
 
 def search_radius(case) -> float:
@@ -258,19 +276,28 @@ class SolverTraffic:
 def solver_traffic(log: LogView) -> SolverTraffic:
     """The PPE's traffic from a -log_view of sphpetsc steps. From a warm
     start CG multiplies by the matrix once per iteration and once for the
-    initial residual, so the iterations are MatMult's calls less KSPSolve's."""
+    initial residual, so the iterations are MatMult's calls less KSPSolve's.
+    A log without a PPE solve (an explicit scheme) has no iterations, and
+    its steps are its "SPH checks" over CHECKS_PER_STEP."""
     ev = log.events
     try:
+        if PPE_SOLVE not in ev:
+            return SolverTraffic(0, 0.0, 0.0, 0.0, *sph_traffic(ev, ev["SPH checks"].count / CHECKS_PER_STEP))
         ksp, steps = ev["KSPSolve"], ev[PPE_SOLVE].count
         iterations = ev["MatMult"].count - ksp.count
     except KeyError as missing:
         raise ValueError(f"the -log_view text has no event {missing}: not a log of sphpetsc steps") from None
-    # sphpetsc's own events but the solve (the assembly's and the set-up's MatAssembly, MatConvert)
+    return SolverTraffic(iterations, ksp.messages / log.ranks / iterations, ksp.avg_length,
+                         ksp.reductions / iterations, *sph_traffic(ev, steps))
+
+
+def sph_traffic(ev: dict[str, EventStats], steps: float) -> tuple[float, float]:
+    """(reductions, rebuilds) per step of the log's ``steps`` steps:
+    sphpetsc's own events but the solve (the assembly's and the set-up's
+    MatAssembly, MatConvert) and the pair searches."""
     others = sum(e.reductions for name, e in ev.items() if name.startswith(("SPH ", "PPE ")) and name != PPE_SOLVE)
     rebuilds = ev["SPH pair search"].count if "SPH pair search" in ev else 0
-    return SolverTraffic(iterations=iterations, messages_per_iteration=ksp.messages / log.ranks / iterations,
-                         bytes_per_message=ksp.avg_length, reductions_per_iteration=ksp.reductions / iterations,
-                         reductions_per_step=others / steps, rebuilds_per_step=rebuilds / steps)
+    return others / steps, rebuilds / steps
 
 
 # --- the model -------------------------------------------------------------------------------
@@ -316,11 +343,13 @@ class Amg:
         """Levels of the hierarchy for ``rows`` rows (7 at 17860: as hypre's statistics show)."""
         return 1 + max(0, math.ceil(math.log(rows / self.coarsest) / math.log(self.coarsening)))
 
-    def exchanges(self, net: Network, neighbours: int, nbytes: float, levels: int) -> float:
+    def exchanges(self, net: Network, neighbours: int, nbytes: float, levels: int, dim: int) -> float:
         """[s] One neighbour exchange on every level but the coarsest, of
         ``nbytes`` per rank on the finest level: a level's halo shrinks as
-        the square root of its rows (2D), its neighbours stay the finest level's."""
-        return sum(net.exchange(neighbours, nbytes * self.coarsening ** (-k / 2)) for k in range(levels - 1))
+        its rows to the power (dim - 1) / dim (the square root in 2D), its
+        neighbours stay the finest level's."""
+        return sum(net.exchange(neighbours, nbytes * self.coarsening ** (-k * (dim - 1) / dim))
+                   for k in range(levels - 1))
 
 
 @dataclass(frozen=True)
@@ -336,6 +365,22 @@ class Bench:
     pairs: int  # the largest pair count of a rank
     case: str
     wall_s: float
+    scheme: str | None = None  # None: a bench JSON from before bench_step.py recorded it
+    dx: float | None = None  # [m] None: the case's
+    ghost_updates: float | None = None  # per step (None: not recorded, the projection's GHOST_UPDATE_COLUMNS)
+    ghost_columns: float | None = None  # float64 per ghost of a step's updates in all
+
+    @property
+    def has_ppe(self) -> bool:
+        """Whether the window solved a PPE (an explicit scheme's has no iterations)."""
+        return self.iterations > 0
+
+    def ghost_traffic(self) -> tuple[float, float]:
+        """(ghost updates, float64 columns per ghost in all) per step: the
+        halo's counts in the bench, else the projection's GHOST_UPDATE_COLUMNS."""
+        if self.ghost_updates is not None:
+            return self.ghost_updates, self.ghost_columns
+        return len(GHOST_UPDATE_COLUMNS), sum(GHOST_UPDATE_COLUMNS)
 
 
 def load_bench(path: Path) -> Bench:
@@ -345,11 +390,16 @@ def load_bench(path: Path) -> Bench:
     unknown = sorted(set(data["phases"]) - known)
     if unknown:
         raise ValueError(f"{path}: phases {unknown} are not in the model (drivers/scaling_model.py)")
+    if "ghost_updates_per_step" not in data and not data["ppe_iterations_per_step"]:
+        raise ValueError(f"{path}: a window without a PPE (an explicit scheme) and without the halo's counts "
+                         "(ghost_updates_per_step): measure it again with drivers/bench_step.py --json")
     ranks = data["per_rank"]
     return Bench(ranks=data["ranks"], n_particles=data["n_particles"], phases=data["phases"],
                  iterations=data["ppe_iterations_per_step"], setups=data["ppe_setups_per_step"],
                  owned=max(r["n_owned"] for r in ranks), pairs=max(r["pairs"] for r in ranks),
-                 case=data["case"], wall_s=data["wall_s_per_step"])
+                 case=data["case"], wall_s=data["wall_s_per_step"], scheme=data.get("scheme"),
+                 dx=data.get("dx_m"), ghost_updates=data.get("ghost_updates_per_step"),
+                 ghost_columns=data.get("ghost_columns_per_step"))
 
 
 @dataclass(frozen=True)
@@ -393,7 +443,8 @@ class Model:
         net, ranks = self.net, lay.ranks
         ghosts, neighbours = lay.ghosts.max(), lay.neighbours.max()
         copies = ghosts * self.copy_cost()
-        updates = sum(net.exchange(neighbours, 8.0 * c * ghosts) for c in GHOST_UPDATE_COLUMNS)
+        count, columns = self.bench.ghost_traffic()
+        updates = net.exchange(count * neighbours, 8.0 * columns * ghosts)
         rebuild = (ALLTOALLS_PER_REBUILD * net.alltoall(ranks) + REDUCTIONS_PER_REBUILD * net.allreduce(ranks)
                    + net.exchange(2 * neighbours, 0.0)) * self.traffic.rebuilds_per_step
         return copies + (updates + rebuild if ranks > 1 else 0.0)
@@ -404,6 +455,8 @@ class Model:
         the logged scatters and reductions plus one V-cycle's messages, per
         set-up the hierarchy's."""
         ref, net, amg, tr, b = self.reference, self.net, self.amg, self.traffic, self.bench
+        if not b.has_ppe:
+            return 0.0
         its = self.iterations(lay.ranks)
         work = (b.phases[PPE_SETUP] + b.phases[PPE_SOLVE] * its / b.iterations) * lay.owned.max() / ref.owned.max()
         if lay.ranks == 1:
@@ -413,10 +466,10 @@ class Model:
         neighbours = lay.neighbours.max()
         messages = tr.messages_per_iteration * neighbours / max(ref.neighbours.max(), 1)
         nbytes = tr.messages_per_iteration * tr.bytes_per_message * lay.ghosts.max() / max(ref.ghosts.max(), 1)
-        levels = amg.levels(rows)
+        levels, dim = amg.levels(rows), lay.dim
         cg = net.exchange(messages, nbytes) + tr.reductions_per_iteration * net.allreduce(lay.ranks)
-        cycle = amg.cycle_exchanges * amg.exchanges(net, neighbours, nbytes, levels) + net.allreduce(lay.ranks)
-        setup = (amg.setup_exchanges * amg.exchanges(net, neighbours, nbytes, levels)
+        cycle = amg.cycle_exchanges * amg.exchanges(net, neighbours, nbytes, levels, dim) + net.allreduce(lay.ranks)
+        setup = (amg.setup_exchanges * amg.exchanges(net, neighbours, nbytes, levels, dim)
                  + amg.setup_reductions * levels * net.allreduce(lay.ranks))
         return work + its * (cg + cycle) + b.setups * setup
 
@@ -457,25 +510,44 @@ def table(rows: Sequence[Row], weak: bool = False) -> list[str]:
 
 def assumptions(model: Model, args: argparse.Namespace) -> list[str]:
     """The model's assumptions with this run's numbers, one Markdown list item each."""
-    tr, amg, b = model.traffic, model.amg, model.bench
+    tr, b = model.traffic, model.bench
     copies = ("given" if model.ghost_cost is not None else
               "the bench's ghost-update time per ghost, which includes the wait for the slower rank")
-    growth = (f"grow by {100 * model.iteration_growth:.0f} % per doubling of P" if model.iteration_growth
-              else "stay flat with P (AMG: mesh- and partition-independent to first order)")
+    updates, columns = b.ghost_traffic()
+    counted = " (the halo's counts in the bench)" if b.ghost_updates is not None else ""
+    logged = f"{tr.reductions_per_step:.1f} PETSc-logged (assembly, set-up) and " if b.has_ppe else ""
+    ppe_work = " and the PPE's set-up and solve work" if b.has_ppe else ""
     return [
         f"- Costs are the bench window's ({b.ranks} rank(s), {b.wall_s * 1e3:.1f} ms/step measured), per unit of "
         "work; the output phase is left out (it is the output schedule's).",
         "- Pair phases (pair search, PPE pattern, pair geometry, stress step, continuity, PPE assembly, pressure "
         "velocity) scale with the largest pair count of a rank, owned-owned plus owned-ghost pairs.",
-        "- Per-particle phases (checks, rest of the step) and the PPE's set-up and solve work scale with the "
-        "largest owned count of a rank.",
+        f"- Per-particle phases (checks, rest of the step){ppe_work} scale with the largest owned count of a rank.",
         "- Boxes are the project's RCB of the case's start lattice; ghosts are particles of other ranks within "
         "2 h0 + skin of a box (the halo's criterion), neighbour ranks those a rank sends to or receives from.",
         f"- Ghost updates: {1e6 * model.copy_cost():.2f} us per ghost per step ({copies}), plus "
-        f"{len(GHOST_UPDATE_COLUMNS)} updates per step of "
-        f"{sum(GHOST_UPDATE_COLUMNS)} float64 per ghost in all, one message per neighbour rank, not overlapped.",
+        f"{updates:g} updates per step of {columns:g} float64 per ghost in all{counted}, one message per neighbour "
+        "rank, not overlapped.",
         f"- Messages cost {args.latency:g} s latency each and bytes / {args.bandwidth:g} B/s (typical "
         "InfiniBand); an allreduce ceil(log2 P) latencies; an Alltoall P - 1 latencies.",
+        *(ppe_assumptions(model) if b.has_ppe else [
+            f"- No PPE: the bench's scheme ({b.scheme}) is explicit, its window has no PPE time or iterations, so "
+            "the PPE column is 0 and -log_view gives the rebuilds alone."]),
+        f"- Other reductions per step: {logged}{PY_REDUCTIONS_PER_STEP} by mpi4py; per rebuild "
+        f"({tr.rebuilds_per_step:.3f} per step) {ALLTOALLS_PER_REBUILD} Alltoalls and {REDUCTIONS_PER_REBUILD} "
+        "reductions.",
+        "- Load balance is RCB's (the largest rank counts); no overlap of communication with work; "
+        "the particles stay where the lattice put them (no crater, no debris).",
+    ] + (["- The bench ran on 1 rank: it measured no ghost copies, so the halo term is the network's alone."]
+         if model.copy_cost() == 0 else [])
+
+
+def ppe_assumptions(model: Model) -> list[str]:
+    """The assumptions of the PPE's term (a bench that solved one)."""
+    tr, amg, b = model.traffic, model.amg, model.bench
+    growth = (f"grow by {100 * model.iteration_growth:.0f} % per doubling of P" if model.iteration_growth
+              else "stay flat with P (AMG: mesh- and partition-independent to first order)")
+    return [
         f"- Per CG iteration, from -log_view: {tr.messages_per_iteration:.2f} messages per rank of "
         f"{tr.bytes_per_message:.0f} B (more neighbours: more messages; more ghosts: more bytes) and "
         f"{tr.reductions_per_iteration:.2f} reductions.",
@@ -484,13 +556,7 @@ def assumptions(model: Model, args: argparse.Namespace) -> list[str]:
         f"{amg.coarsening:g}, coarsest <= {amg.coarsest}); per level {amg.cycle_exchanges} neighbour exchanges per "
         f"V-cycle and {amg.setup_exchanges} per set-up ({b.setups:.2f} set-ups per step), the coarsest level's "
         "allgather once per cycle; a coarse level has the finest level's neighbours.",
-        f"- Other reductions per step: {tr.reductions_per_step:.1f} PETSc-logged (assembly, set-up) and "
-        f"{PY_REDUCTIONS_PER_STEP} by mpi4py; per rebuild ({tr.rebuilds_per_step:.3f} per step) "
-        f"{ALLTOALLS_PER_REBUILD} Alltoalls and {REDUCTIONS_PER_REBUILD} reductions.",
-        "- Load balance is RCB's (the largest rank counts); no overlap of communication with work; "
-        "the particles stay where the lattice put them (no crater, no debris).",
-    ] + (["- The bench ran on 1 rank: it measured no ghost copies, so the halo term is the network's alone."]
-         if model.copy_cost() == 0 else [])
+    ]
 
 
 # --- driver ----------------------------------------------------------------------------------
@@ -511,16 +577,17 @@ def strong_rows(model: Model, x: np.ndarray, cutoff: float, ranks: Sequence[int]
 
 
 def weak_rows(model: Model, args: argparse.Namespace, case, ranks: Sequence[int]) -> list[Row]:
-    """At ``args.weak`` particles per rank: the case at dx sqrt(N / (P N_rank));
+    """At ``args.weak`` particles per rank: the case at dx (N / (P N_rank))^(1 / dim);
     a lattice above ``args.max_build`` particles is decomposed at the dx of
     ``max_build`` particles and its counts scaled (:meth:`Layout.scaled`)."""
     from sphpetsc.setup import lattice as geometry
 
     n_case = sum(geometry.lattice_count(body, case.numerics.dx) for body in case.bodies)
-    out = []
+    dim, out = case.numerics.mode.dim, []
     for p in ranks:
         want = args.weak * p
-        sample, x = build_case(args.case, args.set, case.numerics.dx * math.sqrt(n_case / min(want, args.max_build)))
+        dx = case.numerics.dx * per_axis(n_case / min(want, args.max_build), dim)
+        sample, x = build_case(args.case, args.set, dx)
         lay = decompose(x, p, search_radius(sample))
         out.append(model_row(model, lay.scaled(want / len(x)) if want > len(x) else lay, max(want, len(x))))
     return out
@@ -529,7 +596,7 @@ def weak_rows(model: Model, args: argparse.Namespace, case, ranks: Sequence[int]
 def main(argv: list[str] | None = None) -> int:
     ap = driver_parser(__doc__)
     ap.add_argument("case", nargs="?", type=Path,
-                    help="case file (default: cases/<the bench's case>.toml)")
+                    help="case file (default: cases/<the bench's case>.toml), built at the bench's dx")
     ap.add_argument("--bench", type=Path, required=True, metavar="FILE",
                     help="JSON of drivers/bench_step.py --json on 1 or 2 ranks")
     ap.add_argument("--log-view", type=Path, required=True, metavar="FILE",
@@ -562,7 +629,8 @@ def main(argv: list[str] | None = None) -> int:
     if log.ranks != bench.ranks:
         ap.error(f"--log-view is of {log.ranks} ranks, --bench of {bench.ranks}: use one window's files")
     args.case = args.case or Path("cases") / f"{bench.case}.toml"
-    case, x = build_case(args.case, args.set)
+    case, x = build_case(args.case, args.set, bench.dx)
+    bench = dataclasses.replace(bench, scheme=bench.scheme or case.numerics.scheme)
     cutoff = search_radius(case)
     reference = decompose(x, bench.ranks, cutoff)
     model = Model(bench, reference, traffic, Network(args.latency, args.bandwidth), Amg(),
@@ -585,8 +653,10 @@ def main(argv: list[str] | None = None) -> int:
     print("Assumptions:")
     print("\n".join(assumptions(model, args)))
     if args.weak:
+        dim = case.numerics.mode.dim
+        power = "square root" if dim == 2 else f"{dim - 1}/{dim} power"
         print(f"- Weak scaling: above {args.max_build} particles the boxes are those of a {args.max_build}-particle "
-              "lattice, owned and pair counts scaled by the particle ratio, ghosts by its square root.")
+              f"lattice, owned and pair counts scaled by the particle ratio, ghosts by its {power}.")
     return 0
 
 

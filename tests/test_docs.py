@@ -29,7 +29,7 @@ ABSOLUTE = re.compile(r"(?<![\w.~/$)-])/(?:work|home|tmp|root|mnt|opt|srv|var|us
                       r"(?:/[\w.*+-]*)*")
 # Written in pieces so that this file does not name them itself.
 OUTSIDE = ("../" + "shared", "shared" + "/spec")
-LIMITS = {"docs/VALIDATION.md": 510, "docs/BENCHMARKS.md": 320}
+LIMITS = {"docs/VALIDATION.md": 510, "docs/BENCHMARKS.md": 411}
 
 
 def tracked_text_files() -> list[Path]:

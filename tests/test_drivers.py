@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sph_setup import REPO, mpi_env
+from sph_setup import REPO, load_driver, mpi_env
 
 COARSE = REPO / "cases" / "howell_ball_al_al_coarse.toml"
 SMALL = ["--set", "numerics.dx=5e-4", "--set", "output.times=[]"]
@@ -50,6 +50,9 @@ def test_bench_step_json(tmp_path):
         # (to 0.1 %: the events run on PETSc's clock, the wall on perf_counter)
         assert sum(r["phases"].values()) == pytest.approx(r["wall_s_per_step"], rel=1e-3)
     assert out["wall_s_per_step"] == max(r["wall_s_per_step"] for r in ranks)  # the run's is the longest
+    # the halo's traffic: at least the projection's five updates of 11 float64 per ghost (docs/METHOD.md)
+    assert out["scheme"] == "projection" and out["dx_m"] == 5e-4 and len(out["load_1min"]) == 2
+    assert out["ghost_updates_per_step"] >= 5 and out["ghost_columns_per_step"] >= 11
     (tmp_path / "paper_1rank_1.json").write_text(json.dumps(out))
     (tmp_path / "paper_2rank_1.json").write_text(json.dumps(out))
     (tmp_path / "concurrent_1rank_1a.json").write_text(json.dumps(out))
@@ -83,6 +86,42 @@ def test_bench_step_json(tmp_path):
     empty = subprocess.run([sys.executable, str(REPO / "drivers" / "bench_summary.py"), str(tmp_path), "--part",
                             "compare", "--sets", "none"], capture_output=True, text=True, timeout=60)
     assert empty.returncode == 2 and "no bench_compare runs" in empty.stderr
+
+
+def _window(case: str, pairs: int, seconds: dict[str, float], wall: float) -> dict:
+    """A bench_step.py --json window of SAV1 on 2 ranks of 1000 particles and ``pairs`` pairs each, each rank
+    ``seconds`` per step of the phases given."""
+    rank = {"phases": seconds, "wall_s_per_step": wall, "n_owned": 1000, "pairs": pairs}
+    return {"case": case, "scheme": "sav1", "n_particles": 2000, "ranks": 2, "steps": 80, "dt_s": 1e-10,
+            "wall_s_per_step": wall, "per_rank": [rank, rank], "load_1min": [0.9, 1.2]}
+
+
+def test_bench_summary_per_pair_sets_3d_beside_2d(tmp_path, capsys):
+    # 2D: 20000 pairs a rank, pair geometry 0.2 ms a step on each (10 ns per pair), two windows whose wall
+    # times 40 and 60 ms give the median 50; 3D: 80000 pairs, 1.2 ms (15 ns per pair).
+    summary = load_driver("bench_summary")
+    two = {"pair geometry": 2e-4, "stress step": 6e-4, "continuity": 1e-4, "pair search": 4e-5}
+    three = {"pair geometry": 1.2e-3, "stress step": 4.0e-3, "continuity": 4e-4, "pair search": 8e-5}
+    for name, window in (("2d_1", _window("plane", 20000, two, 0.04)), ("2d_2", _window("plane", 20000, two, 0.06)),
+                         ("3d_1", _window("cube", 80000, three, 0.2))):
+        (tmp_path / f"{name}.json").write_text(json.dumps(window))
+    assert summary.main([str(tmp_path), "--part", "per_pair"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("2D: plane, 2000 particles, sav1, 2 ranks, 80 steps of 1e-10 s; 3D: cube, 2000 particles, "
+                          "sav1, 2 ranks, 80 steps of 1e-10 s. Medians of 2 and 1 windows, load average 0.90-1.20.")
+    rows = {r[0]: r[1:] for r in ([c.strip() for c in line.strip("|").split("|")] for line in out.splitlines()
+                                  if line.startswith("| ") and "---" not in line)}
+    assert rows["pairs per rank"] == ["20000", "80000", "4.00"]
+    assert rows["pairs per particle"] == ["20.0", "80.0", "4.00"]
+    assert rows["pair geometry (ns/pair/step)"] == ["10.0", "15.0", "1.50"]
+    assert rows["stress step (ns/pair/step)"] == ["30.0", "50.0", "1.67"]
+    assert rows["continuity (ns/pair/step)"] == ["5.0", "5.0", "1.00"]
+    assert rows["the three (ns/pair/step)"] == ["45.0", "70.0", "1.56"]
+    assert rows["pair search (ns/pair/step)"] == ["2.0", "1.0", "0.50"]
+    assert rows["wall (ms/step)"] == ["50.0", "200.0", "4.00"]
+    (tmp_path / "3d_1.json").unlink()
+    assert summary.main([str(tmp_path), "--part", "per_pair"]) == 2
+    assert "no 2D and 3D windows" in capsys.readouterr().err
 
 
 @pytest.mark.slow

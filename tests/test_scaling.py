@@ -1,23 +1,30 @@
 """drivers/scaling_model.py: the -log_view parser, the halo counts of the
-serial decomposition (by hand on a lattice, and against the real halo on
-this communicator), the model's scaling, and the driver on the data kept in
-docs/data/scaling. Everything runs in-process, on 1 rank and on each of N."""
+serial decomposition in 2D and 3D (by hand on a lattice, by brute force,
+and against the real halo on this communicator), the model's scaling, and
+the driver on the data kept in docs/data/scaling. Everything runs
+in-process, on 1 rank and on each of N."""
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 import re
 import sys
 
 import numpy as np
 import pytest
+from scipy.spatial.distance import pdist, squareform
 
+from sphpetsc.core.geometry import geometry_mode
+from sphpetsc.parallel.decomposition import rcb
 from sphpetsc.setup.blocks import distribute, lattice_block
 from sph_setup import REPO
 
 DATA = REPO / "docs" / "data" / "scaling"
 BENCH, LOG = DATA / "bench_2rank.json", DATA / "logview_2rank.txt"
 STORED = ["--bench", str(BENCH), "--log-view", str(LOG)]
+BENCH_3D, LOG_3D = DATA / "bench_3d_2rank.json", DATA / "logview_3d_2rank.txt"
+THREE_D = geometry_mode("3d")
 DX = 1e-3  # m
 CUTOFF = 3.5 * DX  # 2 h + skin with h = 1.5 dx, skin = 0.5 dx
 
@@ -107,18 +114,69 @@ def test_ghosts_of_four_boxes_include_the_corner():
     assert lay.neighbours.tolist() == [3] * 4
 
 
-def test_serial_decomposition_is_the_real_halo_on_this_communicator(comm):
+@pytest.mark.parametrize("side, mode", [(24, "plane_strain"), (10, "3d")])
+def test_serial_decomposition_is_the_real_halo_on_this_communicator(comm, side, mode):
     # The same jittered lattice distributed by the ParticleManager (rcb over
-    # comm, migration, Halo.build, PairList) and decomposed serially.
-    lat = lattice_block(24, DX, jitter=0.2, seed=3)
+    # comm, migration, Halo.build, PairList) and decomposed serially; the
+    # halo counts the updates and their float64 columns per ghost.
+    geometry = geometry_mode(mode)
+    lat = lattice_block(side, DX, jitter=0.2, seed=3, mode=geometry)
     skin = 0.5 * DX
-    manager, particles = distribute(comm, lat, skin)
+    manager, particles = distribute(comm, lat, skin, geometry)
     lay = sm.decompose(lat["x"], comm.size, 2.0 * 1.5 * DX + skin)
     rows = manager.halo.rows
     partners = {r for r, _, _ in rows.sends} | {r for r, _, _ in rows.recvs}
-    assert particles.n_owned == lay.owned[comm.rank]
+    assert lay.dim == geometry.dim and particles.n_owned == lay.owned[comm.rank]
     assert rows.n_recv == lay.ghosts[comm.rank] and len(partners) == lay.neighbours[comm.rank]
     assert len(manager.pairs) == lay.pairs[comm.rank]
+    before = manager.halo.updates, manager.halo.columns
+    manager.update_ghosts(particles, ["x", "u", "rho"])
+    manager.update_ghosts(particles, ["S"])
+    assert (manager.halo.updates - before[0], manager.halo.columns - before[1]) == (
+        2, 2 * geometry.dim + 1 + geometry.n_stress)
+
+
+def test_ghosts_of_3d_boxes_are_the_particles_of_other_boxes_within_the_cutoff():
+    # A jittered 8 x 8 x 8 lattice in 2, 4 and 8 boxes of the project's RCB,
+    # against brute force: each particle's distance to each box (to its
+    # nearest point), the ranks a box receives from or sends to, and every
+    # pair within the cutoff from the full distance matrix.
+    x = lattice_block(8, DX, jitter=0.2, seed=5, mode=THREE_D)["x"]
+    close = squareform(pdist(x)) < CUTOFF
+    np.fill_diagonal(close, False)
+    for ranks in (2, 4, 8):
+        lay = sm.decompose(x, ranks, CUTOFF)
+        boxes = rcb(sm.SerialParts(ranks), x)
+        owner = boxes.owner(x)
+        nearest = np.clip(x[None], boxes.lower[:, None], boxes.upper[:, None])  # (ranks, N, 3)
+        ghost = (np.linalg.norm(x[None] - nearest, axis=2) < CUTOFF) & (owner[None] != np.arange(ranks)[:, None])
+        sources = [set(owner[g].tolist()) for g in ghost]
+        assert lay.dim == 3 and lay.owned.tolist() == np.bincount(owner, minlength=ranks).tolist()
+        assert lay.ghosts.tolist() == ghost.sum(axis=1).tolist()
+        assert lay.neighbours.tolist() == [len(sources[r] | {q for q in range(ranks) if r in sources[q]})
+                                           for r in range(ranks)]
+        for r in range(ranks):
+            mine = owner == r
+            assert lay.inner[r] == close[np.ix_(mine, mine)].sum() // 2
+            assert lay.across[r] == close[np.ix_(mine, ghost[r])].sum()
+
+
+def test_weak_scaling_ghosts_grow_as_the_two_thirds_power_in_3d():
+    # Two boxes of a cube of n^3 particles at dx and of (2n)^3 at dx / 2, the
+    # cutoff in dx: the ghosts are the same layers along the cut, four times
+    # the particles each, for eight times the particles: (8)^(2/3). The
+    # weak series' scaling of a layout says the same (in 2D: the square root).
+    coarse = sm.decompose(lattice_block(8, DX, mode=THREE_D)["x"], 2, CUTOFF)
+    fine = sm.decompose(lattice_block(16, DX / 2, mode=THREE_D)["x"], 2, CUTOFF / 2)
+    assert fine.owned.tolist() == (8 * coarse.owned).tolist()
+    assert fine.ghosts.tolist() == (4 * coarse.ghosts).tolist()
+    scaled = coarse.scaled(8.0)
+    assert scaled.dim == 3 and scaled.ghosts.tolist() == pytest.approx(fine.ghosts.tolist(), rel=1e-12)
+    assert scaled.owned.tolist() == fine.owned.tolist()
+    assert scaled.across.tolist() == pytest.approx((4 * coarse.across).tolist(), rel=1e-12)  # the pairs' band too
+    plane = sm.Layout(coarse.owned, coarse.ghosts, coarse.neighbours, coarse.inner, coarse.across)  # dim 2
+    assert plane.scaled(8.0).ghosts.tolist() == pytest.approx((math.sqrt(8.0) * coarse.ghosts).tolist(), rel=1e-12)
+    assert sm.per_axis(8.0, 3) == pytest.approx(2.0, rel=1e-15) and sm.per_axis(17860.0, 2) == math.sqrt(17860.0)
 
 
 def _model(latency: float = 0.0, bandwidth: float = math.inf):
@@ -199,3 +257,110 @@ def test_driver_refuses_files_of_different_windows(tmp_path, capsys):
     with pytest.raises(SystemExit) as done:
         sm.main(["--bench", str(BENCH), "--log-view", str(other)])
     assert done.value.code == 2 and "use one window's files" in capsys.readouterr().err
+
+
+def _log_row(name: str, count: int) -> str:
+    """A -log_view event row of ``count`` calls, no messages and no reductions."""
+    return f"{name} {count} 1.0 1.0e-02 1.1 0.00e+00 0.0 0.0e+00 0.0e+00 0.0e+00  1  0  0  0  0   1  0  0  0  0     0"
+
+
+#: a -log_view of 180 steps of an explicit scheme on 2 ranks: 2 checks a step, 12 rebuilds, 4 ghost updates a step
+EXPLICIT_LOG = "\n".join(["bench_step.py on a  named vm with 2 processors, by u", "--- Event Stage 0: Main Stage",
+                          _log_row("SPH checks", 360), _log_row("SPH pair search", 12),
+                          _log_row("SPH ghost update", 720)]) + "\n"
+
+
+def _explicit_bench(dx: float = 1e-3) -> dict:
+    """A bench_step.py --json window of SAV1 on the coarse 3D sphere-plate case
+    on 2 ranks at ``dx``: no PPE, the halo's counts of 4 updates and 31
+    float64 columns a step (S 6, u rho e h x 9, S 6, and P 10)."""
+    phases = dict.fromkeys([*sm.PAIR_PHASES, *sm.PARTICLE_PHASES, *sm.HALO_PHASES, *sm.LEFT_OUT, sm.PPE_SETUP,
+                            sm.PPE_SOLVE], 0.0)
+    phases.update({"pair geometry": 0.02, "stress step": 0.05, "continuity": 0.005, "pair search": 0.004,
+                   "ghost updates": 0.003, "checks": 0.001, "rest of the step": 0.006})
+    rank = {"phases": phases, "wall_s_per_step": 0.089, "n_owned": 1876, "pairs": 90000}
+    return {"case": "sphere_plate_steel_al_3d_coarse", "scheme": "sav1", "dx_m": dx, "phases": phases,
+            "wall_s_per_step": 0.089, "n_particles": 3752, "ranks": 2, "ppe_iterations_per_step": 0.0,
+            "ppe_setups_per_step": 0.0, "ghost_updates_per_step": 4.0, "ghost_columns_per_step": 31.0,
+            "per_rank": [rank, rank]}
+
+
+def test_stored_3d_window_counts_the_explicit_step_s_ghost_updates():
+    # Read by eye in docs/data/scaling/logview_3d_2rank.txt: 180 steps (360 SPH checks), 4 rebuilds,
+    # 720 ghost updates, no PPE. The halo's counts in the bench's timed window are the explicit step's
+    # (docs/data/bench/per_pair's too): S, then u, x (dim each), rho, e, h, twice a step, P once.
+    log = sm.parse_log_view(LOG_3D.read_text())
+    ev = log.events
+    assert log.ranks == 2 and "KSPSolve" not in ev and sm.PPE_SOLVE not in ev
+    assert (ev["SPH checks"].count, ev["SPH pair search"].count, ev["SPH ghost update"].count) == (360, 4, 720)
+    traffic = sm.solver_traffic(log)
+    assert traffic.iterations == 0 and traffic.rebuilds_per_step == pytest.approx(4 / 180)
+    bench = sm.load_bench(BENCH_3D)
+    assert not bench.has_ppe and bench.scheme == "sav1" and bench.dx == 5e-4
+    assert bench.ghost_updates == ev["SPH ghost update"].count / 180 == 4
+    for path in [BENCH_3D, *sorted((REPO / "docs" / "data" / "bench" / "per_pair").glob("[23]d_*.json"))]:
+        window = sm.load_bench(path)
+        mode = THREE_D if path.name.startswith(("3d", "bench_3d")) else geometry_mode("plane_strain")
+        assert window.ghost_traffic() == (4, 2 * mode.n_stress + 2 * (2 * mode.dim + 3) + 1), path.name
+
+
+def test_a_log_without_a_ppe_gives_the_rebuilds_alone():
+    traffic = sm.solver_traffic(sm.parse_log_view(EXPLICIT_LOG))
+    assert (traffic.iterations, traffic.messages_per_iteration, traffic.reductions_per_iteration) == (0, 0.0, 0.0)
+    assert traffic.rebuilds_per_step == pytest.approx(12 / 180) and traffic.reductions_per_step == 0.0
+
+
+def test_a_window_without_a_ppe_has_no_ppe_term(tmp_path):
+    path = tmp_path / "bench.json"
+    path.write_text(json.dumps(_explicit_bench()))
+    bench = sm.load_bench(path)
+    assert not bench.has_ppe and bench.ghost_traffic() == (4.0, 31.0) and bench.scheme == "sav1"
+    lay = sm.Layout(np.full(8, 469.0), np.full(8, 300.0), np.full(8, 5), np.full(8, 20000.0), np.full(8, 5000.0), 3)
+    net = sm.Network(2e-6, 5e9)
+    model = sm.Model(bench, lay, sm.solver_traffic(sm.parse_log_view(EXPLICIT_LOG)), net, sm.Amg())
+    assert model.ppe(lay, 3752) == 0.0
+    # the ghost updates: the copies at the reference's ghosts (the measured time), the bench's 4
+    # messages to each of 5 neighbours and 31 float64 per ghost, and the rebuilds' collectives
+    copies = bench.phases["ghost updates"]
+    rebuild = (2 * 7 * 2e-6 + 7 * 3 * 2e-6 + 10 * 2e-6) * 12 / 180
+    assert model.halo(lay) == pytest.approx(copies + 4 * 5 * 2e-6 + 8 * 31 * 300 / 5e9 + rebuild, rel=1e-12)
+    # a window of an explicit scheme from before bench_step.py recorded the halo's counts
+    old = {k: v for k, v in _explicit_bench().items() if not k.startswith("ghost_")}
+    path.write_text(json.dumps(old))
+    with pytest.raises(ValueError, match="measure it again"):
+        sm.load_bench(path)
+
+
+def test_driver_models_the_3d_coarse_case_without_a_ppe(tmp_path, capsys):
+    # The coarse 3D case (3752 particles at the bench's dx = 1 mm) from a
+    # window of SAV1: its lattice and decomposition, a PPE column of zeros,
+    # the halo's counts in the assumptions, the weak series' 2/3 power.
+    bench, log = tmp_path / "bench.json", tmp_path / "log.txt"
+    bench.write_text(json.dumps(_explicit_bench()))
+    log.write_text(EXPLICIT_LOG)
+    assert sm.main(["--bench", str(bench), "--log-view", str(log), "--ranks", "1,2,8", "--weak", "2000",
+                    "--max-build", "6000"]) == 0
+    out = capsys.readouterr().out
+    assert "sphere_plate_steel_al_3d_coarse (3752 particles, dx = 0.001 m" in out
+    strong, weak = (table_rows(part) for part in out.split("Weak scaling at"))
+    assert [int(r[0]) for r in strong] == [1, 2, 8] and int(strong[0][1]) == 3752
+    assert [int(r[0]) for r in weak] == [1, 2, 8] and int(weak[2][1]) == 2000  # 16000: scaled from 6000
+    for r in strong + weak:
+        assert r[7] == "0.00" and float(r[8]) == pytest.approx(float(r[5]) + float(r[6]), abs=0.015)
+    assert all(int(r[4]) >= 1 for r in strong[1:]) and int(strong[0][2]) == 0
+    assert "- No PPE: the bench's scheme (sav1) is explicit" in out
+    assert "4 updates per step of 31 float64 per ghost in all (the halo's counts in the bench)" in out
+    assert "CG iteration" not in out and "BoomerAMG" not in out and "ghosts by its 2/3 power" in out
+
+
+@pytest.mark.slow
+def test_2d_output_is_the_block_of_the_benchmarks_document(capsys):
+    # The 2D model (a projection window) prints what docs/BENCHMARKS.md keeps of it, byte for byte.
+    import shlex
+
+    text = (REPO / "docs" / "BENCHMARKS.md").read_text()
+    block = next(b for b in re.finditer(r"^<!-- generated by `python drivers/scaling_model.py ([^`]*)` -->\n(.*?)"
+                                        r"^<!-- end of generated block -->$", text, re.M | re.S)
+                 if "bench_2rank.json" in b.group(1))
+    assert sm.main([str(REPO / w) if w.startswith("docs/") else w for w in shlex.split(block.group(1))]) == 0
+    assert capsys.readouterr().out == block.group(2)
