@@ -189,6 +189,8 @@ def rectangle_s_range(lower: Sequence[float], upper: Sequence[float], d: np.ndar
 # the three measurements (SI in, metres out)
 # ---------------------------------------------------------------------------
 
+#: a snapshot's per-particle mass field (sphpetsc.core.particles.FIELDS)
+MASS_FIELD = "m"
 #: target clusters below this share of the target's particles are debris (d_cra ignores them)
 DEBRIS_SHARE = 0.01
 
@@ -467,7 +469,8 @@ def measure_case(fields: dict[str, np.ndarray], case: Mapping[str, Any]) -> dict
     dx = float(view.numerics.dx)
     mode = geometry_mode(view.numerics.geometry)
     x, copies = mode.meridian(fields["x"])  # axisymmetric: mirrored about r = 0
-    weights = mode.material_weights(fields["m"]) if "m" in fields else None  # axisymmetric: per-radian masses
+    masses = fields.get(MASS_FIELD)  # axisymmetric: per-radian masses (a snapshot of a version without m: none)
+    weights = None if masses is None else mode.material_weights(masses)
     out = measure(
         x,
         np.tile(fields["body"], copies),
