@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import ast
 import json
+import os
 import re
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -47,14 +49,14 @@ def tracked_text_files() -> list[Path]:
 
 @pytest.mark.slow
 def test_every_generated_block_is_what_its_driver_prints_from_docs_data():
-    found = 0
-    for path in update_docs.documents():
-        for block in update_docs.blocks(path.read_text()):
-            found += 1
-            fresh = update_docs.regenerate(block["command"])
-            assert fresh == block["body"], (
-                f"{path.name}: the block of `{block['command']}` is stale; run python drivers/update_docs.py")
-    assert found >= 4  # the validation, dt study, benchmark and scaling tables at least
+    found = [(path, block) for path in update_docs.documents() for block in update_docs.blocks(path.read_text())]
+    # the drivers are serial processes: as many at once as the machine has cores
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        fresh = list(pool.map(lambda item: update_docs.regenerate(item[1]["command"]), found))
+    for (path, block), text in zip(found, fresh):
+        assert text == block["body"], (
+            f"{path.name}: the block of `{block['command']}` is stale; run python drivers/update_docs.py")
+    assert len(found) >= 4  # the validation, dt study, benchmark and scaling tables at least
 
 
 def test_generated_block_commands_are_drivers_reading_docs_data():
