@@ -378,6 +378,24 @@ def test_health_check_stops_every_rank_naming_the_particle(comm, mpi_tmp_path, k
     assert "step 2" in str(info.value)
 
 
+def test_an_explicit_run_whose_stable_step_collapses_stops_every_rank(comm, mpi_tmp_path):
+    # SAV1 at E37: one particle kicked to 1e9 m/s (a diverging step's speed,
+    # 1e5 times the sound speed) makes the stable step fall below 1e-4 of the
+    # run's first: every rank stops with the reason, at the next step's dt.
+    from sphpetsc.errors import SimulationError
+
+    sim = make_sim(comm, mpi_tmp_path, [disk("a", (0, 0), 3e-3, (10.0, 0.0))], scheme="sav1", dt=1e-7)
+    first = sim.next_dt()
+    for _ in range(2):
+        sim.advance(sim.next_dt())
+    assert sim.next_dt() == pytest.approx(first, rel=0.05)  # a healthy run's step stays near its first
+    p, n = sim.particles, sim.particles.n_owned
+    p.u[:n][p.gid[:n] == 17, 0] = 1e9  # only the owner kicks it
+    with pytest.raises(SimulationError, match="the stable step \\(E37\\) fell to") as info:
+        sim.next_dt()
+    assert "step 2" in str(info.value)
+
+
 def test_health_check_passes_finite_fields_whose_sum_overflows(comm, mpi_tmp_path):
     # The quick test (a field's sum is finite) fails here, and the
     # per-particle test behind it must find every particle healthy.

@@ -55,6 +55,9 @@ PROBE_COLUMNS = ["step", "time_s", "p_center_Pa", "kinetic_J_per_m", "elastic_J_
 # Columns of fragments.csv, one row per fragment of each body at each snapshot
 # (analysis.clusters.fragment_masses: clusters linked closer than 2 h0, lone
 # particles included; a body's fragments numbered by falling mass).
+#: an explicit run whose stable step (E37) falls below this share of its first
+#: is diverging (a speed or a sound speed grown as many times) and stops
+STABLE_STEP_COLLAPSE = 1e-4
 FRAGMENT_COLUMNS = ["step", "time_s", "body", "fragment", "particles", "mass_kg_per_m"]
 
 
@@ -111,6 +114,7 @@ class Simulation:
         self.probe_gid = state["probe_gid"] if state["probe_gid"] is not None else self._probe_gid()
         self.ppe_iterations: list[int] = []
         self.dt_range = [float("inf"), 0.0]  # [s] the smallest and largest step next_dt gave (before landings)
+        self.first_stable_dt = float("inf")  # [s] the scheme's first stable step of this process's run (E37)
         self.order_rows: list[list] = []  # rank 0: [t, share below dx/2, closest pair / dx] per snapshot
         self.fragment_table: io.ProbeWriter | None = None  # fragments.csv while run() writes it
         # Kinetic + elastic energy + plastic work at t = 0 [J/m]: can only fall (E/E0 <= 1).
@@ -249,13 +253,28 @@ class Simulation:
         scheme). Collective."""
         num = self.case.numerics
         if not num.adaptive_dt:
-            return min(num.dt_at(self.t), self.scheme.max_dt(self.particles))
+            return min(num.dt_at(self.t), self.stable_dt())
         p, n = self.particles, self.particles.n_owned
         mat = p.mat[:n]
         rho0 = np.array([m.rho0 for m in self.case.materials])
         c_shear = np.sqrt(self.mu[mat] / rho0[mat])
         return adaptive_dt(self.comm, p.h[:n], p.u[:n], c_shear, self.y0[mat], self.last_rate,
                            num.cfl, num.dt_max or num.dt * 1e3)
+
+    def stable_dt(self) -> float:
+        """The scheme's stable step [s] (Scheme.max_dt, inf without one);
+        SimulationError on every rank when it has fallen below
+        STABLE_STEP_COLLAPSE of the run's first: the run diverges, and the
+        snapshots written so far are its last good output. Collective."""
+        stable = self.scheme.max_dt(self.particles)
+        if np.isfinite(stable) and np.isinf(self.first_stable_dt):
+            self.first_stable_dt = stable
+        if stable < STABLE_STEP_COLLAPSE * self.first_stable_dt:
+            raise SimulationError(f"the run diverges at step {self.step_count}, t = {self.t:.6e} s: the stable "
+                                  f"step (E37) fell to {stable:.3e} s, below {STABLE_STEP_COLLAPSE:g} of the run's "
+                                  f"first ({self.first_stable_dt:.3e} s): a particle's speed or sound speed grew as "
+                                  f"many times")
+        return stable
 
     def relayout(self, particles: Particles, fresh_solver: bool = False,
                  reach: float | None = None) -> None:
