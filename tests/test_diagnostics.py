@@ -78,10 +78,10 @@ def test_projectile_extension_ignores_strays_and_penetration():
     assert m["L_proj_cm"] == pytest.approx((s_lead - (-2e-3)) * 100, abs=1e-9)
 
 
-
-def test_measure_says_how_much_of_each_body_it_measured():
-    # The projectile in two pieces (its main block and a piece 10 mm ahead) and
-    # one stray; the plate holed through (two pieces) with three debris bits.
+def torn_impact():
+    """The projectile in two pieces (its main block and a piece 10 mm ahead)
+    and one stray; the plate holed through (two pieces) with three debris
+    bits: (main, piece, xp, xt, x, body)."""
     main = projectile_block(s_front_m=5e-3)
     piece = projectile_block(s_front_m=17e-3, length_m=2e-3)
     stray = np.array([[0.0, -40e-3]])
@@ -89,6 +89,13 @@ def test_measure_says_how_much_of_each_body_it_measured():
     xt = np.vstack([plate(hole_mm=19.0), [[0.0, 1e-3], [DX, 1e-3], [3e-3, 1.05e-3]]])
     x = np.vstack([xp, xt])
     body = np.r_[np.zeros(len(xp), int), np.ones(len(xt), int)]
+    return main, piece, xp, xt, x, body
+
+
+def test_measure_says_how_much_of_each_body_it_measured():
+    # The projectile in two pieces (its main block and a piece 10 mm ahead) and
+    # one stray; the plate holed through (two pieces) with three debris bits.
+    main, piece, xp, xt, x, body = torn_impact()
     m = measure(x, body, **kw())
     assert m["L_exten_cm"] == pytest.approx(0.7, abs=1e-9)  # of the main block, as before
     assert m["n_projectile"] == len(xp) and m["n_projectile_stray"] == len(piece) + 1
@@ -104,18 +111,13 @@ def test_measure_says_how_much_of_each_body_it_measured():
     assert whole["projectile_cluster_share"] == 1.0 and whole["projectile_fragments"] == 1
     assert np.isnan(whole["target_cluster_share"]) and whole["target_fragments"] == 0
 
+
 def test_measure_weighs_each_particle_by_its_material_when_given_weights():
     # The body of the test above with each particle weighted (an RZ run's
     # per-radian masses: a ring's mass over 2 pi): the shares are of the
     # weights, the fragments' 1 % threshold is of their sum, the percentiles
     # are the material's. Expectations from the weights by hand.
-    main = projectile_block(s_front_m=5e-3)
-    piece = projectile_block(s_front_m=17e-3, length_m=2e-3)
-    stray = np.array([[0.0, -40e-3]])
-    xp = np.vstack([main, piece, stray])
-    xt = np.vstack([plate(hole_mm=19.0), [[0.0, 1e-3], [DX, 1e-3], [3e-3, 1.05e-3]]])
-    x = np.vstack([xp, xt])
-    body = np.r_[np.zeros(len(xp), int), np.ones(len(xt), int)]
+    main, piece, xp, xt, x, body = torn_impact()
     w = np.ones(len(x))
     w[len(main):len(main) + len(piece)] = 1000.0  # the piece ahead holds over 99 % of the projectile's material
     m = measure(x, body, **kw(), weights=w)

@@ -39,13 +39,16 @@ class SpeedReach:
 
     def of(self, u: np.ndarray) -> np.ndarray:
         """Each particle's reach [m] at the velocities ``u`` [m/s] (n, dim)."""
-        return self.share * self.dt * np.sqrt(sum_of_squares(u))
+        return self._travel(u, self.share)
 
     def room(self, u: np.ndarray) -> np.ndarray:
         """Each particle's room [m] in a list built at ``u``: its reach and
         LIST_STEPS steps of dt |u_a|."""
-        return (self.share + LIST_STEPS) * self.dt * np.sqrt(sum_of_squares(u))
+        return self._travel(u, self.share + LIST_STEPS)
 
+    def _travel(self, u: np.ndarray, steps: float) -> np.ndarray:
+        """steps dt |u_a| [m] of each particle at the velocities ``u`` [m/s]."""
+        return steps * self.dt * np.sqrt(sum_of_squares(u))
 
 
 def room_state(room: float | SpeedReach) -> float | dict:
