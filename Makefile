@@ -1,6 +1,7 @@
 # sphpetsc: install, test, demo.
 #   make install                      Debian packages (if missing), .venv, editable install
-#   make test [PYTEST_ARGS=...]       the suite on 1 process, then on 2 MPI ranks
+#   make test [PYTEST_ARGS=...]       the suite on 1 process (its tests shared among
+#                                     PYTEST_WORKERS serial workers), then on 2 MPI ranks
 #   make test-quick                   the tests not marked slow, on 1 process and on 2 MPI ranks (< 90 s)
 #   make demo                         coarse Al-Al Howell-Ball impact on 2 ranks -> runs/demo
 #   make clean / make distclean       remove outputs / also the venv
@@ -12,6 +13,10 @@ VENV        ?= .venv
 PYTHON      := $(VENV)/bin/python
 MPIRUN      ?= mpirun
 PYTEST_ARGS ?=
+# the serial suite's tests run in this many single-process workers at once
+# (pytest-xdist; each test is still one process, COMM_WORLD of size 1)
+PYTEST_WORKERS ?= $(shell nproc 2>/dev/null || echo 1)
+SERIAL_PYTEST := $(PYTHON) -m pytest -n $(PYTEST_WORKERS) --dist load
 DEMO_CASE   ?= cases/howell_ball_al_al_coarse.toml
 DEMO_OUT    ?= runs/demo
 
@@ -55,11 +60,11 @@ install:
 	@bash scripts/bootstrap.sh
 
 test: install
-	$(call run_pytest,1 process,$(PYTHON) -m pytest $(PYTEST_ARGS))
+	$(call run_pytest,1 process,$(SERIAL_PYTEST) $(PYTEST_ARGS))
 	$(call run_pytest,2 MPI ranks,timeout 900 $(MPIRUN) -n 2 --oversubscribe $(PYTHON) -m pytest $(PYTEST_ARGS))
 
 test-quick: install
-	$(call run_pytest,1 process (quick),$(PYTHON) -m pytest -q -m "not slow" $(PYTEST_ARGS))
+	$(call run_pytest,1 process (quick),$(SERIAL_PYTEST) -q -m "not slow" $(PYTEST_ARGS))
 	$(call run_pytest,2 MPI ranks (quick),timeout 300 $(MPIRUN) -n 2 --oversubscribe $(PYTHON) -m pytest -q -m "not slow" $(PYTEST_ARGS))
 
 demo: install

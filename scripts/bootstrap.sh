@@ -15,7 +15,7 @@ SYS_PYTHON=/usr/bin/python3
 
 PACKAGES=(
     python3-petsc4py python3-mpi4py python3-h5py-mpi python3-meshio
-    openmpi-bin python3-scipy python3-matplotlib python3-pytest
+    openmpi-bin python3-scipy python3-matplotlib python3-pytest python3-pytest-xdist
     python3-hypothesis python3-venv python3-numpy python3-jsonschema
 )
 
