@@ -62,6 +62,8 @@ from sphpetsc.core.geometry.base import GEOMETRY_MODES, GeometryMode, PairSums, 
 #: its 1/r at a tenth of the smoothing length); the lattice's first row
 #: sits at r = dx / 2 = h / 3 at h = 1.5 dx, above it
 R_FLOOR = 0.25
+#: trial: the explicit schemes' sums area-weighted (Spheral's SolidSPHRZ form)
+AREA = True
 
 
 def floored_radius(r: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -165,6 +167,8 @@ class Axisymmetric(GeometryMode):
         kinematic sums and the scale 1 / r (|r| floored at R_FLOOR h) of the
         stresses and pressures in the pair vectors."""
         inverse = inverse_radius(p.x[:, 0], p.h)
+        if AREA:
+            return PairSums(p.m * inverse, p.m * inverse / p.rho)
         return PairSums(p.m, p.m * inverse / p.rho, inverse)
 
     def hoop_rates(self, p, pressure: np.ndarray, s: np.ndarray, grad_u: np.ndarray):
@@ -179,6 +183,8 @@ class Axisymmetric(GeometryMode):
         tension = s[:n, 3] - pressure[:n]  # sigma_tt
         over_rho_r = inverse_radius(p.x[:n, 0], p.h[:n]) / rho
         accel = np.stack([-tension * over_rho_r, np.zeros(n)], axis=1)
+        if AREA:
+            accel = self.hoop_acceleration(p, s)
         return accel, -rho * hoop, tension * hoop / rho  # G16, G1, G3
 
     def hoop_acceleration(self, p, s: np.ndarray) -> np.ndarray:
