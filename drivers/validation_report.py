@@ -7,7 +7,9 @@
 Each argument is a run directory (measured from its snapshots, probe file
 and metrics.json), a summary JSON file that ``--save`` wrote, or a directory
 of such files. Per run: the benchmark lengths at the last snapshot (`sphpetsc
-measure`) beside Howell & Ball's, the projectile-centre pressure at 1 us,
+measure`) beside Howell & Ball's, the projectile-centre pressure at 1 us
+(the probe particle's, and the mass-weighted mean over the projectile's
+core, its material that started within a fifth of its radius of its centre),
 the energy budget (kinetic + elastic + plastic work, largest and last over
 the start: an impact can only lose it) and the kinetic energy over the
 snapshots, how much of each body the lengths were measured on (the
@@ -39,6 +41,7 @@ from sphpetsc.cli import report_driver
 
 SUMMARY_KEYS = ("case", "geometry", "scheme", "projection", "h_over_dx", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
+                "p_core_1us_GPa",
                 "energy_end_over_start", "energy_max_over_start", "ke_max_over_start", "ke_end_over_start",
                 "density_dev_median", "density_dev_p99", "momentum_drift_rel", "min_pair_distance_over_dx",
                 "share_nearest_below_half_dx", "ignored_debris", "ignored_stray", "n_projectile", "n_target",
@@ -83,7 +86,7 @@ def report(run: Path) -> dict:
         "scheme": case["numerics"].get("scheme", "projection"), "h_over_dx": case["numerics"]["h_over_dx"],
         "projection": projection_label(case["numerics"]),
         "t_s": t, "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],
-        "p_center_1us_GPa": p1,
+        "p_center_1us_GPa": p1, "p_core_1us_GPa": core_pressure_at(snaps, first, case, 1e-6),
         "energy_end_over_start": metrics.get("energy_end_over_start"),
         "energy_max_over_start": metrics.get("energy_max_over_start"),
         "ke_max_over_start": max(ke) / ke[0], "ke_end_over_start": ke[-1] / ke[0],
@@ -94,6 +97,33 @@ def report(run: Path) -> dict:
         **{k: m.get(k) for k in ("n_projectile", "n_target", *COVERAGE)},
         "n_faster_than_5x_impact": int(np.count_nonzero(speed > 5 * impact)), "max_speed_km_s": speed.max() / 1e3,
     }
+
+
+def core_pressure_at(snaps: list, first: dict, case: dict, time: float) -> float | None:
+    """The projectile core's pressure [GPa] (sphpetsc.analysis.probes.core_pressure)
+    in the snapshot at ``time`` [s] (None without one, or when the projectile
+    has no centre and radius: a disk, a sphere or their halves have). Serial."""
+    from sphpetsc.analysis.probes import core_pressure
+    from sphpetsc.io import snapshots as io
+
+    name = (case.get("measure") or {}).get("projectile")
+    bodies = [b["name"] for b in case["bodies"]]
+    if name not in bodies or "radius" not in case["bodies"][bodies.index(name)]:
+        return None
+    body = case["bodies"][bodies.index(name)]
+    for path in snaps:
+        t, fields, _ = io.read_snapshot(path)
+        if abs(t - time) <= 1e-3 * time:
+            break
+    else:
+        return None
+    mine = first["body"] == bodies.index(name)
+    gid = first["gid"][mine]
+    at = np.searchsorted(fields["gid"], gid)  # both sorted by gid; a particle gone since: left out
+    kept = (at < len(fields["gid"])) & (fields["gid"][np.minimum(at, len(fields["gid"]) - 1)] == gid)
+    p = core_pressure(first["x"][mine][kept], masses(first, case, case["numerics"]["dx"])[mine][kept],
+                      fields["P"][at[kept]], body["centre"], body["radius"])
+    return None if p is None else p / 1e9
 
 
 def masses(fields: dict, case: dict, dx: float) -> np.ndarray:
@@ -203,7 +233,8 @@ def twins_table(rows: list[tuple[str, dict]]) -> list[str]:
     length of both runs, their difference and 2 h0 = 2 h_over_dx dx; then
     how much of the projectile the lengths describe (its largest cluster's
     share and its whole extent, both of its material: an RZ run's weigh the
-    rings' masses) and the projectile-centre pressure at 1 us."""
+    rings' masses) and the projectile-centre pressure at 1 us: the probe
+    particle's and its core's (:func:`core_pressure_at`)."""
     pairs = twins(rows)
     if not pairs:
         return []
@@ -217,9 +248,11 @@ def twins_table(rows: list[tuple[str, dict]]) -> list[str]:
         out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | " + " | ".join(f"{rz[k]:.2f} / {d3[k]:.2f}" for k in keys)
                    + f" | {diff:.2f} | {two_h:.2f} |")
     out += ["", "| case | dx (mm) | projectile in its largest cluster RZ / 3D | projectile fragments RZ / 3D | "
-            "projectile p1-p99 RZ / 3D (cm) | p centre, 1 us RZ / 3D (GPa) |", "|---|---|---|---|---|---|"]
+            "projectile p1-p99 RZ / 3D (cm) | p centre, 1 us RZ / 3D (GPa) | p core, 1 us RZ / 3D (GPa) |",
+            "|---|---|---|---|---|---|---|"]
     cells = (("projectile_cluster_share", lambda v: f"{100 * v:.1f} %"), ("projectile_fragments", str),
-             ("projectile_extent_p01_p99_cm", lambda v: f"{v:.2f}"), ("p_center_1us_GPa", lambda v: f"{v:.2f}"))
+             ("projectile_extent_p01_p99_cm", lambda v: f"{v:.2f}"), ("p_center_1us_GPa", lambda v: f"{v:.2f}"),
+             ("p_core_1us_GPa", lambda v: f"{v:.2f}"))
     for stem, rz, d3 in pairs:  # a record kept without a figure: n/a
         out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | " + " | ".join(
             " / ".join("n/a" if r.get(key) is None else form(r[key]) for r in (rz, d3)) for key, form in cells) + " |")

@@ -8,7 +8,7 @@ from sphpetsc.analysis.casedict import CaseView
 from sphpetsc.analysis.lengths import REFERENCE, THIS_RUN, format_comparison, measure, measure_case
 from sphpetsc.analysis.measures import MEASURE_KINDS, measure_run
 from sphpetsc.analysis.order import pairing_by_row, pairing_by_strain, particle_order
-from sphpetsc.analysis.probes import pressure_probe_gid
+from sphpetsc.analysis.probes import CORE_FRACTION, core_pressure, pressure_probe_gid
 from sphpetsc.core.budget import totals
 from sphpetsc.io import snapshots as io
 from sphpetsc.errors import CaseError
@@ -249,6 +249,27 @@ def test_pressure_probe_gid(comm):
     assert pressure_probe_gid(x[mine], body[mine], CENTRE, 0, gid=gid[mine], comm=comm) == serial
     with pytest.raises(CaseError):
         pressure_probe_gid(x, body, CENTRE, 5)
+
+
+def test_core_pressure_is_the_ball_average_in_rz_and_in_3d():
+    # P = c rho_c^2 (rho_c the distance from the axis) averaged over a ball of
+    # radius a is c 2 a^2 / 5; the RZ half-disk's per-radian masses m ~ r
+    # weigh its rings as the 3D lattice's equal masses weigh the ball
+    radius, dx, c = 5e-3, 2.5e-4, 1e18
+    a = CORE_FRACTION * radius
+    centre = np.array([0.0, 0.0, 2e-3])
+    axis = np.arange(-radius + dx / 2, radius, dx)
+    x3 = np.stack(np.meshgrid(axis, axis, axis + centre[2], indexing="ij"), -1).reshape(-1, 3)
+    p3 = c * (x3[:, 0] ** 2 + x3[:, 1] ** 2)
+    expected = c * 2 * a**2 / 5
+    assert core_pressure(x3, np.ones(len(x3)), p3, centre, radius) == pytest.approx(expected, rel=0.05)
+    r = np.arange(dx / 2, radius, dx)
+    xrz = np.stack(np.meshgrid(r, axis + centre[2], indexing="ij"), -1).reshape(-1, 2)
+    prz = c * xrz[:, 0] ** 2
+    assert core_pressure(xrz, xrz[:, 0] * dx**2, prz, centre[[0, 2]], radius) == pytest.approx(expected, rel=0.05)
+    # counted per particle (equal weights) the rows by the axis would weigh as the rim's: c a^2 / 4 in place of 2 c a^2 / 5
+    assert core_pressure(xrz, np.ones(len(xrz)), prz, centre[[0, 2]], radius) < 0.9 * expected
+    assert core_pressure(x3, np.ones(len(x3)), p3, centre + 1.0, radius) is None
 
 
 def test_totals_parallel_equals_serial(comm):

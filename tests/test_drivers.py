@@ -316,6 +316,20 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     assert summary["momentum_drift_rel"] < 1e-12 and summary["ke_end_over_start"] < 1.0
     assert summary["n_faster_than_5x_impact"] == 0 and summary["energy_max_over_start"] == 1.0
     assert (kept / "impact.json").stat().st_size < 4000
+    # the core pressure: none at 1 us (the run ends at 0.3 us); at 0.3 us a mass-weighted mean of the
+    # pressures of the projectile's particles that started within a fifth of its radius of its centre
+    assert summary["p_core_1us_GPa"] is None
+    from sphpetsc.io import snapshots as io
+    snaps = io.list_snapshots(run)
+    _, first_fields, meta = io.read_snapshot(snaps[0])
+    _, last_fields, _ = io.read_snapshot(snaps[-1])
+    case = meta["case"]
+    disk = next(b for b in case["bodies"] if b["name"] == case["measure"]["projectile"])
+    core = (first_fields["body"] == case["bodies"].index(disk)) & (
+        np.linalg.norm(first_fields["x"] - disk["centre"], axis=1) < 0.2 * disk["radius"])
+    at = load_driver("validation_report").core_pressure_at(snaps, first_fields, case, 3e-7)
+    assert core.sum() >= 4 and last_fields["P"][core].min() / 1e9 <= at <= last_fields["P"][core].max() / 1e9
+    assert at == pytest.approx(np.mean(last_fields["P"][core]) / 1e9, rel=1e-12)  # one material: equal masses
     assert "| impact | incompressible | 0.5 | 1 |" in first.stdout  # projection, dx (mm), dt (ns)
     # The dt study's history of the same run: its lengths at 0.1, 0.2, 0.3 us, the last the metrics'.
     hist = subprocess.run([sys.executable, str(REPO / "drivers" / "dt_study.py"), "--table", str(run), "--history",
@@ -419,7 +433,8 @@ def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference
     runs = {"p_rz": {"case": "sphere_p_rz", "geometry": "axisymmetric", "d_cra_cm": 1.70, "L_exten_cm": 0.60,
                      "L_proj_cm": 1.90, "projectile_fragments": 1, "projectile_extent_p01_p99_cm": 1.81},
             "p_3d": {"case": "sphere_p_3d", "geometry": "3d", "d_cra_cm": 1.65, "L_exten_cm": 0.68, "L_proj_cm": 1.93,
-                     "projectile_cluster_share": 0.9, "projectile_fragments": 2, "p_center_1us_GPa": 10.5},
+                     "projectile_cluster_share": 0.9, "projectile_fragments": 2, "p_center_1us_GPa": 10.5,
+                     "p_core_1us_GPa": 10.25},
             "p_rz_fine": {"case": "sphere_p_rz", "geometry": "axisymmetric", "dx_m": 1e-4, "d_cra_cm": 1.7,
                           "L_exten_cm": 0.6, "L_proj_cm": 1.9}}
     for name, extra in runs.items():
@@ -435,9 +450,9 @@ def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference
     only = subprocess.run([sys.executable, str(REPO / "drivers" / "validation_report.py"), "--twins", str(tmp_path)],
                           env=mpi_env(), capture_output=True, text=True, timeout=60)
     assert only.returncode == 0, only.stderr
-    # how much of the projectile each describes, and its centre pressure (a figure not kept: n/a)
+    # how much of the projectile each describes, its centre's and its core's pressure (a figure not kept: n/a)
     assert [line for line in only.stdout.splitlines() if line.startswith("| sphere_p |")] == [
-        twins[0], "| sphere_p | 0.5 | 97.0 % / 90.0 % | 1 / 2 | 1.81 / n/a | 9.00 / 10.50 |",
+        twins[0], "| sphere_p | 0.5 | 97.0 % / 90.0 % | 1 / 2 | 1.81 / n/a | 9.00 / 10.50 | n/a / 10.25 |",
         "| sphere_p | 0.5 | 1.000 / 1.000 | 1.0e-03 / 1.0e-03 | 9000 / 9000 | 1.0 / 1.0 |"]
     assert only.stdout.startswith("| case | dx (mm) | d_cra RZ / 3D (cm) |") and "p_rz_fine" not in only.stdout
 

@@ -1,5 +1,7 @@
 """The pressure probe: the projectile particle whose pressure the run
-records (probe.csv, ``p_center_1us_GPa``)."""
+records (probe.csv, ``p_center_1us_GPa``); and the pressure of the
+projectile's core, the mass-weighted mean over its material that started
+within CORE_FRACTION of its radius of its centre (``p_core_1us_GPa``)."""
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Sequence
@@ -11,7 +13,11 @@ from sphpetsc.errors import CaseError
 if TYPE_CHECKING:
     from mpi4py import MPI
 
-__all__ = ["pressure_probe_gid"]
+__all__ = ["CORE_FRACTION", "core_pressure", "pressure_probe_gid"]
+
+#: the projectile's core: its particles that started within this fraction of
+#: its radius of its centre (1 mm of the 10 mm sphere)
+CORE_FRACTION = 0.2
 
 
 def pressure_probe_gid(
@@ -48,3 +54,19 @@ def pressure_probe_gid(
     if comm is not None:
         best = min(comm.allgather(best))
     return best
+
+
+def core_pressure(x0: np.ndarray, m: np.ndarray, pressure: np.ndarray, centre: Sequence[float],
+                  radius: float) -> float | None:
+    """The mass-weighted mean pressure [Pa] of the particles whose initial
+    positions ``x0`` (n, dim) [m] lie within CORE_FRACTION ``radius`` [m] of
+    ``centre`` [m]: sum m P / sum m over them, with the masses ``m`` (n,) of
+    the geometry mode (kg/m, kg/rad or kg: in RZ the per-radian mass weighs
+    each ring by its material, so the rows by the axis count as little as
+    they hold). ``pressure`` (n,) [Pa] in the same particle order; None when
+    no particle started in the core. Serial, on whole-run arrays."""
+    d = np.linalg.norm(np.asarray(x0, float) - np.asarray(centre, float).reshape(-1), axis=1)
+    core = d < CORE_FRACTION * radius
+    if not np.any(core):
+        return None
+    return float(np.sum(m[core] * pressure[core]) / np.sum(m[core]))
