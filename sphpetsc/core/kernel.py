@@ -36,7 +36,10 @@ class Kernel:
     def _norm(self, h: np.ndarray | float, dim: int) -> np.ndarray:
         if dim not in self.KAPPA:
             raise ValueError(f"the {self.name} kernel supports dimensions {sorted(self.KAPPA)} (got {dim})")
-        return self.KAPPA[dim] / np.asarray(h, dtype=float) ** dim
+        h = np.asarray(h, dtype=float)
+        # h^dim as products: numpy's h ** 3 calls pow per element (19 times
+        # slower than h * h * h on a 3D rank's pairs); h ** 2 was h * h already
+        return self.KAPPA[dim] / (h if dim == 1 else h * h if dim == 2 else h * h * h)
 
     def shape(self, q: np.ndarray) -> np.ndarray:
         """f(q) for q >= 0 (zero from q = 2 on)."""
