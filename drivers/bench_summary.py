@@ -20,8 +20,10 @@ the repeats); ``targets``, the figures that decide the performance targets
 side by side, then a line per set of whole runs (``--run``: wall and
 processor time, medians, and the load average); ``per_pair``, the cost per
 pair of DIR's 2D and 3D windows (2d_*.json, 3d_*.json, bench_step.py --json
-of an explicit scheme): pairs per rank and per particle, nanoseconds per
-pair per step of the pair phases and of the pair search, and ms/step.
+of an explicit scheme; large2d_*.json, 2D windows at about the 3D one's
+pairs per rank, beside them when present): pairs per rank and per particle,
+nanoseconds per pair per step of the pair phases and of the pair search,
+and ms/step.
 """
 from __future__ import annotations
 
@@ -163,26 +165,34 @@ def pair_costs(run: dict) -> dict[str, float]:
 
 def print_per_pair(out: Path) -> int:
     """The cost per pair of the 2D and 3D windows in ``out`` (2d_*.json,
-    3d_*.json): a line naming them, then :func:`pair_costs`' medians side by
-    side and 3D over 2D; 2 if either set is empty."""
-    runs = {dim: load(out, dim) for dim in ("2d", "3d")}
-    if not all(runs.values()):
+    3d_*.json), and of 2D windows at about the 3D one's pairs per rank when
+    there are some (large2d_*.json: the same cost at the same arrays'
+    length): a line naming them, then :func:`pair_costs`' medians side by
+    side and 3D over each 2D set; 2 if the 2D or the 3D set is empty."""
+    runs = {dim: load(out, dim) for dim in ("2d", "3d", "large2d")}
+    if not (runs["2d"] and runs["3d"]):
         print(f"bench_summary.py: error: no 2D and 3D windows (2d_*.json and 3d_*.json) in {out}", file=sys.stderr)
         return 2
+    runs = {dim: rows for dim, rows in runs.items() if rows}
+    label = {"2d": "2D", "3d": "3D", "large2d": "2D at the 3D's pairs per rank"}
     costs = {dim: [pair_costs(r) for r in rows] for dim, rows in runs.items()}
     loads = [v for rows in runs.values() for r in rows for v in r.get("load_1min", [])]
-    print("; ".join(f"{dim.upper()}: {rows[0]['case']}, {rows[0]['n_particles']} particles, "
+    print("; ".join(f"{label[dim]}: {rows[0]['case']}, {rows[0]['n_particles']} particles, "
                     f"{rows[0].get('scheme', 'scheme not recorded')}, {rows[0]['ranks']} ranks, {rows[0]['steps']} "
                     f"steps of {rows[0]['dt_s']:.3g} s" for dim, rows in runs.items())
-          + f". Medians of {len(runs['2d'])} and {len(runs['3d'])} windows"
+          + f". Medians of {' and '.join(str(len(rows)) for rows in runs.values())} windows"
           + (f", load average {min(loads):.2f}-{max(loads):.2f}." if loads else "."))
     print()
-    print("| | 2D | 3D | 3D / 2D |")
-    print("|---|---:|---:|---:|")
+    large = "large2d" in runs
+    print("| | 2D | 3D | 3D / 2D |" + (" 2D, 3D's pairs per rank | 3D / it |" if large else ""))
+    print("|---|---:|---:|---:|" + ("---:|---:|" if large else ""))
     for key in costs["2d"][0]:
-        two, three = (statistics.median(c[key] for c in costs[dim]) for dim in ("2d", "3d"))
+        value = {dim: statistics.median(c[key] for c in rows) for dim, rows in costs.items()}
         digits = 0 if key == "pairs per rank" else 1
-        print(f"| {key} | {two:.{digits}f} | {three:.{digits}f} | {three / two:.2f} |")
+        line = f"| {key} | {value['2d']:.{digits}f} | {value['3d']:.{digits}f} | {value['3d'] / value['2d']:.2f} |"
+        if large:
+            line += f" {value['large2d']:.{digits}f} | {value['3d'] / value['large2d']:.2f} |"
+        print(line)
     return 0
 
 

@@ -9,7 +9,8 @@
 # reused by later calls), the scaling model's windows with PETSc's -log_view
 # (OUTDIR/scaling/bench_2rank.json, logview_2rank.txt; the 3D SAV1 window's
 # bench_3d_2rank.json, logview_3d_2rank.txt), the cost per pair (three 2D
-# and three 3D SAV1 windows in turn, OUTDIR/per_pair/2d_*.json, 3d_*.json)
+# and three 3D SAV1 windows and three 2D ones at the 3D's pairs per rank in
+# turn, OUTDIR/per_pair/2d_*.json, 3d_*.json, large2d_*.json)
 # and the floor of a numpy step (OUTDIR/floor.json, drivers/bench_operators.py);
 # then drivers/bench_summary.py prints the medians
 # and the targets. Keep a set for the documents' tables by copying its JSON
@@ -61,11 +62,15 @@ into "$OUT/scaling/bench_3d_2rank.json" mpirun -n 2 $PY "${WINDOW_3D[@]}" -log_v
 $DRY sed -i '/^#End of PETSc Option Table entries/q' "$OUT/scaling/logview_full.txt"
 $DRY mv "$OUT/scaling/logview_full.txt" "$OUT/scaling/logview_3d_2rank.txt"
 # The cost per pair, 2D against 3D (bench_summary.py --part per_pair): the
-# paper-resolution 2D case with SAV1 and the 3D window, in turn.
+# paper-resolution 2D case with SAV1, the 3D window, and the 2D case at the
+# 3D window's pairs per rank (dx 0.1 mm / sqrt(6.07), the step with it), in turn.
 WINDOW_2D=(drivers/bench_step.py $CASE --set numerics.scheme=sav1 --dt 1e-10 --advance 100 --steps 80 --json)
+LARGE_2D=(drivers/bench_step.py $CASE --set numerics.scheme=sav1 --set numerics.dx=4.06e-5 --dt 4.06e-11
+          --advance 100 --steps 80 --json)
 for k in 1 2 3; do
   into "$OUT/per_pair/2d_$k.json" mpirun -n 2 $PY "${WINDOW_2D[@]}"
   into "$OUT/per_pair/3d_$k.json" mpirun -n 2 $PY "${WINDOW_3D[@]}"
+  into "$OUT/per_pair/large2d_$k.json" mpirun -n 2 $PY "${LARGE_2D[@]}"
 done
 # The floor of a step in numpy, on a rank's share of the paper case on 2 ranks.
 into "$OUT/operators.txt" $PY drivers/bench_operators.py --side 95 --repeat 20 --save "$OUT/floor.json"

@@ -119,6 +119,16 @@ def test_bench_summary_per_pair_sets_3d_beside_2d(tmp_path, capsys):
     assert rows["the three (ns/pair/step)"] == ["45.0", "70.0", "1.56"]
     assert rows["pair search (ns/pair/step)"] == ["2.0", "1.0", "0.50"]
     assert rows["wall (ms/step)"] == ["50.0", "200.0", "4.00"]
+    # 2D windows at the 3D one's pairs per rank (80000), pair geometry 1.0 ms (12.5 ns per pair): beside them
+    large = {"pair geometry": 1.0e-3, "stress step": 3.2e-3, "continuity": 4e-4, "pair search": 1.6e-4}
+    (tmp_path / "large2d_1.json").write_text(json.dumps(_window("plane", 80000, large, 0.16)))
+    assert summary.main([str(tmp_path), "--part", "per_pair"]) == 0
+    out = capsys.readouterr().out
+    assert "; 2D at the 3D's pairs per rank: plane, 2000 particles" in out and "Medians of 2 and 1 and 1 windows" in out
+    rows = {r[0]: r[1:] for r in ([c.strip() for c in line.strip("|").split("|")] for line in out.splitlines()
+                                  if line.startswith("| ") and "---" not in line)}
+    assert rows["pair geometry (ns/pair/step)"] == ["10.0", "15.0", "1.50", "12.5", "1.20"]
+    assert rows["the three (ns/pair/step)"] == ["45.0", "70.0", "1.56", "57.5", "1.22"]
     (tmp_path / "3d_1.json").unlink()
     assert summary.main([str(tmp_path), "--part", "per_pair"]) == 2
     assert "no 2D and 3D windows" in capsys.readouterr().err

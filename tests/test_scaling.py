@@ -298,7 +298,7 @@ def test_stored_3d_window_counts_the_explicit_step_s_ghost_updates():
     bench = sm.load_bench(BENCH_3D)
     assert not bench.has_ppe and bench.scheme == "sav1" and bench.dx == 5e-4
     assert bench.ghost_updates == ev["SPH ghost update"].count / 180 == 4
-    for path in [BENCH_3D, *sorted((REPO / "docs" / "data" / "bench" / "per_pair").glob("[23]d_*.json"))]:
+    for path in [BENCH_3D, *sorted((REPO / "docs" / "data" / "bench" / "per_pair").glob("*d_*.json"))]:
         window = sm.load_bench(path)
         mode = THREE_D if path.name.startswith(("3d", "bench_3d")) else geometry_mode("plane_strain")
         assert window.ghost_traffic() == (4, 2 * mode.n_stress + 2 * (2 * mode.dim + 3) + 1), path.name
