@@ -90,6 +90,27 @@ def test_cubic_spline_gradient_shape_is_e7s_derivative_bit_for_bit():
     assert np.array_equal(got.view(np.int64), want.view(np.int64))
 
 
+SHAPES = {  # f(q) of each kernel, written out with Python's own powers (E7; Wendland C2, C4)
+    "cubic_spline": lambda q: 1.0 - 1.5 * q**2 + 0.75 * q**3 if q < 1.0 else 0.25 * max(2.0 - q, 0.0) ** 3,
+    "wendland_c2": lambda q: max(1.0 - 0.5 * q, 0.0) ** 4 * (1.0 + 2.0 * q),
+    "wendland_c4": lambda q: max(1.0 - 0.5 * q, 0.0) ** 6 * (1.0 + 3.0 * q + 35.0 / 12.0 * q * q),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SHAPES))
+def test_each_kernels_shape_and_gradient_are_its_formula(name):
+    # The vectorised shape (powers as products) against the formula at the breakpoints and at
+    # random q, to round-off; f'(q)/q against the formula's derivative by central differences.
+    q = np.concatenate([[0.0, 1.0 - 1e-16, 1.0, 4.0 / 3.0, 2.0 - 4e-16, 2.0, 3.0],
+                        np.random.default_rng(4).uniform(0.0, 2.5, 2000)])
+    k, f = kernel.KERNELS.get(name)(), SHAPES[name]
+    assert k.shape(q) == pytest.approx([f(v) for v in q], rel=1e-14, abs=1e-16)
+    inner = q[(q > 1e-3) & (np.abs(q - 1.0) > 1e-3) & (q < 2.0 - 1e-3)]
+    d = 1e-6
+    slope = [(f(v + d) - f(v - d)) / (2 * d) / v for v in inner]
+    assert k.grad_shape(inner) == pytest.approx(slope, rel=1e-6, abs=1e-8)
+
+
 def test_unsupported_dimension_is_refused():
     with pytest.raises(ValueError, match="wendland_c2 kernel supports dimensions"):
         kernel.KERNELS.get("wendland_c2")().w(np.ones(3), 1.0, 1)

@@ -230,6 +230,20 @@ def test_artificial_stress_pushes_a_pair_under_tension_apart_and_keeps_momentum(
     assert np.abs(everyone[far]).max() < 1e-9 * np.abs(everyone[[j, k]]).max()
 
 
+def test_closeness_to_a_power_is_the_power_of_the_closeness(comm):
+    # E31's f_ab^n by squarings and products, against numpy's power of f_ab, on a lattice with
+    # a pair 0.3 dx apart (f_ab 1.70 at h = 1.5 dx): to round-off for every n up to 6, and f = 1 at dx.
+    lat = lattice_block(N_SIDE, DX)
+    k = (N_SIDE // 2) * N_SIDE + N_SIDE // 2
+    lat["x"][k, 0] += 0.7 * DX
+    mgr, p = distribute(comm, lat, 0.5 * DX)
+    g = op.PairGeometry(mgr.pairs, p.x, p.h)
+    f = op.closeness(g, DX)
+    assert f.max() > 1.6 and np.any(np.abs(f - 1.0) < 1e-12)
+    for n in range(1, 7):
+        assert op.closeness(g, DX, n) == pytest.approx(np.power(f, n), rel=1e-14)
+
+
 def test_artificial_stress_setting_and_its_checks():
     base = {"numerics": {"dx": 1e-4, "dt": 1e-9, "t_end": 1e-6},
             "bodies": [{"name": "b", "shape": "disk", "material": "aluminium", "centre": [0, 0], "radius": 1e-3}]}

@@ -117,8 +117,11 @@ class CubicSpline(Kernel):
     KAPPA = {1: 2.0 / 3.0, 2: 10.0 / (7.0 * np.pi), 3: 1.0 / np.pi}
 
     def shape(self, q: np.ndarray) -> np.ndarray:
-        inner = 1.0 - 1.5 * q**2 + 0.75 * q**3
-        outer = 0.25 * np.clip(2.0 - q, 0.0, None) ** 3
+        # cubes as products (numpy's ** 3 calls pow per element)
+        q2 = q * q
+        inner = 1.0 - 1.5 * q2 + 0.75 * (q2 * q)
+        t = np.clip(2.0 - q, 0.0, None)
+        outer = 0.25 * (t * t * t)
         return np.where(q < 1.0, inner, outer)
 
     def grad_shape(self, q: np.ndarray) -> np.ndarray:
@@ -138,11 +141,12 @@ class WendlandC2(Kernel):
 
     def shape(self, q: np.ndarray) -> np.ndarray:
         t = np.maximum(1.0 - 0.5 * q, 0.0)
-        return t**4 * (1.0 + 2.0 * q)
+        t2 = t * t  # powers as products, as in CubicSpline.shape
+        return (t2 * t2) * (1.0 + 2.0 * q)
 
     def grad_shape(self, q: np.ndarray) -> np.ndarray:
         t = np.maximum(1.0 - 0.5 * q, 0.0)
-        return -5.0 * t**3
+        return -5.0 * (t * t * t)
 
 
 @KERNELS.register
@@ -154,11 +158,13 @@ class WendlandC4(Kernel):
 
     def shape(self, q: np.ndarray) -> np.ndarray:
         t = np.maximum(1.0 - 0.5 * q, 0.0)
-        return t**6 * (1.0 + 3.0 * q + (35.0 / 12.0) * q * q)
+        t3 = t * t * t
+        return (t3 * t3) * (1.0 + 3.0 * q + (35.0 / 12.0) * q * q)
 
     def grad_shape(self, q: np.ndarray) -> np.ndarray:
         t = np.maximum(1.0 - 0.5 * q, 0.0)
-        return (-14.0 / 3.0) * t**5 * (1.0 + 2.5 * q)
+        t2 = t * t
+        return (-14.0 / 3.0) * (t2 * t2 * t) * (1.0 + 2.5 * q)
 
 
 #: the default kernel, E7 (operators.PairGeometry's default)

@@ -253,11 +253,20 @@ def concentration_gradient(g: PairGeometry, vol: np.ndarray, pair_weight: np.nda
     return antisymmetric_sum(g, [pair_weight * c for c in g.gc], vol)
 
 
-def closeness(g: PairGeometry, spacing: float) -> np.ndarray:
-    """f_ab = W(r_ab, h_ab) / W(``spacing``, h_ab) per pair: 1 at the
+def closeness(g: PairGeometry, spacing: float, n: int = 1) -> np.ndarray:
+    """f_ab^n per pair, f_ab = W(r_ab, h_ab) / W(``spacing``, h_ab): 1 at the
     lattice's spacing [m], larger for closer pairs (E31, the shifting's
-    repulsion)."""
-    return g.kernel.w(g.r, g.hij, g.dim) / g.kernel.w(spacing, g.hij, g.dim)
+    repulsion). The power ``n`` >= 1 by squarings and products: numpy's
+    f ** 4 calls pow per element, several times the cost of f^2 f^2."""
+    f = g.kernel.w(g.r, g.hij, g.dim) / g.kernel.w(spacing, g.hij, g.dim)
+    out = None
+    while n:
+        if n & 1:
+            out = f if out is None else out * f
+        n >>= 1
+        if n:
+            f = f * f
+    return out
 
 
 def symmetric_pair_terms(g: PairGeometry, a: np.ndarray, rho: np.ndarray,
@@ -270,12 +279,13 @@ def symmetric_pair_terms(g: PairGeometry, a: np.ndarray, rho: np.ndarray,
     rho2 = rho * rho
     comps = [a] if a.ndim == 1 else columns(a)
     qs = [g.sum_ends(c / rho2) for c in comps]  # A_a/rho_a^2 + A_b/rho_b^2 per component
-    if pair_weight is not None:
-        qs = [q * pair_weight for q in qs]
     if a.ndim == 1:
-        return [qs[0] * c for c in g.gc]
+        t = qs[0] if pair_weight is None else qs[0] * pair_weight
+        return [t * c for c in g.gc]
     index = mode_of_stress(a).voigt_index
-    return [dot([qs[k] for k in row], g.gc) for row in index]
+    t = [dot([qs[k] for k in row], g.gc) for row in index]
+    # the weight on the dim components, not on the n_stress ones (6 in 3D)
+    return t if pair_weight is None else [c * pair_weight for c in t]
 
 
 def symmetric_sum(g: PairGeometry, a: np.ndarray, rho: np.ndarray, m: np.ndarray,
@@ -347,7 +357,7 @@ def artificial_stress_acceleration(g: PairGeometry, a: np.ndarray, rho: np.ndarr
     particles under tension that grows as they close in (f_ab = 1 at the
     lattice's spacing, 5.8 at half of it with the cubic spline at h = 1.5 dx),
     with equal and opposite pair terms."""
-    return symmetric_sum(g, a, rho, m, closeness(g, spacing) ** ARTIFICIAL_STRESS_EXPONENT)
+    return symmetric_sum(g, a, rho, m, closeness(g, spacing, ARTIFICIAL_STRESS_EXPONENT))
 
 
 PRESSURE_GRADIENTS = ("consistent", "symmetric")

@@ -208,7 +208,7 @@ class ExplicitScheme(Scheme):
             t = add(forces.t, op.stress_pair_terms(g, sums.scaled(mode.section_stress(s_now)), rho, correction))
             if prm.artificial_stress > 0.0:  # E31
                 tension = stress.artificial_stress(s_now, pressure, prm.artificial_stress)
-                weight = op.closeness(g, prm.dx) ** op.ARTIFICIAL_STRESS_EXPONENT
+                weight = op.closeness(g, prm.dx, op.ARTIFICIAL_STRESS_EXPONENT)
                 t = add(t, op.symmetric_pair_terms(g, sums.scaled(mode.section_stress(tension)), rho, weight))
             de = -0.5 * g.weighted_sum(dot(du, t), m)  # E36 at the pair's mean velocity
             if forces.contact is not None:  # E36 at the contact velocity

@@ -99,7 +99,7 @@ def shift_vectors(g: op.PairGeometry, vol: np.ndarray, h: np.ndarray, diffusivit
     and the trace of operators.moment_matrix."""
     weight = None
     if form == "delta_plus":
-        weight = 1.0 + REPULSION * op.closeness(g, spacing) ** REPULSION_EXPONENT
+        weight = 1.0 + REPULSION * op.closeness(g, spacing, REPULSION_EXPONENT)
     dr = capped(-diffusivity[:, None] * op.concentration_gradient(g, vol, weight), h)
     if form == "delta_plus":
         m = op.moment_matrix(g, vol)
