@@ -39,7 +39,7 @@ from sphpetsc.analysis.lengths import COVERAGE
 from sphpetsc.analysis.tables import projection_label
 from sphpetsc.cli import report_driver
 
-SUMMARY_KEYS = ("case", "geometry", "scheme", "projection", "h_over_dx", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
+SUMMARY_KEYS = ("case", "geometry", "scheme", "projection", "artificial_stress", "h_over_dx", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
                 "p_core_1us_GPa",
                 "energy_end_over_start", "energy_max_over_start", "ke_max_over_start", "ke_end_over_start",
@@ -85,6 +85,7 @@ def report(run: Path) -> dict:
         "geometry": case["numerics"].get("geometry", "plane_strain"),
         "scheme": case["numerics"].get("scheme", "projection"), "h_over_dx": case["numerics"]["h_over_dx"],
         "projection": projection_label(case["numerics"]),
+        "artificial_stress": case["numerics"].get("artificial_stress", 0.0),
         "t_s": t, "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],
         "p_center_1us_GPa": p1, "p_core_1us_GPa": core_pressure_at(snaps, first, case, 1e-6),
         "energy_end_over_start": metrics.get("energy_end_over_start"),
@@ -206,9 +207,12 @@ def tables(rows: list[tuple[str, dict]], args=None) -> str:
 
 
 def method_of(r: dict) -> str:
-    """The scheme of a summary, or its projection (the projection scheme's, or a record older than "scheme")."""
+    """The scheme of a summary, or its projection (the projection scheme's, or a record older than "scheme"),
+    and Monaghan's artificial stress when the run had it (E31's epsilon; a record older than the key had none)."""
     scheme = r.get("scheme", "projection")
-    return r.get("projection", "incompressible") if scheme == "projection" else scheme
+    method = r.get("projection", "incompressible") if scheme == "projection" else scheme
+    epsilon = r.get("artificial_stress") or 0.0
+    return f"{method} + E31 {epsilon:g}" if epsilon > 0.0 else method
 
 
 #: the geometry modes' case-name suffixes of a twin pair (the same impact in RZ and in 3D)
@@ -239,22 +243,23 @@ def twins_table(rows: list[tuple[str, dict]]) -> list[str]:
     if not pairs:
         return []
     out = ["", "The same impact in RZ and in 3D at the same dx (difference against 2 h0):", "",
-           "| case | dx (mm) | d_cra RZ / 3D (cm) | L_exten RZ / 3D (cm) | L_proj RZ / 3D (cm) | largest difference "
-           "(cm) | 2 h0 (cm) |", "|---|---|---|---|---|---|---|"]
+           "| case | method | dx (mm) | d_cra RZ / 3D (cm) | L_exten RZ / 3D (cm) | L_proj RZ / 3D (cm) | largest difference "
+           "(cm) | 2 h0 (cm) |", "|---|---|---|---|---|---|---|---|"]
     for stem, rz, d3 in pairs:
         keys = ("d_cra_cm", "L_exten_cm", "L_proj_cm")
         diff = max(abs(rz[k] - d3[k]) for k in keys)
         two_h = 2 * rz.get("h_over_dx", 1.5) * rz["dx_m"] * 100
-        out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | " + " | ".join(f"{rz[k]:.2f} / {d3[k]:.2f}" for k in keys)
+        out.append(f"| {stem} | {method_of(rz)} | {rz['dx_m'] * 1e3:g} | "
+                   + " | ".join(f"{rz[k]:.2f} / {d3[k]:.2f}" for k in keys)
                    + f" | {diff:.2f} | {two_h:.2f} |")
-    out += ["", "| case | dx (mm) | projectile in its largest cluster RZ / 3D | projectile fragments RZ / 3D | "
+    out += ["", "| case | method | dx (mm) | projectile in its largest cluster RZ / 3D | projectile fragments RZ / 3D | "
             "projectile p1-p99 RZ / 3D (cm) | p centre, 1 us RZ / 3D (GPa) | p core, 1 us RZ / 3D (GPa) |",
-            "|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|"]
     cells = (("projectile_cluster_share", lambda v: f"{100 * v:.1f} %"), ("projectile_fragments", str),
              ("projectile_extent_p01_p99_cm", lambda v: f"{v:.2f}"), ("p_center_1us_GPa", lambda v: f"{v:.2f}"),
              ("p_core_1us_GPa", lambda v: f"{v:.2f}"))
     for stem, rz, d3 in pairs:  # a record kept without a figure: n/a
-        out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | " + " | ".join(
+        out.append(f"| {stem} | {method_of(rz)} | {rz['dx_m'] * 1e3:g} | " + " | ".join(
             " / ".join("n/a" if r.get(key) is None else form(r[key]) for r in (rz, d3)) for key, form in cells) + " |")
     return out
 
@@ -262,10 +267,10 @@ def twins_table(rows: list[tuple[str, dict]]) -> list[str]:
 def twins_conservation(rows: list[tuple[str, dict]]) -> list[str]:
     """The lines of the twins' energy (largest over the start) and
     momentum drift, RZ / 3D, a row per twin pair."""
-    out = ["", "| case | dx (mm) | E max RZ / 3D (E0) | momentum drift RZ / 3D | particles RZ / 3D | wall RZ / 3D (min) |",
-           "|---|---|---|---|---|---|"]
+    out = ["", "| case | method | dx (mm) | E max RZ / 3D (E0) | momentum drift RZ / 3D | particles RZ / 3D | "
+           "wall RZ / 3D (min) |", "|---|---|---|---|---|---|---|"]
     for stem, rz, d3 in twins(rows):
-        out.append(f"| {stem} | {rz['dx_m'] * 1e3:g} | {rz['energy_max_over_start']:.3f} / "
+        out.append(f"| {stem} | {method_of(rz)} | {rz['dx_m'] * 1e3:g} | {rz['energy_max_over_start']:.3f} / "
                    f"{d3['energy_max_over_start']:.3f} | {rz['momentum_drift_rel']:.1e} / {d3['momentum_drift_rel']:.1e} | "
                    f"{rz['n_particles']} / {d3['n_particles']} | {rz['wall_s'] / 60:.1f} / {d3['wall_s'] / 60:.1f} |")
     return out

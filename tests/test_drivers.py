@@ -446,7 +446,12 @@ def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference
                      "projectile_cluster_share": 0.9, "projectile_fragments": 2, "p_center_1us_GPa": 10.5,
                      "p_core_1us_GPa": 10.25},
             "p_rz_fine": {"case": "sphere_p_rz", "geometry": "axisymmetric", "dx_m": 1e-4, "d_cra_cm": 1.7,
-                          "L_exten_cm": 0.6, "L_proj_cm": 1.9}}
+                          "L_exten_cm": 0.6, "L_proj_cm": 1.9},
+            # the same pair with Monaghan's artificial stress (E31): a twin pair of its own, not mixed with the above
+            "q_rz": {"case": "sphere_p_rz", "geometry": "axisymmetric", "artificial_stress": 0.3, "d_cra_cm": 1.60,
+                     "L_exten_cm": 1.30, "L_proj_cm": 1.95},
+            "q_3d": {"case": "sphere_p_3d", "geometry": "3d", "artificial_stress": 0.3, "d_cra_cm": 1.72,
+                     "L_exten_cm": 1.35, "L_proj_cm": 1.90}}
     for name, extra in runs.items():
         (tmp_path / f"{name}.json").write_text(json.dumps({**base, **extra}))
     proc = subprocess.run([sys.executable, str(REPO / "drivers" / "validation_report.py"), str(tmp_path)],
@@ -455,16 +460,18 @@ def test_validation_report_sets_rz_beside_3d_and_gives_no_plane_strain_reference
     lines = proc.stdout.splitlines()
     assert lines[2].startswith("| p_3d | sav1 | 0.5 |") and not any(line.startswith("| HB") for line in lines)
     twins = [line for line in lines if line.startswith("| sphere_p |")]
-    assert twins[0] == "| sphere_p | 0.5 | 1.70 / 1.65 | 0.60 / 0.68 | 1.90 / 1.93 | 0.08 | 0.15 |"
+    assert twins[:2] == ["| sphere_p | sav1 | 0.5 | 1.70 / 1.65 | 0.60 / 0.68 | 1.90 / 1.93 | 0.08 | 0.15 |",
+                         "| sphere_p | sav1 + E31 0.3 | 0.5 | 1.60 / 1.72 | 1.30 / 1.35 | 1.95 / 1.90 | 0.12 | 0.15 |"]
+    assert any(line.startswith("| q_3d | sav1 + E31 0.3 | 0.5 |") for line in lines)
     # --twins: only the twin tables, the lengths' and the conservation's (VALIDATION's block)
     only = subprocess.run([sys.executable, str(REPO / "drivers" / "validation_report.py"), "--twins", str(tmp_path)],
                           env=mpi_env(), capture_output=True, text=True, timeout=60)
     assert only.returncode == 0, only.stderr
     # how much of the projectile each describes, its centre's and its core's pressure (a figure not kept: n/a)
-    assert [line for line in only.stdout.splitlines() if line.startswith("| sphere_p |")] == [
-        twins[0], "| sphere_p | 0.5 | 97.0 % / 90.0 % | 1 / 2 | 1.81 / n/a | 9.00 / 10.50 | n/a / 10.25 |",
-        "| sphere_p | 0.5 | 1.000 / 1.000 | 1.0e-03 / 1.0e-03 | 9000 / 9000 | 1.0 / 1.0 |"]
-    assert only.stdout.startswith("| case | dx (mm) | d_cra RZ / 3D (cm) |") and "p_rz_fine" not in only.stdout
+    assert [line for line in only.stdout.splitlines() if line.startswith("| sphere_p | sav1 |")] == [
+        twins[0], "| sphere_p | sav1 | 0.5 | 97.0 % / 90.0 % | 1 / 2 | 1.81 / n/a | 9.00 / 10.50 | n/a / 10.25 |",
+        "| sphere_p | sav1 | 0.5 | 1.000 / 1.000 | 1.0e-03 / 1.0e-03 | 9000 / 9000 | 1.0 / 1.0 |"]
+    assert only.stdout.startswith("| case | method | dx (mm) | d_cra RZ / 3D (cm) |") and "p_rz_fine" not in only.stdout
 
 
 def test_centre_pressure_report_finds_the_front_and_the_value_at_1_us(tmp_path):

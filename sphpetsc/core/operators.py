@@ -258,7 +258,7 @@ def closeness(g: PairGeometry, spacing: float, n: int = 1) -> np.ndarray:
     lattice's spacing [m], larger for closer pairs (E31, the shifting's
     repulsion). The power ``n`` >= 1 by squarings and products: numpy's
     f ** 4 calls pow per element, several times the cost of f^2 f^2."""
-    f = g.kernel.w(g.r, g.hij, g.dim) / g.kernel.w(spacing, g.hij, g.dim)
+    f = g.kernel.shape(g.r / g.hij) / g.kernel.shape(spacing / g.hij)  # W's kappa / h_ab^dim cancels
     out = None
     while n:
         if n & 1:
