@@ -158,7 +158,7 @@ def test_final_states_sorted_by_gid_and_differences_measured(tmp_path):
 
 def test_reference_lists_the_whole_set():
     ref = json.loads(REFERENCE.read_text())
-    assert ref["format"] == bitwise.FORMAT and ref["code_commit"].startswith("881c0f8") and ref["ranks"] == 2
+    assert ref["format"] == bitwise.FORMAT and ref["code_commit"].startswith("ed00a2c") and ref["ranks"] == 2
     names = [run.name for run in bitwise.RUNS]
     assert len(names) == 10 and list(ref["runs"]) == names
     for name, run in zip(names, bitwise.RUNS):
