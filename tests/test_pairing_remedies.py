@@ -8,6 +8,7 @@ import re
 
 import numpy as np
 import pytest
+from mpi4py import MPI
 
 from sphpetsc.core import kernel
 from sphpetsc.core import stress
@@ -239,7 +240,8 @@ def test_closeness_to_a_power_is_the_power_of_the_closeness(comm):
     mgr, p = distribute(comm, lat, 0.5 * DX)
     g = op.PairGeometry(mgr.pairs, p.x, p.h)
     f = op.closeness(g, DX)
-    assert f.max() > 1.6 and np.any(np.abs(f - 1.0) < 1e-12)
+    # the close pair is on one rank: its f over all ranks
+    assert comm.allreduce(float(f.max()), op=MPI.MAX) > 1.6 and np.any(np.abs(f - 1.0) < 1e-12)
     for n in range(1, 7):
         assert op.closeness(g, DX, n) == pytest.approx(np.power(f, n), rel=1e-14)
 
