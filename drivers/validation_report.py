@@ -39,6 +39,9 @@ from sphpetsc.analysis.lengths import COVERAGE
 from sphpetsc.analysis.tables import projection_label
 from sphpetsc.cli import report_driver
 
+#: the time of the projectile core's pressure [s] (``p_core_1us_GPa``)
+CORE_TIME = 1e-6
+
 SUMMARY_KEYS = ("case", "geometry", "scheme", "projection", "artificial_stress", "h_over_dx", "command", "ranks", "commit", "date_utc", "n_particles", "dx_m", "dt_s", "dt_from",
                 "steps", "wall_s", "t_s", "d_cra_cm", "L_exten_cm", "L_proj_cm", "p_center_1us_GPa",
                 "p_core_1us_GPa",
@@ -70,7 +73,12 @@ def report(run: Path) -> dict:
     dev = np.abs(last["rho"] / rho0 - 1.0)
     mom0 = momentum(first, case, dx) if len(first["u"]) == len(last["u"]) else None
     mom = momentum(last, case, dx)
-    ke = [kinetic_energy(io.read_snapshot(f)[1], case, dx) for f in snaps]
+    ke, at_1us = [], None  # every snapshot read once: its kinetic energy, and the one at 1 us kept
+    for path in snaps:
+        t_snap, fields, _ = io.read_snapshot(path)
+        ke.append(kinetic_energy(fields, case, dx))
+        if abs(t_snap - CORE_TIME) <= 1e-3 * CORE_TIME:
+            at_1us = fields
     impact = max(float(np.linalg.norm(b["velocity"])) for b in case["bodies"])
     speed = np.linalg.norm(last["u"], axis=1)
     probe = io.read_csv(run / "probe.csv")
@@ -87,7 +95,7 @@ def report(run: Path) -> dict:
         "projection": projection_label(case["numerics"]),
         "artificial_stress": case["numerics"].get("artificial_stress", 0.0),
         "t_s": t, "d_cra_cm": m["d_cra_cm"], "L_exten_cm": m["L_exten_cm"], "L_proj_cm": m["L_proj_cm"],
-        "p_center_1us_GPa": p1, "p_core_1us_GPa": core_pressure_at(snaps, first, case, 1e-6),
+        "p_center_1us_GPa": p1, "p_core_1us_GPa": core_pressure_at(at_1us, first, case),
         "energy_end_over_start": metrics.get("energy_end_over_start"),
         "energy_max_over_start": metrics.get("energy_max_over_start"),
         "ke_max_over_start": max(ke) / ke[0], "ke_end_over_start": ke[-1] / ke[0],
@@ -100,24 +108,18 @@ def report(run: Path) -> dict:
     }
 
 
-def core_pressure_at(snaps: list, first: dict, case: dict, time: float) -> float | None:
+def core_pressure_at(fields: dict | None, first: dict, case: dict) -> float | None:
     """The projectile core's pressure [GPa] (sphpetsc.analysis.probes.core_pressure)
-    in the snapshot at ``time`` [s] (None without one, or when the projectile
-    has no centre and radius: a disk, a sphere or their halves have). Serial."""
+    in the snapshot ``fields`` at CORE_TIME (None without one, or when the
+    projectile has no centre and radius: a disk, a sphere or their halves
+    have); ``first``: the run's first snapshot. Serial."""
     from sphpetsc.analysis.probes import core_pressure
-    from sphpetsc.io import snapshots as io
 
     name = (case.get("measure") or {}).get("projectile")
     bodies = [b["name"] for b in case["bodies"]]
-    if name not in bodies or "radius" not in case["bodies"][bodies.index(name)]:
+    if fields is None or name not in bodies or "radius" not in case["bodies"][bodies.index(name)]:
         return None
     body = case["bodies"][bodies.index(name)]
-    for path in snaps:
-        t, fields, _ = io.read_snapshot(path)
-        if abs(t - time) <= 1e-3 * time:
-            break
-    else:
-        return None
     mine = first["body"] == bodies.index(name)
     gid = first["gid"][mine]
     at = np.searchsorted(fields["gid"], gid)  # both sorted by gid; a particle gone since: left out

@@ -337,7 +337,7 @@ def test_validation_report_of_a_run_and_of_its_kept_summary(tmp_path):
     disk = next(b for b in case["bodies"] if b["name"] == case["measure"]["projectile"])
     core = (first_fields["body"] == case["bodies"].index(disk)) & (
         np.linalg.norm(first_fields["x"] - disk["centre"], axis=1) < 0.2 * disk["radius"])
-    at = load_driver("validation_report").core_pressure_at(snaps, first_fields, case, 3e-7)
+    at = load_driver("validation_report").core_pressure_at(last_fields, first_fields, case)  # the 0.3 us snapshot
     assert core.sum() >= 4 and last_fields["P"][core].min() / 1e9 <= at <= last_fields["P"][core].max() / 1e9
     assert at == pytest.approx(np.mean(last_fields["P"][core]) / 1e9, rel=1e-12)  # one material: equal masses
     assert "| impact | incompressible | 0.5 | 1 |" in first.stdout  # projection, dx (mm), dt (ns)

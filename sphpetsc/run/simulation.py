@@ -55,10 +55,10 @@ PROBE_COLUMNS = ["step", "time_s", "p_center_Pa", "kinetic_J_per_m", "elastic_J_
 # Columns of fragments.csv, one row per fragment of each body at each snapshot
 # (analysis.clusters.fragment_masses: clusters linked closer than 2 h0, lone
 # particles included; a body's fragments numbered by falling mass).
+FRAGMENT_COLUMNS = ["step", "time_s", "body", "fragment", "particles", "mass_kg_per_m"]
 #: an explicit run whose stable step (E37) falls below this share of its first
 #: is diverging (a speed or a sound speed grown as many times) and stops
 STABLE_STEP_COLLAPSE = 1e-4
-FRAGMENT_COLUMNS = ["step", "time_s", "body", "fragment", "particles", "mass_kg_per_m"]
 
 
 def study_simulation(comm: MPI.Comm, case_path: str | None, overrides: list[str], prefix: str,
